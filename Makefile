@@ -1,0 +1,63 @@
+# Curve Morph: every entry point sets up what it needs on a fresh machine.
+# The README's two commands are `make demo` and `make test`.
+
+PYTHON ?= $(shell command -v python3.11 || command -v python3)
+VENV := .venv
+PY := $(VENV)/bin/python
+STAMP := $(VENV)/.installed-$(shell sha1sum requirements.txt | cut -c1-12)
+
+.PHONY: venv test test-fast lint format demo figures bench extension blender test-blender clean \
+	clean-blender
+
+$(STAMP): requirements.txt
+	@test -x $(PY) || $(PYTHON) -m venv $(VENV)
+	$(PY) -m pip install -q --disable-pip-version-check -r requirements.txt
+	@rm -f $(VENV)/.installed-*
+	@touch $@
+
+venv: $(STAMP)
+
+lint: $(STAMP)
+	$(VENV)/bin/ruff check .
+	$(VENV)/bin/ruff format --check .
+
+format: $(STAMP)
+	$(VENV)/bin/ruff format .
+	$(VENV)/bin/ruff check --fix .
+
+# The whole suite: lint, solver tests, add-on tests on the real bpy module, and the
+# real-Blender tier (set up by `make blender` on first use).
+test: lint extension
+	$(PY) -m pytest
+	$(MAKE) test-blender
+
+test-fast: $(STAMP)
+	$(PY) -m pytest -x -q
+
+demo: $(STAMP)
+	$(PY) -m solver_core figures --out docs/figures
+
+figures: $(STAMP)
+	$(PY) -m solver_core figures --out docs/figures
+
+bench: $(STAMP)
+	$(PY) -m solver_core bench --out docs/benchmarks.json
+	$(PY) tests/addon/bench_addon.py
+
+extension: $(STAMP)
+	$(PY) tools/build_extension.py
+
+blender:
+	bash tools/setup_blender.sh
+
+# The real-Blender tier: Debian's Blender 4.3 in a chroot (made on first use, ~90 s).
+test-blender: $(STAMP) extension
+	bash tools/setup_blender.sh
+	$(PY) -m pytest tests/blender
+
+clean:
+	rm -rf $(VENV) wheels dist .pytest_cache .ruff_cache
+
+# Kept apart from `clean`: rebuilding the chroot takes a while.
+clean-blender:
+	rm -rf .blender

@@ -1,0 +1,159 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
+"""The job driver's core: one solve in a worker thread, talking only through a queue.
+
+No ``bpy`` here, on purpose: the worker thread must never touch Blender data, and keeping
+this module free of ``bpy`` makes that easy to see. The operator (a modal timer in the UI,
+a blocking loop in scripts and background mode) polls :class:`SolveJob` for events and
+applies the result on the main thread.
+
+Why a thread and not a child process (as Blender's extension manager uses): the solve is
+numpy/XLA work that releases the GIL, so the UI stays responsive; the jitted solver stays
+warm in this process, so a second morph of the same size starts at once (a child process
+would import JAX and trace the solver again every time, seconds before any work); and the
+curves and the result pass as arrays, not through pipes. Cancelling is cooperative: the
+solver asks the progress callback between chunks of iterations whether to stop.
+"""
+
+from __future__ import annotations
+
+import queue
+import threading
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+_cache_lock = threading.Lock()
+_cache_directory: str | None = None
+
+
+@dataclass(frozen=True)
+class SolveRequest:
+    """Plain data the worker needs: copied out of Blender before the thread starts.
+
+    Attributes:
+        source, target: ``shape=[m, 2]`` float64 curves in the shared plane's coordinates.
+        options: keyword arguments of :func:`solver_core.geodesic`.
+        cache_directory: where JAX keeps compiled code between sessions; ``None`` for none.
+    """
+
+    source: np.ndarray
+    target: np.ndarray
+    options: dict[str, Any]
+    cache_directory: str | None = None
+
+
+@dataclass(frozen=True)
+class JobEvent:
+    """One message from the worker: ``kind`` is ``"progress"``, ``"done"`` or ``"failed"``."""
+
+    kind: str
+    progress: Any = None
+    result: Any = None
+    error: BaseException | None = None
+
+
+def load_solver(cache_directory: str | None) -> Callable[..., Any]:
+    """Import the solver (and JAX) on first use and turn on the compilation cache once.
+
+    Imported here rather than at the top of any add-on module, so enabling the add-on
+    never loads JAX.
+    """
+    global _cache_directory
+    from ..solver_core import enable_compilation_cache, geodesic
+
+    with _cache_lock:
+        if cache_directory is not None and _cache_directory != cache_directory:
+            enable_compilation_cache(cache_directory)
+            _cache_directory = cache_directory
+    return geodesic
+
+
+@dataclass
+class SolveJob:
+    """One geodesic solve running in a daemon thread.
+
+    The thread only runs numpy/JAX and puts :class:`JobEvent` objects on a queue; whoever
+    owns the job drains them with :meth:`poll` or :meth:`wait` on the main thread.
+
+    Attributes:
+        request: the inputs.
+        solve: the solving function; ``None`` loads :func:`solver_core.geodesic`. Tests and
+            other hosts may pass their own with the same signature.
+    """
+
+    request: SolveRequest
+    solve: Callable[..., Any] | None = None
+    latest_progress: Any = None
+    finished: bool = False
+    _queue: queue.Queue[JobEvent] = field(default_factory=queue.Queue, repr=False)
+    _cancel: threading.Event = field(default_factory=threading.Event, repr=False)
+    _thread: threading.Thread | None = field(default=None, repr=False)
+
+    def start(self) -> None:
+        """Start the worker thread (once)."""
+        if self._thread is not None:
+            raise RuntimeError("a SolveJob can only be started once")
+        # A daemon thread, so quitting Blender mid-solve is never held up by it.
+        self._thread = threading.Thread(target=self._work, name="curve-morph-solve", daemon=True)
+        self._thread.start()
+
+    def cancel(self) -> None:
+        """Ask the solver to stop at its next progress report (between chunks)."""
+        self._cancel.set()
+
+    @property
+    def cancel_requested(self) -> bool:
+        return self._cancel.is_set()
+
+    def poll(self) -> list[JobEvent]:
+        """Every event that has arrived, without blocking."""
+        events = []
+        while True:
+            try:
+                events.append(self._queue.get_nowait())
+            except queue.Empty:
+                break
+        self._note(events)
+        return events
+
+    def wait(self, timeout: float) -> list[JobEvent]:
+        """Block until at least one event arrives or ``timeout`` seconds pass, then drain."""
+        try:
+            first = self._queue.get(timeout=timeout)
+        except queue.Empty:
+            return []
+        self._note([first])
+        return [first, *self.poll()]
+
+    def join(self, timeout: float | None = None) -> None:
+        """Wait for the worker thread to end (tests, and clean shutdown)."""
+        if self._thread is not None:
+            self._thread.join(timeout)
+
+    def _note(self, events: list[JobEvent]) -> None:
+        for event in events:
+            if event.kind == "progress":
+                self.latest_progress = event.progress
+            else:
+                self.finished = True
+
+    def _report(self, progress: Any) -> bool:
+        # Runs on the worker thread, called by the solver between chunks.
+        self._queue.put(JobEvent("progress", progress=progress))
+        return self._cancel.is_set()
+
+    def _work(self) -> None:
+        try:
+            solve = self.solve or load_solver(self.request.cache_directory)
+            result = solve(
+                self.request.source,
+                self.request.target,
+                progress=self._report,
+                **self.request.options,
+            )
+        except BaseException as error:  # the owner must always hear back
+            self._queue.put(JobEvent("failed", error=error))
+        else:
+            self._queue.put(JobEvent("done", result=result))

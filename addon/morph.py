@@ -1,0 +1,270 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
+"""One morph from start to end, shared by the operator (modal or blocking) and the batch.
+
+1. :func:`plan_morph` (main thread) checks everything and copies what the solve needs out
+   of Blender into plain arrays: after it, the scene is never read again until the bake.
+2. A :class:`~.jobs.SolveJob` solves in a worker thread; :func:`outcome` turns its final
+   event into a result or a :class:`MorphError`. :func:`solve_blocking` is the loop for
+   scripts and background mode; the operator's modal timer is the loop in the UI.
+3. :func:`bake_plan` (main thread) makes the object.
+
+Any failure before the bake changes nothing; the bake removes what it made if it fails.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+import bpy
+import numpy as np
+
+from .bake import bake_morph
+from .convert import check_is_curve, curve_object, read_outline
+from .errors import MorphCancelled, MorphError
+from .geometry import Outline, Plane, shared_plane
+from .jobs import JobEvent, SolveJob, SolveRequest
+from .settings import MorphSettings
+
+SELECTION_HINT = "select the source curve, then Shift-click the target curve so it is active"
+
+
+@dataclass(frozen=True)
+class MorphPlan:
+    """Everything one morph needs, checked and copied out of Blender.
+
+    Attributes:
+        source, target: the curves in world space.
+        plane: the plane both lie in.
+        source_xy, target_xy: ``shape=[m, 2]``, the curves in the plane's coordinates.
+        settings: the checked settings.
+        frame_start, frame_end: resolved frame range.
+        name: the morph object's name.
+    """
+
+    source: Outline
+    target: Outline
+    plane: Plane
+    source_xy: np.ndarray
+    target_xy: np.ndarray
+    settings: MorphSettings
+    frame_start: int
+    frame_end: int
+    name: str
+
+    def request(self, cache_directory: str | None) -> SolveRequest:
+        """The worker's input."""
+        return SolveRequest(
+            source=self.source_xy,
+            target=self.target_xy,
+            options=self.settings.solver_options(),
+            cache_directory=cache_directory,
+        )
+
+    def describe(self) -> str:
+        return f"{self.source.name} → {self.target.name}"
+
+
+def pick_pair(
+    context: bpy.types.Context, source_name: str = "", target_name: str = "", swap: bool = False
+) -> tuple[bpy.types.Object, bpy.types.Object]:
+    """Source and target: named, or the selection (source selected, target active).
+
+    Raises:
+        MorphError: a missing name, a selection of other than two objects, the same object
+            twice, or an object that is not a curve.
+    """
+    if source_name or target_name:
+        if not (source_name and target_name):
+            missing = "source" if not source_name else "target"
+            raise MorphError(f"no {missing} given: name both the source and the target curve")
+        source = curve_object(source_name, "source")
+        target = curve_object(target_name, "target")
+    else:
+        selected = list(context.selected_objects)
+        active = context.active_object
+        if not selected:
+            raise MorphError(f"nothing is selected: {SELECTION_HINT}")
+        if len(selected) == 1:
+            raise MorphError(f"only one object is selected: {SELECTION_HINT}")
+        if len(selected) > 2:
+            raise MorphError(
+                f"{len(selected)} objects are selected; select exactly two curves: {SELECTION_HINT}"
+            )
+        if active is None or active not in selected:
+            raise MorphError(f"no selected object is active: {SELECTION_HINT}")
+        target = active
+        source = selected[0] if selected[1] == active else selected[1]
+    if swap:
+        source, target = target, source
+    if source == target:
+        raise MorphError(
+            f"the source and the target are the same object '{source.name}'; "
+            "pick two different curves"
+        )
+    check_is_curve(source, "source")
+    check_is_curve(target, "target")
+    return source, target
+
+
+def plan_morph(
+    context: bpy.types.Context,
+    settings: MorphSettings,
+    source_name: str = "",
+    target_name: str = "",
+    swap: bool = False,
+) -> MorphPlan:
+    """Check the inputs and copy out what the solve needs; changes nothing.
+
+    Raises:
+        MorphError: any bad input, with what to do about it.
+    """
+    settings = settings.validate()
+    source_object, target_object = pick_pair(context, source_name, target_name, swap)
+    source = read_outline(source_object, "source")
+    target = read_outline(target_object, "target")
+    plane = shared_plane(source, target)
+    scene = context.scene
+    frame_start = scene.frame_start if settings.frame_start is None else settings.frame_start
+    frame_end = scene.frame_end if settings.frame_end is None else settings.frame_end
+    if frame_end <= frame_start:
+        raise MorphError(
+            f"the frame range is empty: frame end ({frame_end}) must come after frame start "
+            f"({frame_start})"
+        )
+    name = settings.name.strip() or f"{source.name} → {target.name}"
+    return MorphPlan(
+        source=source,
+        target=target,
+        plane=plane,
+        source_xy=plane.to_plane(source.points),
+        target_xy=plane.to_plane(target.points),
+        settings=settings,
+        frame_start=frame_start,
+        frame_end=frame_end,
+        name=name,
+    )
+
+
+def outcome(event: JobEvent) -> Any:
+    """The result carried by a job's final event, checked.
+
+    Raises:
+        MorphCancelled: the solve was cancelled.
+        MorphError: the solver raised, or returned something that cannot be baked.
+    """
+    if event.kind == "failed":
+        error = event.error
+        if isinstance(error, MorphError):
+            raise error
+        from ..solver_core import InputError
+
+        if isinstance(error, InputError):
+            raise MorphError(f"the solver rejected the input: {error}") from error
+        if isinstance(error, KeyboardInterrupt):
+            raise MorphCancelled("the solve was interrupted; nothing was changed") from error
+        raise MorphError(f"the solver failed ({type(error).__name__}: {error})") from error
+    result = event.result
+    if result.cancelled:
+        raise MorphCancelled("the morph was cancelled; nothing was changed")
+    path = np.asarray(result.path)
+    if path.ndim != 3 or path.shape[2] != 2 or path.shape[0] < 2:
+        raise MorphError(f"the solver returned a path of shape {path.shape}, not (N, n, 2)")
+    if not np.all(np.isfinite(path)):
+        raise MorphError(
+            "the solver failed: its path has NaN or infinite points "
+            f"({result.message}); try the other metric, more iterations or a larger ε"
+        )
+    return result
+
+
+def solve_blocking(
+    plan: MorphPlan,
+    cache_directory: str | None,
+    on_progress: Callable[[Any], None] | None = None,
+    should_cancel: Callable[[], bool] | None = None,
+    solve: Callable[..., Any] | None = None,
+) -> Any:
+    """Run the solve to the end on the calling thread's behalf; return the checked result.
+
+    The same worker thread and events as the modal operator, drained in a loop: this is
+    the operator's path in scripts and background mode, and the batch command's.
+
+    Raises:
+        MorphCancelled: ``should_cancel`` said so, or Ctrl-C.
+        MorphError: the solve failed.
+    """
+    job = SolveJob(plan.request(cache_directory), solve=solve)
+    job.start()
+    try:
+        while True:
+            if should_cancel is not None and should_cancel():
+                job.cancel()
+            for event in job.wait(0.1):
+                if event.kind == "progress":
+                    if on_progress is not None:
+                        on_progress(event.progress)
+                else:
+                    return outcome(event)
+    except KeyboardInterrupt:
+        job.cancel()
+        raise MorphCancelled("the solve was interrupted; nothing was changed") from None
+
+
+def bake_plan(plan: MorphPlan, result: Any) -> bpy.types.Object:
+    """Bake a solved plan into a new morph object (main thread).
+
+    The curves are looked up again by name: in the UI the user may have deleted one while
+    the solve ran.
+
+    Raises:
+        MorphError: a curve is gone, or the bake failed (nothing is left behind).
+    """
+    objects = []
+    for outline, role in ((plan.source, "source"), (plan.target, "target")):
+        ob = bpy.data.objects.get(outline.name)
+        if ob is None or ob.type != "CURVE":
+            raise MorphError(f"the {role} '{outline.name}' was removed while the solve ran")
+        objects.append(ob)
+    source, target = objects
+    path_world = plan.plane.from_plane(np.asarray(result.path, dtype=np.float64))
+    settings = dataclasses.replace(
+        plan.settings, frame_start=plan.frame_start, frame_end=plan.frame_end
+    )
+    return bake_morph(
+        name=plan.name,
+        source=source,
+        target=target,
+        matrix_world=plan.source.matrix_world,
+        path_world=path_world,
+        flat=plan.source.is_2d,
+        frame_start=plan.frame_start,
+        frame_end=plan.frame_end,
+        timing=plan.settings.timing,
+        output_type=plan.settings.output_type,
+        settings=settings.to_dict(),
+        result=result,
+    )
+
+
+def run_morph(
+    context: bpy.types.Context,
+    settings: MorphSettings,
+    source_name: str = "",
+    target_name: str = "",
+    swap: bool = False,
+    cache_directory: str | None = None,
+    on_progress: Callable[[Any], None] | None = None,
+    should_cancel: Callable[[], bool] | None = None,
+    solve: Callable[..., Any] | None = None,
+) -> tuple[bpy.types.Object, Any]:
+    """Plan, solve (blocking) and bake one morph: ``(object, result)``.
+
+    Raises:
+        MorphError: anything went wrong; the scene is as it was.
+    """
+    plan = plan_morph(context, settings, source_name, target_name, swap)
+    result = solve_blocking(plan, cache_directory, on_progress, should_cancel, solve)
+    return bake_plan(plan, result), result

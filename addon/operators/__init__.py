@@ -1,0 +1,6 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
+"""The add-on's operators, one per module."""
+
+from . import apply_preset, geodesic_morph, render_morph
+
+classes = (*geodesic_morph.classes, *apply_preset.classes, *render_morph.classes)

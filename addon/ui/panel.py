@@ -1,0 +1,158 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
+"""The sidebar panel (View3D ▸ Sidebar ▸ Morph) and the settings layout it shares with the
+operator's Redo panel."""
+
+from typing import Any
+
+import bpy
+
+from ..bake import morphs_of_pair
+from ..errors import MorphError
+from ..morph import pick_pair
+from ..operators.geodesic_morph import RUNNING, CURVE_MORPH_OT_geodesic_morph
+from ..settings import PRESETS
+
+
+def draw_settings(layout: bpy.types.UILayout, settings: Any, redo: bool = False) -> None:
+    """The morph settings of the scene or of an operator, in a property-split layout.
+
+    In the sidebar the solver's options sit in a collapsed sub-panel; the Redo panel lists
+    them under a heading (layout panels need a panel of their own to remember their state).
+    """
+    col = layout.column()
+    col.prop(settings, "metric")
+    col.prop(settings, "steps")
+    col.prop(settings, "points")
+    col.prop(settings, "output_type")
+    col.prop(settings, "timing")
+    col.prop(settings, "use_scene_frame_range")
+    sub = col.column(align=True)
+    sub.active = not settings.use_scene_frame_range
+    sub.prop(settings, "frame_start")
+    sub.prop(settings, "frame_end")
+    col.prop(settings, "output_name")
+
+    if redo:
+        layout.label(text="Solver")
+        body = layout.column()
+    else:
+        header, body = layout.panel("curve_morph_solver", default_closed=True)
+        header.label(text="Solver")
+    if body is None:
+        return
+    body.prop(settings, "weights")
+    row = body.row()
+    row.active = settings.metric == "BV2"
+    row.prop(settings, "eps")
+    body.prop(settings, "init")
+    body.prop(settings, "align_rotation")
+    body.prop(settings, "method")
+    body.prop(settings, "max_iterations")
+    body.prop(settings, "tolerance_exponent")
+    body.prop(settings, "rule")
+    body.prop(settings, "kernel_sigma")
+    body.prop(settings, "kernel_delta")
+    body.prop(settings, "fidelity_weight")
+
+
+def _value_row(layout: bpy.types.UILayout, label: str, value: str, icon: str = "NONE") -> None:
+    split = layout.split(factor=0.4)
+    left = split.row()
+    left.alignment = "RIGHT"
+    left.label(text=label)
+    split.label(text=value, icon=icon)
+
+
+class VIEW3D_PT_curve_morph(bpy.types.Panel):
+    """Morph one curve into another along a shape-space geodesic"""
+
+    bl_space_type = "VIEW_3D"
+    bl_region_type = "UI"
+    bl_category = "Morph"
+    bl_label = "Curve Morph"
+
+    def draw(self, context: bpy.types.Context) -> None:
+        layout = self.layout
+        layout.use_property_split = True
+        layout.use_property_decorate = False
+        settings = context.scene.curve_morph
+
+        pair = self._draw_pair(layout, context, settings)
+
+        row = layout.row(align=True)
+        for key, preset in PRESETS.items():
+            row.operator("curve_morph.apply_preset", text=preset.label).preset = key
+
+        draw_settings(layout, settings)
+
+        for label, job in RUNNING:
+            progress = job.latest_progress
+            layout.progress(
+                factor=progress.fraction if progress else 0.0,
+                text=f"{label}: {progress.stage}" if progress else f"{label}: starting…",
+            )
+
+        row = layout.row()
+        row.scale_y = 1.4
+        # The operator takes every setting from this panel when invoked.
+        row.operator(CURVE_MORPH_OT_geodesic_morph.bl_idname, text="Morph", icon="SHAPEKEY_DATA")
+
+        self._draw_result(layout, context, pair)
+
+    @staticmethod
+    def _draw_pair(
+        layout: bpy.types.UILayout, context: bpy.types.Context, settings: Any
+    ) -> tuple[bpy.types.Object, bpy.types.Object] | None:
+        try:
+            source, target = pick_pair(context, swap=settings.swap)
+        except MorphError:
+            layout.label(text="Select the source, then Shift-click the target", icon="INFO")
+            return None
+        col = layout.column(align=True)
+        _value_row(col, "Source", source.name, "CURVE_DATA")
+        _value_row(col, "Target", target.name, "CURVE_DATA")
+        layout.prop(settings, "swap")
+        return source, target
+
+    @staticmethod
+    def _draw_result(
+        layout: bpy.types.UILayout,
+        context: bpy.types.Context,
+        pair: tuple[bpy.types.Object, bpy.types.Object] | None,
+    ) -> None:
+        ob = context.active_object
+        if ob is None or not ob.curve_morph.is_morph:
+            morphs = morphs_of_pair(*pair) if pair else []
+            if not morphs:
+                return
+            ob = morphs[0]
+        record = ob.curve_morph
+        # Renders this morph with the operator's defaults (Workbench, 512², //render).
+        layout.operator(
+            "curve_morph.render_morph", text="Render", icon="RENDER_ANIMATION"
+        ).object = ob.name
+        header, body = layout.panel("curve_morph_result", default_closed=False)
+        header.label(text=f"Result: {ob.name}")
+        if body is None:
+            return
+        col = body.column(align=True)
+        _value_row(col, "Metric", "BV²" if record.metric == "bv2" else "H²")
+        _value_row(col, "Path", f"{record.steps} steps × {record.points} points")
+        _value_row(col, "Frames", f"{record.frame_start} – {record.frame_end}")
+        _value_row(col, "Distance", f"{record.distance:.5g}")
+        _value_row(col, "Energy", f"{record.energy:.5g}")
+        _value_row(col, "Fidelity", f"{record.fidelity:.3g}")
+        _value_row(col, "Iterations", str(record.iterations))
+        _value_row(col, "Time", f"{record.seconds:.2f} s")
+        _value_row(
+            col,
+            "Converged",
+            "Yes" if record.converged else "No",
+            "CHECKMARK" if record.converged else "ERROR",
+        )
+        _value_row(col, "Crossings", record.self_intersections or "none")
+        if record.message:
+            body.label(text=record.message)
+
+
+classes = (VIEW3D_PT_curve_morph,)

@@ -1,0 +1,388 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
+"""Plain numpy geometry of closed planar polygons.
+
+Everything here runs before or after the optimisation (validation, resampling, alignment,
+projection, quality checks), so it is numpy, not JAX: it is called once per solve and never
+traced. Curves are ``(n, 2)`` float64 arrays of vertices, periodic, last point not repeated.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ._errors import InputError
+
+# Points closer than this (relative to the curve's size) are treated as repeated.
+_DUPLICATE_RTOL = 1e-12
+
+
+def as_curve(points: object, name: str = "curve") -> np.ndarray:
+    """Validate a closed curve given as a point list and return it cleaned.
+
+    Consecutive repeated points (the closing point repeated too) are removed rather than
+    divided by later.
+
+    Args:
+        points: array-like, ``shape=[m, 2]``, ``m >= 3``.
+        name: what to call the curve in error messages ("source", "target").
+
+    Returns:
+        float64 array ``shape=[m', 2]`` with no consecutive repeated points.
+
+    Raises:
+        InputError: wrong shape, non-finite values, fewer than 3 distinct points, zero length
+            or zero area.
+    """
+    try:
+        curve = np.array(points, dtype=np.float64)
+    except (TypeError, ValueError) as error:
+        raise InputError(
+            f"{name}: could not read the points as numbers ({error}); pass an array of shape (m, 2)"
+        ) from None
+    if curve.ndim != 2 or curve.shape[1] != 2:
+        raise InputError(
+            f"{name}: expected an array of shape (m, 2) with one row per point, got shape "
+            f"{curve.shape}; for 3D points, project them to their plane first"
+        )
+    if not np.all(np.isfinite(curve)):
+        bad = int(np.sum(~np.isfinite(curve).all(axis=1)))
+        raise InputError(
+            f"{name}: {bad} point(s) have NaN or infinite coordinates; remove or fix them"
+        )
+    size = float(np.max(np.ptp(curve, axis=0))) if len(curve) else 0.0
+    if len(curve) >= 1:
+        step = np.linalg.norm(np.roll(curve, -1, axis=0) - curve, axis=1)
+        keep = step > _DUPLICATE_RTOL * max(size, np.finfo(float).tiny)
+        curve = curve[keep]
+    if len(curve) < 3:
+        raise InputError(
+            f"{name}: a closed curve needs at least 3 distinct points, got {len(curve)} "
+            "after removing repeated points"
+        )
+    if size == 0.0 or curve_length(curve) == 0.0:
+        raise InputError(f"{name}: the curve has zero length; all its points coincide")
+    if abs(signed_area(curve)) <= 1e-12 * size * size:
+        raise InputError(
+            f"{name}: the curve encloses zero area (its points are collinear, or it "
+            "retraces itself); give a closed curve that bounds a region"
+        )
+    return curve
+
+
+def edge_vectors(curve: np.ndarray) -> np.ndarray:
+    """Forward differences ``Δ⁺γ_j = γ_{j+1} − γ_j``, ``shape=[..., n, 2]``."""
+    return np.roll(curve, -1, axis=-2) - curve
+
+
+def curve_length(curve: np.ndarray) -> float:
+    """Perimeter of a closed polygon."""
+    return float(np.sum(np.linalg.norm(edge_vectors(curve), axis=-1)))
+
+
+def signed_area(curve: np.ndarray) -> float:
+    """Shoelace area, positive for counter-clockwise polygons."""
+    x, y = curve[:, 0], curve[:, 1]
+    return 0.5 * float(np.sum(x * np.roll(y, -1) - np.roll(x, -1) * y))
+
+
+def orient_counter_clockwise(curve: np.ndarray) -> np.ndarray:
+    """Return the curve traversed counter-clockwise (same first vertex)."""
+    if signed_area(curve) >= 0:
+        return curve
+    return np.concatenate([curve[:1], curve[:0:-1]])
+
+
+def turning_angles(curve: np.ndarray) -> np.ndarray:
+    """Absolute turning angle at each vertex, radians in ``[0, π]``."""
+    incoming = curve - np.roll(curve, 1, axis=0)
+    outgoing = np.roll(curve, -1, axis=0) - curve
+    cross = incoming[:, 0] * outgoing[:, 1] - incoming[:, 1] * outgoing[:, 0]
+    dot = np.sum(incoming * outgoing, axis=1)
+    return np.abs(np.arctan2(cross, dot))
+
+
+def find_corners(curve: np.ndarray, corner_angle_degrees: float) -> np.ndarray:
+    """Indices of the vertices where the polygon turns by more than the given angle."""
+    return np.flatnonzero(turning_angles(curve) > np.radians(corner_angle_degrees))
+
+
+def _cumulative_length(curve: np.ndarray) -> np.ndarray:
+    """Arc length at each vertex and at the closing vertex, ``shape=[m + 1]``."""
+    lengths = np.linalg.norm(edge_vectors(curve), axis=1)
+    return np.concatenate([[0.0], np.cumsum(lengths)])
+
+
+def evaluate_at_arclength(curve: np.ndarray, arclength: np.ndarray) -> np.ndarray:
+    """Points of the closed polygon at the given arc lengths (taken modulo its length)."""
+    knots = _cumulative_length(curve)
+    closed = np.concatenate([curve, curve[:1]])
+    s = np.mod(arclength, knots[-1])
+    return np.stack([np.interp(s, knots, closed[:, 0]), np.interp(s, knots, closed[:, 1])], -1)
+
+
+def _allocate(counts_wanted: np.ndarray, total: int) -> np.ndarray:
+    """Integer counts, each at least 1, summing to ``total``, proportional to the input."""
+    # Rounded so that ties (equal sides) break the same way whatever the curve's scale or
+    # position: resampling must commute with the normalising similarity.
+    share = np.round(counts_wanted / counts_wanted.sum() * total, 9)
+    counts = np.maximum(np.floor(share).astype(int), 1)
+    while counts.sum() > total:
+        # Take from the piece that is most over its share and can spare a point.
+        spare = np.where(counts > 1, counts - share, -np.inf)
+        counts[np.argmax(spare)] -= 1
+    while counts.sum() < total:
+        counts[np.argmax(share - counts)] += 1
+    return counts
+
+
+def resample_closed(
+    curve: np.ndarray, points: int, corner_angle_degrees: float = 35.0
+) -> np.ndarray:
+    """Resample a closed polygon to ``points`` vertices, uniformly in arc length.
+
+    Corners (vertices turning by more than ``corner_angle_degrees``) each receive a sample,
+    so a square stays a square; between corners the spacing is uniform. The first sample is
+    the first corner, or the first vertex of a curve without corners. If the curve has more
+    corners than half the requested points, corners are not kept (the result would not be
+    near-uniform) and plain arc-length sampling is used.
+
+    Args:
+        curve: ``shape=[m, 2]``, already validated.
+        points: number of output vertices ``n``.
+        corner_angle_degrees: turning angle above which a vertex is a corner.
+
+    Returns:
+        ``shape=[n, 2]`` float64.
+    """
+    corners = find_corners(curve, corner_angle_degrees)
+    if len(corners) == 0 or len(corners) > points // 2:
+        knots = _cumulative_length(curve)
+        return evaluate_at_arclength(curve, knots[-1] * np.arange(points) / points)
+    curve = np.roll(curve, -corners[0], axis=0)
+    corners = corners - corners[0]
+    knots = _cumulative_length(curve)
+    total = knots[-1]
+    starts = knots[corners]
+    piece_lengths = np.diff(np.concatenate([starts, [total]]))
+    counts = _allocate(piece_lengths, points)
+    arclength = np.concatenate(
+        [
+            start + length * np.arange(count) / count
+            for start, length, count in zip(starts, piece_lengths, counts, strict=True)
+        ]
+    )
+    return evaluate_at_arclength(curve, arclength)
+
+
+def _convex_hull(points: np.ndarray) -> np.ndarray:
+    """Vertices of the convex hull (Andrew's monotone chain)."""
+    order = np.lexsort((points[:, 1], points[:, 0]))
+    pts = points[order]
+
+    def half(sequence: np.ndarray) -> list[np.ndarray]:
+        chain: list[np.ndarray] = []
+        for p in sequence:
+            while len(chain) >= 2:
+                a, b = chain[-2], chain[-1]
+                if (b[0] - a[0]) * (p[1] - a[1]) - (b[1] - a[1]) * (p[0] - a[0]) > 0:
+                    break
+                chain.pop()
+            chain.append(p)
+        return chain
+
+    lower, upper = half(pts), half(pts[::-1])
+    return np.array(lower[:-1] + upper[:-1])
+
+
+def diameter(points: np.ndarray) -> float:
+    """Largest distance between two of the points (rotation invariant, unlike a box)."""
+    hull = _convex_hull(points) if len(points) > 3 else points
+    differences = hull[:, None, :] - hull[None, :, :]
+    return float(np.sqrt(np.max(np.sum(differences**2, axis=-1))))
+
+
+def normalising_similarity(*curves: np.ndarray) -> tuple[np.ndarray, float]:
+    """One translation and scale that map the union of the curves into ``[0, 1]²``.
+
+    The scale sets the union's diameter to 1 (so it does not depend on how the curves are
+    rotated); the translation puts the union's bounding box at the origin.
+
+    Returns:
+        ``(offset, scale)`` such that ``normalised = (x - offset) * scale``.
+    """
+    union = np.concatenate(curves)
+    scale = 1.0 / diameter(union)
+    offset = union.min(axis=0)
+    return offset, scale
+
+
+def _as_complex(curve: np.ndarray) -> np.ndarray:
+    return curve[..., 0] + 1j * curve[..., 1]
+
+
+def best_cyclic_shift(
+    source: np.ndarray, target: np.ndarray, allow_rotation: bool = False
+) -> tuple[int, float]:
+    """Cyclic shift (and optionally rotation) of ``target`` that best matches ``source``.
+
+    Both curves have the same number of vertices and the same orientation. With both
+    centred, the shift ``s`` maximises the correlation ``c_s = Σ_j conj(a_j) b_{j+s}``
+    (complex coordinates): its real part without rotation, its modulus with rotation, the
+    rotation angle then being ``arg c_s``. All shifts at once by FFT, ``O(n log n)``.
+
+    Returns:
+        ``(shift, angle)``: ``target[(j + shift) % n]`` corresponds to ``source[j]`` and
+        ``exp(i·angle)·(source − centre)`` best matches the shifted target's shape.
+    """
+    a = _as_complex(source - source.mean(axis=0))
+    b = _as_complex(target - target.mean(axis=0))
+    correlation = np.fft.ifft(np.conj(np.fft.fft(a)) * np.fft.fft(b))
+    score = np.abs(correlation) if allow_rotation else correlation.real
+    shift = int(np.argmax(score))
+    angle = float(np.angle(correlation[shift])) if allow_rotation else 0.0
+    return shift, angle
+
+
+def rotate(points: np.ndarray, angle: float | np.ndarray) -> np.ndarray:
+    """Rotate points about the origin; ``angle`` may broadcast over leading axes."""
+    c, s = np.cos(angle), np.sin(angle)
+    x, y = points[..., 0], points[..., 1]
+    return np.stack([c * x - s * y, s * x + c * y], axis=-1)
+
+
+def closest_arclength(points: np.ndarray, polygon: np.ndarray, chunk: int = 256) -> np.ndarray:
+    """Arc length along ``polygon`` of the closest polygon point to each of ``points``."""
+    starts = polygon
+    edges = edge_vectors(polygon)
+    edge_sq = np.maximum(np.sum(edges**2, axis=1), np.finfo(float).tiny)
+    knots = _cumulative_length(polygon)
+    result = np.empty(len(points))
+    for first in range(0, len(points), chunk):
+        block = points[first : first + chunk]
+        rel = block[:, None, :] - starts[None, :, :]
+        t = np.clip(np.sum(rel * edges[None], axis=-1) / edge_sq[None], 0.0, 1.0)
+        nearest = starts[None] + t[..., None] * edges[None]
+        distance = np.sum((block[:, None, :] - nearest) ** 2, axis=-1)
+        edge = np.argmin(distance, axis=1)
+        rows = np.arange(len(block))
+        result[first : first + chunk] = knots[edge] + t[rows, edge] * np.sqrt(edge_sq[edge])
+    return result
+
+
+def arclength_in_order(
+    points: np.ndarray, polygon: np.ndarray, corner_angle_degrees: float = 35.0
+) -> tuple[np.ndarray, np.ndarray]:
+    """Arc-length positions on ``polygon`` for ``points``, in cyclic order, corners kept.
+
+    Each point goes to its closest polygon point; positions that would step backwards are
+    held (so the result never folds back on itself), and each corner of the polygon
+    captures the point nearest to it along the curve, so corners stay sharp.
+
+    Args:
+        points: ``shape=[n, 2]``, a closed curve near ``polygon``, same orientation.
+        polygon: ``shape=[m, 2]``, the closed polygon to land on.
+
+    Returns:
+        ``(positions, at_corner)``: ``shape=[n]`` non-decreasing arc lengths (not reduced
+        modulo the length), and a boolean mask of the points placed on a corner.
+    """
+    knots = _cumulative_length(polygon)
+    total = knots[-1]
+    s = closest_arclength(points, polygon)
+    steps = np.diff(s, append=s[:1] + total)
+    # Steps in (−L/2, L/2]; then hold any backward step so the order is kept.
+    steps = np.mod(steps + total / 2, total) - total / 2
+    positions = s[0] + np.concatenate([[0.0], np.cumsum(steps[:-1])])
+    positions = np.minimum(np.maximum.accumulate(positions), s[0] + total)
+    at_corner = np.zeros(len(points), dtype=bool)
+    captured: dict[int, float] = {}
+    for corner in find_corners(polygon, corner_angle_degrees):
+        position = knots[corner]
+        # Cyclic distance from this corner to every point's position.
+        gap = np.abs(np.mod(positions - position + total / 2, total) - total / 2)
+        index = int(np.argmin(gap))
+        if index not in captured or gap[index] < captured[index]:
+            captured[index] = gap[index]
+            turns = np.round((positions[index] - position) / total)
+            positions[index] = position + turns * total
+            at_corner[index] = True
+    return positions, at_corner
+
+
+def project_in_order(
+    points: np.ndarray, polygon: np.ndarray, corner_angle_degrees: float = 35.0
+) -> np.ndarray:
+    """Move each point onto ``polygon`` (see :func:`arclength_in_order`).
+
+    Returns:
+        ``shape=[n, 2]``, every vertex on the polygon (to rounding).
+    """
+    positions, _ = arclength_in_order(points, polygon, corner_angle_degrees)
+    return evaluate_at_arclength(polygon, positions)
+
+
+def subdivide_to(polygon: np.ndarray, size: int) -> np.ndarray:
+    """The same polygon with ``size`` vertices: extra vertices inserted along its edges.
+
+    Geometrically nothing changes (every new vertex lies on an old edge), so a point on
+    the result is a point on the input. Used to give every target the same array size,
+    so that a new target does not make JAX compile again.
+    """
+    m = len(polygon)
+    if size < m:
+        raise ValueError(f"cannot subdivide {m} vertices down to {size}")
+    lengths = np.linalg.norm(edge_vectors(polygon), axis=1)
+    pieces = _allocate(lengths, size) if size > m else np.ones(m, dtype=int)
+    starts = polygon
+    edges = edge_vectors(polygon)
+    parts = [
+        start + edge * (np.arange(count) / count)[:, None]
+        for start, edge, count in zip(starts, edges, pieces, strict=True)
+    ]
+    return np.concatenate(parts)
+
+
+def segment_crossings(curve: np.ndarray) -> int:
+    """Number of pairs of non-adjacent edges of a closed polygon that cross.
+
+    Sweep and prune on x: only edge pairs whose x-ranges overlap are tested, which for a
+    curve is ``O(n)`` pairs rather than ``n²``. Touching without crossing does not count.
+    """
+    n = len(curve)
+    a = curve
+    b = np.roll(curve, -1, axis=0)
+    xmin, xmax = np.minimum(a[:, 0], b[:, 0]), np.maximum(a[:, 0], b[:, 0])
+    order = np.argsort(xmin, kind="stable")
+    sorted_min, sorted_max = xmin[order], xmax[order]
+    # For the edge at sorted position k, candidates are the later sorted edges whose xmin
+    # is at most this edge's xmax.
+    upper = np.searchsorted(sorted_min, sorted_max, side="right")
+    counts = np.maximum(upper - np.arange(n) - 1, 0)
+    if counts.sum() == 0:
+        return 0
+    first = np.repeat(np.arange(n), counts)
+    offsets = np.arange(counts.sum()) - np.repeat(np.cumsum(counts) - counts, counts)
+    second = first + 1 + offsets
+    i, j = order[first], order[second]
+    gap = np.abs(i - j)
+    adjacent = (gap <= 1) | (gap == n - 1)
+    i, j = i[~adjacent], j[~adjacent]
+    ymin_i, ymax_i = np.minimum(a[i, 1], b[i, 1]), np.maximum(a[i, 1], b[i, 1])
+    ymin_j, ymax_j = np.minimum(a[j, 1], b[j, 1]), np.maximum(a[j, 1], b[j, 1])
+    overlap = (ymin_i <= ymax_j) & (ymin_j <= ymax_i)
+    i, j = i[overlap], j[overlap]
+
+    def orientation(p: np.ndarray, q: np.ndarray, r: np.ndarray) -> np.ndarray:
+        return (q[:, 0] - p[:, 0]) * (r[:, 1] - p[:, 1]) - (q[:, 1] - p[:, 1]) * (r[:, 0] - p[:, 0])
+
+    d1 = orientation(a[i], b[i], a[j])
+    d2 = orientation(a[i], b[i], b[j])
+    d3 = orientation(a[j], b[j], a[i])
+    d4 = orientation(a[j], b[j], b[i])
+    return int(np.sum((d1 * d2 < 0) & (d3 * d4 < 0)))
+
+
+def min_edge_ratio(curve: np.ndarray) -> float:
+    """Shortest edge over mean edge: near 0 means points are bunching up."""
+    lengths = np.linalg.norm(edge_vectors(curve), axis=-1)
+    return float(lengths.min() / lengths.mean())

@@ -1,0 +1,185 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
+r"""The discrete metrics, path energy and end-fidelity term (METHOD.md §2–§3), in JAX.
+
+All functions are pure and shape-polymorphic over leading axes: a ``curve`` is
+``shape=[..., n, 2]``, a ``field`` on it the same, a ``path`` is ``shape=[N, n, 2]``.
+Indices are periodic along the point axis.
+"""
+
+from __future__ import annotations
+
+import jax
+import jax.numpy as jnp
+
+# Edge lengths are floored at this before dividing, so a collapsed edge gives a large but
+# finite energy (reported as poor quality) rather than a NaN gradient.
+_EDGE_FLOOR_SQ = 1e-30
+
+
+def _forward(x: jax.Array) -> jax.Array:
+    """Forward difference along the point axis: ``Δ⁺x_j = x_{j+1} − x_j``."""
+    return jnp.roll(x, -1, axis=-2) - x
+
+
+def _smoothed_norm(x: jax.Array, eps: jax.Array | float) -> jax.Array:
+    r"""``|x|_ε = \sqrt{|x|² + ε²}`` over the last axis."""
+    return jnp.sqrt(jnp.sum(x * x, axis=-1) + eps * eps)
+
+
+def bv2_norm(curve: jax.Array, field: jax.Array, weights: jax.Array, eps: jax.Array | float):
+    r"""ε-smoothed BV² norm of a field on a polygon (paper §4.3, METHOD.md §2).
+
+    .. math::
+        J_0 = \tfrac12 \sum_j |Δ^+γ_j|_{ε/n} (|v_j|_ε + |v_{j+1}|_ε),\quad
+        J_1 = \sum_j |Δ^+v_j|_{ε/n},\quad
+        J_2 = \sum_j \Bigl|\frac{Δ^+v_{j+1}}{|Δ^+γ_{j+1}|_{ε/n}}
+              - \frac{Δ^+v_j}{|Δ^+γ_j|_{ε/n}}\Bigr|_ε
+
+    and :math:`\|v\| = μ_0 J_0 + μ_1 J_1 + μ_2 J_2`.
+
+    Args:
+        curve: ``shape=[..., n, 2]``.
+        field: ``shape=[..., n, 2]``, the velocity at each vertex.
+        weights: ``shape=[3]``, ``(μ0, μ1, μ2)``.
+        eps: smoothing; 0 gives the exact (non-smooth) norm.
+
+    Returns:
+        ``shape=[...]``, the norm (not squared).
+    """
+    n = curve.shape[-2]
+    edge_length = _smoothed_norm(_forward(curve), eps / n)
+    speed = _smoothed_norm(field, eps)
+    field_step = _forward(field)
+    j0 = 0.5 * jnp.sum(edge_length * (speed + jnp.roll(speed, -1, axis=-1)), axis=-1)
+    j1 = jnp.sum(_smoothed_norm(field_step, eps / n), axis=-1)
+    derivative = field_step / edge_length[..., None]
+    j2 = jnp.sum(_smoothed_norm(_forward(derivative), eps), axis=-1)
+    return weights[0] * j0 + weights[1] * j1 + weights[2] * j2
+
+
+def h2_norm_squared(curve: jax.Array, field: jax.Array, weights: jax.Array):
+    r"""Squared H² (Sobolev) norm of a field on a polygon, by finite differences.
+
+    .. math::
+        Dv_j = Δ^+v_j/ℓ_j,\quad D^2v_j = (Dv_j − Dv_{j−1})/\bar ℓ_j,\quad
+        \|v\|^2 = λ_0 \sum \bar ℓ_j |v_j|^2 + λ_1 \sum ℓ_j |Dv_j|^2
+                + λ_2 \sum \bar ℓ_j |D^2v_j|^2
+
+    with :math:`ℓ_j = |Δ^+γ_j|` and :math:`\bar ℓ_j = (ℓ_{j−1}+ℓ_j)/2`.
+
+    Args:
+        curve: ``shape=[..., n, 2]``.
+        field: ``shape=[..., n, 2]``.
+        weights: ``shape=[3]``, ``(λ0, λ1, λ2)``.
+
+    Returns:
+        ``shape=[...]``, the squared norm.
+    """
+    edge_length = jnp.sqrt(jnp.sum(_forward(curve) ** 2, axis=-1) + _EDGE_FLOOR_SQ)
+    vertex_weight = 0.5 * (jnp.roll(edge_length, 1, axis=-1) + edge_length)
+    first = _forward(field) / edge_length[..., None]
+    second = (first - jnp.roll(first, 1, axis=-2)) / vertex_weight[..., None]
+    l2 = jnp.sum(vertex_weight * jnp.sum(field**2, axis=-1), axis=-1)
+    d1 = jnp.sum(edge_length * jnp.sum(first**2, axis=-1), axis=-1)
+    d2 = jnp.sum(vertex_weight * jnp.sum(second**2, axis=-1), axis=-1)
+    return weights[0] * l2 + weights[1] * d1 + weights[2] * d2
+
+
+def step_speeds(
+    path: jax.Array, metric: str, weights: jax.Array, eps: jax.Array | float, rule: str
+) -> jax.Array:
+    """Metric speed ``‖v_i‖_{Γ_i}`` of each step of a path, ``shape=[N − 1]``.
+
+    ``v_i = (Γ_{i+1} − Γ_i)/Δt`` with ``Δt = 1/(N − 1)``; the norm is taken at the midpoint
+    curve ``(Γ_i + Γ_{i+1})/2`` (``rule="midpoint"``, symmetric) or at ``Γ_i``
+    (``rule="left"``, the paper's choice).
+    """
+    squared = _step_speeds_squared(path, metric, weights, eps, rule)
+    return jnp.sqrt(squared)
+
+
+def _step_speeds_squared(path, metric, weights, eps, rule):
+    steps = path.shape[0] - 1
+    velocity = (path[1:] - path[:-1]) * steps
+    base = 0.5 * (path[1:] + path[:-1]) if rule == "midpoint" else path[:-1]
+    if metric == "bv2":
+        return bv2_norm(base, velocity, weights, eps) ** 2
+    return h2_norm_squared(base, velocity, weights)
+
+
+def path_energy_jax(
+    path: jax.Array, metric: str, weights: jax.Array, eps: jax.Array | float, rule: str
+) -> jax.Array:
+    r"""Geodesic energy :math:`E(Γ) = Δt \sum_{i=1}^{N−1} \|v_i\|^2_{Γ_i}`."""
+    steps = path.shape[0] - 1
+    return jnp.sum(_step_speeds_squared(path, metric, weights, eps, rule)) / steps
+
+
+def _edge_midpoints_and_vectors(curve: jax.Array) -> tuple[jax.Array, jax.Array]:
+    edges = _forward(curve)
+    return curve + 0.5 * edges, edges
+
+
+def _kernel(squared_distance: jax.Array, sigma, delta) -> jax.Array:
+    """Sum of a coarse and a fine Gaussian, ``k = e^{−d²/2σ²} + e^{−d²/2δ²}``."""
+    return jnp.exp(squared_distance * (-0.5 / (sigma * sigma))) + jnp.exp(
+        squared_distance * (-0.5 / (delta * delta))
+    )
+
+
+def _pairwise_squared_distance(a: jax.Array, b: jax.Array) -> jax.Array:
+    return jnp.sum((a[:, None, :] - b[None, :, :]) ** 2, axis=-1)
+
+
+def _block_inner(centres_a, edges_a, centres_b, edges_b, sigma, delta, kind):
+    kernel = _kernel(_pairwise_squared_distance(centres_a, centres_b), sigma, delta)
+    dots = edges_a @ edges_b.T
+    if kind == "varifold":
+        lengths = jnp.linalg.norm(edges_a, axis=-1)[:, None] * jnp.linalg.norm(edges_b, axis=-1)
+        dots = dots * dots / jnp.maximum(lengths, 1e-300)
+    return jnp.sum(kernel * dots)
+
+
+# Above this many kernel entries the inner product is summed in blocks of rows, each
+# recomputed in the backward pass, so memory stays O(n · block) instead of O(n²).
+_DENSE_LIMIT = 1024 * 1024
+_BLOCK_ROWS = 256
+
+
+def kernel_inner(a: jax.Array, b: jax.Array, sigma, delta, kind: str = "currents") -> jax.Array:
+    r"""Kernel inner product of two polygons seen as currents (or varifolds).
+
+    .. math::
+        ⟨γ, λ⟩ = \sum_i \sum_j k(c_i, d_j)\, ⟨Δ^+γ_i, Δ^+λ_j⟩
+
+    with :math:`c_i, d_j` the edge midpoints. The varifold variant replaces
+    :math:`⟨τ, η⟩` by :math:`⟨τ, η⟩^2/(|τ||η|)`, which ignores orientation.
+
+    Args:
+        a: ``shape=[n, 2]``; b: ``shape=[m, 2]``.
+    """
+    centres_a, edges_a = _edge_midpoints_and_vectors(a)
+    centres_b, edges_b = _edge_midpoints_and_vectors(b)
+    rows = a.shape[0]
+    if rows * b.shape[0] <= _DENSE_LIMIT or rows % _BLOCK_ROWS != 0:
+        return _block_inner(centres_a, edges_a, centres_b, edges_b, sigma, delta, kind)
+
+    @jax.checkpoint
+    def block(args):
+        ca, ea = args
+        return _block_inner(ca, ea, centres_b, edges_b, sigma, delta, kind)
+
+    shape = (rows // _BLOCK_ROWS, _BLOCK_ROWS, 2)
+    return jnp.sum(jax.lax.map(block, (centres_a.reshape(shape), edges_a.reshape(shape))))
+
+
+def fidelity_jax(curve, target, target_self, sigma, delta, kind: str = "currents"):
+    r"""Squared RKHS distance :math:`H(γ, λ) = ⟨γ,γ⟩ + ⟨λ,λ⟩ − 2⟨γ,λ⟩`.
+
+    ``target_self`` is :math:`⟨λ, λ⟩`, a constant computed once per solve.
+    """
+    return (
+        kernel_inner(curve, curve, sigma, delta, kind)
+        + target_self
+        - 2.0 * kernel_inner(curve, target, sigma, delta, kind)
+    )

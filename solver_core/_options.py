@@ -1,0 +1,199 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
+"""Every choice of the solver in one frozen dataclass, validated once.
+
+The defaults are documented in ``docs/method.md`` with the experiments behind them. All
+lengths are in the normalised units of METHOD.md §1 (the union of both curves has
+diameter 1).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import numbers
+from dataclasses import dataclass
+
+from ._errors import InputError
+
+METRICS = ("bv2", "h2")
+INITS = ("linear", "constant")
+METHODS = ("lbfgs", "gd")
+RULES = ("midpoint", "left")
+FIDELITIES = ("currents", "varifold")
+
+
+@dataclass(frozen=True)
+class SolverOptions:
+    """Options of :func:`solver_core.geodesic`; every field has a documented default.
+
+    Attributes:
+        metric: ``"bv2"`` (Finsler, keeps corners) or ``"h2"`` (Sobolev, smooths).
+        steps: ``N``, curves in the path, both ends included.
+        points: ``n``, vertices of every curve.
+        weights: ``(μ0, μ1, μ2)`` or ``(λ0, λ1, λ2)``; the paper's ``(1, 0, 1)``.
+        eps: final BV² smoothing ``ε`` (ignored by H²).
+        eps_start: first ``ε`` of the continuation; each stage divides by 10 down to
+            ``eps``. Equal to ``eps`` for a single stage.
+        init: ``"linear"`` (natural bijection after aligning start point and winding) or
+            ``"constant"`` (the paper's trivial start, every curve the source).
+        align_rotation: match the curves up to a rotation when choosing the bijection, and
+            let the initial path rotate.
+        exact_ends: after the relaxed solve, put the end exactly on the target and
+            re-minimise the energy with both ends fixed.
+        slide_end: in the exact-ends stage, let the end's points slide along the target
+            (the end stays exactly on it; its parametrisation is optimised, corners stay
+            pinned). ``False`` keeps the projected end fixed, as METHOD.md §5 reads.
+        method: ``"lbfgs"`` (Optax L-BFGS, default) or ``"gd"`` (the paper's gradient
+            descent, with a backtracking line search).
+        max_iterations: iteration limit of the last stage (the one whose convergence
+            ``converged`` reports).
+        relax_iterations: iteration limit of each earlier stage (warm starts).
+        tolerance: stop a stage when the objective's relative decrease over one
+            iteration falls below this.
+        rule: ``"midpoint"`` (symmetric) or ``"left"`` (the paper's) base curve of each step.
+        kernel_sigma: coarse Gaussian width ``σ`` of the end-fidelity kernel.
+        kernel_delta: fine Gaussian width ``δ``.
+        fidelity_weight: weight of the end-fidelity term, relative to the ratio of the
+            linear path's energy to the kernel distance between the two curves (so it is
+            scale-free: see ``docs/method.md``).
+        fidelity: ``"currents"`` (oriented) or ``"varifold"`` (orientation-free).
+        corner_angle: turning angle in degrees above which an input vertex is a corner kept
+            by resampling and by the final projection.
+        chunk: iterations run between two calls of the progress callback.
+        lbfgs_memory: number of L-BFGS correction pairs.
+    """
+
+    metric: str = "bv2"
+    steps: int = 10
+    points: int = 256
+    weights: tuple[float, float, float] = (1.0, 0.0, 1.0)
+    eps: float = 1e-3
+    eps_start: float = 1e-2
+    init: str = "linear"
+    align_rotation: bool = False
+    exact_ends: bool = True
+    slide_end: bool = True
+    method: str = "lbfgs"
+    max_iterations: int = 1000
+    relax_iterations: int = 100
+    tolerance: float = 1e-7
+    rule: str = "midpoint"
+    kernel_sigma: float = 0.25
+    kernel_delta: float = 0.05
+    fidelity_weight: float = 1000.0
+    fidelity: str = "currents"
+    corner_angle: float = 35.0
+    chunk: int = 25
+    lbfgs_memory: int = 30
+
+    @classmethod
+    def defaults(cls, metric: str = "bv2") -> SolverOptions:
+        """The default options for a metric."""
+        return cls.create(metric=metric)
+
+    @classmethod
+    def create(cls, **values: object) -> SolverOptions:
+        """Build validated options; unknown names and bad values raise :class:`InputError`.
+
+        ``None`` values mean "the default".
+        """
+        known = {field.name for field in dataclasses.fields(cls)}
+        unknown = sorted(set(values) - known)
+        if unknown:
+            raise InputError(
+                f"unknown option(s) {', '.join(map(repr, unknown))}; valid options are "
+                f"{', '.join(sorted(known))}"
+            )
+        given = {name: value for name, value in values.items() if value is not None}
+        options = cls(**given)  # type: ignore[arg-type]
+        options._validate()
+        return options
+
+    def replace(self, **values: object) -> SolverOptions:
+        """A validated copy with some fields changed."""
+        return SolverOptions.create(**{**dataclasses.asdict(self), **values})
+
+    def eps_schedule(self) -> tuple[float, ...]:
+        """The ε of each relaxed stage: one stage for H², a continuation for BV²."""
+        if self.metric == "h2":
+            return (0.0,)
+        schedule = [self.eps_start]
+        while schedule[-1] > self.eps * (1 + 1e-9):
+            schedule.append(max(schedule[-1] / 10.0, self.eps))
+        return tuple(schedule)
+
+    def _validate(self) -> None:
+        _choice("metric", self.metric, METRICS)
+        _choice("init", self.init, INITS)
+        _choice("method", self.method, METHODS)
+        _choice("rule", self.rule, RULES)
+        _choice("fidelity", self.fidelity, FIDELITIES)
+        _integer("steps", self.steps, 2, "a path needs at least its two end curves")
+        _integer("points", self.points, 8, "fewer points cannot represent a shape")
+        _integer("max_iterations", self.max_iterations, 1, "")
+        _integer("relax_iterations", self.relax_iterations, 1, "")
+        _integer("chunk", self.chunk, 1, "")
+        _integer("lbfgs_memory", self.lbfgs_memory, 1, "")
+        for name in (
+            "steps",
+            "points",
+            "max_iterations",
+            "relax_iterations",
+            "chunk",
+            "lbfgs_memory",
+        ):
+            # Plain ints, so options hash the same whatever integer type came in.
+            object.__setattr__(self, name, int(getattr(self, name)))
+        try:
+            weights = tuple(float(w) for w in self.weights)  # type: ignore[union-attr]
+        except TypeError:
+            raise InputError(f"weights must be three numbers, got {self.weights!r}") from None
+        if len(weights) != 3 or not all(math.isfinite(w) and w >= 0 for w in weights):
+            raise InputError(f"weights must be three finite numbers >= 0, got {self.weights!r}")
+        if sum(weights) == 0:
+            raise InputError("weights are all zero: the metric would measure nothing")
+        object.__setattr__(self, "weights", weights)
+        if self.metric == "bv2":
+            _positive("eps", self.eps)
+            _positive("eps_start", self.eps_start)
+            if self.eps_start < self.eps:
+                raise InputError(
+                    f"eps_start ({self.eps_start}) must be >= eps ({self.eps}): the "
+                    "continuation goes from smooth to sharp"
+                )
+        else:
+            _non_negative("eps", self.eps)
+        _positive("tolerance", self.tolerance)
+        _positive("kernel_sigma", self.kernel_sigma)
+        _positive("kernel_delta", self.kernel_delta)
+        _non_negative("fidelity_weight", self.fidelity_weight)
+        if not 0 < float(self.corner_angle) < 180:
+            raise InputError(f"corner_angle must be in (0, 180) degrees, got {self.corner_angle}")
+        for name in ("align_rotation", "exact_ends", "slide_end"):
+            if not isinstance(getattr(self, name), bool):
+                raise InputError(f"{name} must be True or False, got {getattr(self, name)!r}")
+
+
+def _choice(name: str, value: object, allowed: tuple[str, ...]) -> None:
+    if value not in allowed:
+        raise InputError(f"unknown {name} {value!r}; choose one of {', '.join(allowed)}")
+
+
+def _integer(name: str, value: object, minimum: int, why: str) -> None:
+    if isinstance(value, bool) or not isinstance(value, numbers.Integral) or value < minimum:
+        reason = f" ({why})" if why else ""
+        raise InputError(f"{name} must be an integer >= {minimum}{reason}, got {value!r}")
+
+
+def _is_real(value: object) -> bool:
+    return isinstance(value, numbers.Real) and not isinstance(value, bool)
+
+
+def _positive(name: str, value: object) -> None:
+    if not _is_real(value) or not math.isfinite(value) or value <= 0:
+        raise InputError(f"{name} must be a finite number > 0, got {value!r}")
+
+
+def _non_negative(name: str, value: object) -> None:
+    if not _is_real(value) or not math.isfinite(value) or value < 0:
+        raise InputError(f"{name} must be a finite number >= 0, got {value!r}")

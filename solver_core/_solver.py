@@ -1,0 +1,685 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
+r"""The geodesic solver (METHOD.md §4–§5) as a step machine, and :func:`geodesic`.
+
+The problem is
+
+.. math::
+    \min_{Γ_2 … Γ_N}\; w_H\, H(Γ_N, γ_1) + E_ε(Γ), \qquad Γ_1 = γ_0,
+
+solved in *stages*: for BV² a continuation in ε (each stage warm-starts the next), for H²
+one stage; then, with ``exact_ends``, the end is moved onto the target and the energy
+re-minimised with both ends fixed. Each stage runs Optax's L-BFGS (or the paper's gradient
+descent) inside a jitted ``while_loop`` of at most ``chunk`` iterations, so the host can
+report progress and cancel between chunks without paying Python overhead per iteration.
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import optax
+import optax.tree_utils as otu
+
+from . import _curves
+from ._energies import fidelity_jax, kernel_inner, path_energy_jax, step_speeds
+from ._errors import InputError
+from ._options import SolverOptions
+from ._result import GeodesicResult, Progress
+
+ProgressCallback = Callable[[Progress], object]
+
+
+def _enable_x64() -> None:
+    # The solver's tolerances assume float64; set at entry, never at import.
+    if not jax.config.read("jax_enable_x64"):
+        jax.config.update("jax_enable_x64", True)
+
+
+# --------------------------------------------------------------------------------------
+# The objective and the jitted chunk runners.
+
+
+# Numeric inputs of the objective, as a dict of arrays: all traced, so changing a weight,
+# ε or the fixed end never recompiles.
+_Data = dict
+
+
+def _assemble_path(free: jax.Array, data: _Data) -> jax.Array:
+    """The full path from the free curves ``Γ_2 … Γ_N`` and the end mode of the stage.
+
+    The last slot holds the end curve itself (relaxed stages), is ignored in favour of
+    ``fixed_end`` (exact ends, fixed), or holds the end's arc-length positions along the
+    target polygon in its first column (exact ends, sliding): then the end lies on the
+    target by construction while its parametrisation is optimised, except at the points
+    pinned to the target's corners.
+    """
+    slot = free[-1]
+    pinned = data["corner_mask"]
+    positions = (1.0 - pinned) * slot[:, 0] + pinned * data["corner_positions"]
+    knots, polygon = data["end_knots"], data["end_polygon"]
+    s = jnp.mod(positions, knots[-1])
+    slid = jnp.stack([jnp.interp(s, knots, polygon[:, 0]), jnp.interp(s, knots, polygon[:, 1])], -1)
+    fixed = 1.0 - data["end_free"] - data["end_slide"]
+    end = data["end_free"] * slot + data["end_slide"] * slid + fixed * data["fixed_end"]
+    return jnp.concatenate([data["start"][None], free[:-1], end[None]])
+
+
+def _precondition(variables: jax.Array, data: _Data) -> jax.Array:
+    """The free curves from the optimiser's variables: ``free = (T^{-1/2} ⊗ A^{-1/2}) y``.
+
+    ``T`` is the energy's coupling in time (a second difference) and ``A`` a circulant
+    model of its coupling along the curve (see :func:`_preconditioner`). In these variables
+    the Hessian is close to a multiple of the identity, so L-BFGS needs tens of iterations
+    where it needed thousands: the raw problem's condition number grows like ``n⁴``.
+    """
+    n = variables.shape[-2]
+    spectrum = jnp.fft.rfft(variables, axis=-2) * data["space_scale"][:, None]
+    along_curve = jnp.fft.irfft(spectrum, n=n, axis=-2)
+    return jnp.einsum("ij,jpc->ipc", data["time_scale"], along_curve)
+
+
+def _objective(variables: jax.Array, data: _Data, *, metric: str, rule: str, kind: str):
+    path = _assemble_path(_precondition(variables, data), data)
+    energy = path_energy_jax(path, metric, data["weights"], data["eps"], rule)
+
+    def with_fidelity():
+        return data["fidelity_weight"] * fidelity_jax(
+            path[-1], data["target"], data["target_self"], data["sigma"], data["delta"], kind
+        )
+
+    # The exact-ends stage sets the weight to 0: skip the O(n²) kernel there.
+    fidelity = jax.lax.cond(
+        data["fidelity_weight"] > 0, with_fidelity, lambda: jnp.zeros((), path.dtype)
+    )
+    return energy + fidelity
+
+
+@functools.cache
+def _runners(metric: str, rule: str, kind: str, method: str, memory: int, chunk: int):
+    """Jitted ``init`` and ``run_chunk`` for one configuration (cached: no retrace)."""
+    objective = functools.partial(_objective, metric=metric, rule=rule, kind=kind)
+
+    if method == "lbfgs":
+        optimiser = optax.lbfgs(memory_size=memory)
+        value_and_grad = optax.value_and_grad_from_state(objective)
+
+        def init(variables, data):
+            return optimiser.init(variables)
+
+        def iterate(variables, state, data):
+            value, grad = value_and_grad(variables, data, state=state)
+            updates, state = optimiser.update(
+                grad, state, variables, value=value, grad=grad, value_fn=objective, data=data
+            )
+            variables = optax.apply_updates(variables, updates)
+            return variables, state, otu.tree_get(state, "value")
+
+    else:
+        value_and_grad = jax.value_and_grad(objective)
+
+        def init(variables, data):
+            # Gradient descent's only state is the last accepted step size.
+            return jnp.asarray(1e-3, variables.dtype)
+
+        def iterate(variables, step, data):
+            value, grad = value_and_grad(variables, data)
+            slope = jnp.sum(grad * grad)
+
+            def too_long(carry):
+                trial, tries = carry
+                lowered = objective(variables - trial * grad, data)
+                armijo = lowered <= value - 0.5 * trial * slope
+                return (~armijo | ~jnp.isfinite(lowered)) & (tries < 40)
+
+            # Backtracking from twice the last step (Armijo), as a careful paper-style
+            # gradient descent with "an adaptive line search strategy" would.
+            step, _ = jax.lax.while_loop(
+                too_long, lambda c: (0.5 * c[0], c[1] + 1), (2.0 * step, 0)
+            )
+            variables = variables - step * grad
+            return variables, step, objective(variables, data)
+
+    def run_chunk(variables, state, data, previous, budget, tolerance):
+        history = jnp.full((chunk,), jnp.nan, variables.dtype)
+
+        def keep_going(carry):
+            k, _, _, _, _, stop = carry
+            return (k < budget) & ~stop
+
+        def body(carry):
+            k, variables, state, previous, history, _ = carry
+            variables, state, value = iterate(variables, state, data)
+            decrease = jnp.abs(previous - value) / jnp.maximum(jnp.abs(value), 1e-300)
+            stop = (decrease < tolerance) | ~jnp.isfinite(value)
+            return k + 1, variables, state, value, history.at[k].set(value), stop
+
+        carry = (0, variables, state, previous, history, jnp.asarray(False))
+        k, variables, state, value, history, stop = jax.lax.while_loop(keep_going, body, carry)
+        return variables, state, value, history, k, stop
+
+    return jax.jit(init), jax.jit(run_chunk)
+
+
+@functools.cache
+def _evaluator(metric: str, rule: str, kind: str):
+    """Jitted figures of a finished path: step speeds and end fidelity."""
+
+    def evaluate(path, data):
+        speeds = step_speeds(path, metric, data["weights"], data["eps"], rule)
+        fidelity = fidelity_jax(
+            path[-1], data["target"], data["target_self"], data["sigma"], data["delta"], kind
+        )
+        return speeds, fidelity
+
+    return jax.jit(evaluate)
+
+
+@functools.cache
+def _self_inner(kind: str):
+    return jax.jit(lambda curve, sigma, delta: kernel_inner(curve, curve, sigma, delta, kind))
+
+
+# --------------------------------------------------------------------------------------
+# The host side: preparing the problem and driving the stages.
+
+
+@dataclass(frozen=True)
+class _Stage:
+    name: str
+    eps: float
+    end: str  # "relaxed", "fixed" or "slide": see _assemble_path
+
+
+@dataclass
+class SolverState:
+    """Where a solve stands; produced by :meth:`GeodesicSolver.init`, advanced by ``step``."""
+
+    options: SolverOptions
+    stages: tuple[_Stage, ...]
+    offset: np.ndarray
+    scale: float
+    target_polygon: np.ndarray
+    initial_path: np.ndarray
+    data: _Data
+    variables: jax.Array
+    optimiser_state: object
+    value: float
+    started: float
+    stage_index: int = 0
+    stage_iterations: int = 0
+    stage_met_tolerance: bool = False
+    iterations: int = 0
+    history: list[np.ndarray] = field(default_factory=list)
+    final_stage_met_tolerance: bool = False
+    cancelled: bool = False
+    failure: str | None = None
+
+
+class GeodesicSolver:
+    """The solver as a step machine: ``init``, ``step`` until ``terminate``, ``postprocess``.
+
+    :func:`geodesic` drives it; use it directly to interleave other work (a progress bar,
+    a cancel button) between chunks of iterations::
+
+        solver = GeodesicSolver(SolverOptions.create(metric="h2"))
+        state = solver.init(source, target)
+        while not solver.terminate(state):
+            state = solver.step(state)
+            print(solver.progress(state))
+        result = solver.postprocess(state)
+    """
+
+    def __init__(self, options: SolverOptions | None = None) -> None:
+        self.options = options if options is not None else SolverOptions()
+        self._init, self._run_chunk = _runners(
+            self.options.metric,
+            self.options.rule,
+            self.options.fidelity,
+            self.options.method,
+            self.options.lbfgs_memory,
+            self.options.chunk,
+        )
+
+    def init(self, source: object, target: object) -> SolverState:
+        """Validate and normalise the inputs, build the initial path and the first stage."""
+        _enable_x64()
+        started = time.perf_counter()
+        opts = self.options
+        source_polygon = _curves.orient_counter_clockwise(_curves.as_curve(source, "source"))
+        target_polygon = _curves.orient_counter_clockwise(_curves.as_curve(target, "target"))
+        offset, scale = _curves.normalising_similarity(source_polygon, target_polygon)
+        source_polygon = (source_polygon - offset) * scale
+        target_polygon = (target_polygon - offset) * scale
+        start = _curves.resample_closed(source_polygon, opts.points, opts.corner_angle)
+        target = _curves.resample_closed(target_polygon, opts.points, opts.corner_angle)
+        shift, angle = _curves.best_cyclic_shift(start, target, opts.align_rotation)
+        target = np.roll(target, -shift, axis=0)
+        initial = _initial_path(start, target, opts.steps, opts.init, angle)
+
+        stages = [
+            _Stage(f"relax ε={eps:g}" if opts.metric == "bv2" else "relax", eps, "relaxed")
+            for eps in opts.eps_schedule()
+        ]
+        if opts.exact_ends:
+            stages.append(_Stage("exact ends", stages[-1].eps, "fixed"))
+            if opts.slide_end:
+                # From a smooth interior (after the fixed stage), sliding converges; straight
+                # after the projection the end's roughness stalls the line search.
+                stages.append(_Stage("slide ends", stages[-1].eps, "slide"))
+
+        sigma, delta = opts.kernel_sigma, opts.kernel_delta
+        target_self = _self_inner(opts.fidelity)(jnp.asarray(target), sigma, delta)
+        # The target with a vertex count from a few fixed sizes, so a new target does not
+        # compile again; geometrically the same polygon.
+        bucket = max(4 * opts.points, 1 << (len(target_polygon) - 1).bit_length())
+        target_polygon = _curves.subdivide_to(target_polygon, bucket)
+        closed = np.concatenate([target_polygon, target_polygon[:1]])
+        knots = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(closed, axis=0), axis=1))])
+        data = _Data(
+            start=jnp.asarray(start),
+            fixed_end=jnp.asarray(target),
+            end_free=jnp.asarray(1.0),
+            end_slide=jnp.asarray(0.0),
+            end_polygon=jnp.asarray(closed),
+            end_knots=jnp.asarray(knots),
+            corner_mask=jnp.zeros(opts.points),
+            corner_positions=jnp.zeros(opts.points),
+            target=jnp.asarray(target),
+            target_self=target_self,
+            weights=jnp.asarray(opts.weights, dtype=jnp.float64),
+            eps=jnp.asarray(stages[0].eps),
+            sigma=jnp.asarray(sigma),
+            delta=jnp.asarray(delta),
+            fidelity_weight=jnp.asarray(0.0),
+        )
+        data["fidelity_weight"] = jnp.asarray(
+            opts.fidelity_weight * _fidelity_scale(start, target, angle, opts, data, stages)
+        )
+        data.update(_preconditioner(start, target, opts, exact_ends=False))
+        variables = jnp.asarray(_precondition_inverse(initial[1:], data))
+        state = SolverState(
+            options=opts,
+            stages=tuple(stages),
+            offset=offset,
+            scale=scale,
+            target_polygon=target_polygon,
+            initial_path=initial,
+            data=data,
+            variables=variables,
+            optimiser_state=self._init(variables, data),
+            value=math.inf,
+            started=started,
+        )
+        return state
+
+    def terminate(self, state: SolverState) -> bool:
+        """True once every stage has run, or the solve failed or was cancelled."""
+        return (
+            state.cancelled or state.failure is not None or state.stage_index >= len(state.stages)
+        )
+
+    def step(self, state: SolverState) -> SolverState:
+        """Run one chunk of iterations of the current stage (and move on when it ends)."""
+        if self.terminate(state):
+            return state
+        opts = self.options
+        limit = self._stage_limit(state)
+        budget = min(opts.chunk, limit - state.stage_iterations)
+        variables, optimiser_state, value, history, done, met = self._run_chunk(
+            state.variables,
+            state.optimiser_state,
+            state.data,
+            jnp.asarray(state.value),
+            budget,
+            opts.tolerance,
+        )
+        done = int(done)
+        value = float(value)
+        state.history.append(np.asarray(history)[:done])
+        state.iterations += done
+        state.stage_iterations += done
+        if not math.isfinite(value):
+            state.failure = (
+                f"the objective became {value} in stage '{state.stages[state.stage_index].name}'"
+                " (a curve collapsed); try more points, a larger eps or init='linear'"
+            )
+            return state
+        state.variables, state.optimiser_state, state.value = variables, optimiser_state, value
+        if bool(met) or state.stage_iterations >= limit:
+            if state.stage_index == len(state.stages) - 1:
+                state.final_stage_met_tolerance = bool(met)
+            self._next_stage(state)
+        return state
+
+    def _stage_limit(self, state: SolverState) -> int:
+        # Relaxed stages before the last are warm starts: a short budget is enough.
+        last = state.stage_index == len(state.stages) - 1
+        limit = self.options.max_iterations
+        return limit if last else min(self.options.relax_iterations, limit)
+
+    def _next_stage(self, state: SolverState) -> None:
+        state.stage_index += 1
+        state.stage_iterations = 0
+        state.value = math.inf
+        if state.stage_index >= len(state.stages):
+            return
+        stage = state.stages[state.stage_index]
+        data = _Data(state.data)
+        data["eps"] = jnp.asarray(stage.eps)
+        free = np.array(_precondition(state.variables, state.data))
+        if stage.end == "fixed":
+            # Land the relaxed end on the target polygon itself, keeping its order, so the
+            # morph ends exactly on the target; then the end is fixed.
+            positions, at_corner = _curves.arclength_in_order(
+                free[-1], state.target_polygon, self.options.corner_angle
+            )
+            end = _curves.evaluate_at_arclength(state.target_polygon, positions)
+            data["fixed_end"] = jnp.asarray(end)
+            data["end_free"] = jnp.asarray(0.0)
+            data["fidelity_weight"] = jnp.asarray(0.0)
+            data["corner_mask"] = jnp.asarray(at_corner, dtype=jnp.float64)
+            data["corner_positions"] = jnp.asarray(positions)
+            free[-1] = end
+            data.update(
+                _preconditioner(np.asarray(data["start"]), end, self.options, exact_ends=True)
+            )
+        elif stage.end == "slide":
+            # The end slot now holds arc-length positions along the target (first column).
+            data["end_slide"] = jnp.asarray(1.0)
+            positions = np.asarray(data["corner_positions"])
+            free[-1] = np.stack([positions, np.zeros_like(positions)], axis=-1)
+        state.data = data
+        state.variables = jnp.asarray(_precondition_inverse(free, data))
+        # The objective changed: old curvature pairs would mislead L-BFGS.
+        state.optimiser_state = self._init(state.variables, data)
+
+    def cancel(self, state: SolverState) -> SolverState:
+        """Mark the solve as cancelled; ``postprocess`` still returns the current path."""
+        state.cancelled = True
+        return state
+
+    def progress(self, state: SolverState) -> Progress:
+        """A snapshot for a progress bar."""
+        stages = len(state.stages)
+        index = min(state.stage_index, stages - 1)
+        within = (
+            min(state.stage_iterations / self._stage_limit(state), 1.0)
+            if (state.stage_index < stages)
+            else 1.0
+        )
+        fraction = 1.0 if self.terminate(state) else (state.stage_index + within) / stages
+        # At a stage change the running value restarts at inf: report the last one reached.
+        done = [h for h in state.history if len(h)]
+        energy = float(done[-1][-1]) if done else state.value
+        return Progress(state.iterations, energy, fraction, state.stages[index].name)
+
+    def postprocess(self, state: SolverState) -> GeodesicResult:
+        """The result: the path in the caller's coordinates and its quality figures."""
+        opts = self.options
+        path = np.asarray(_assemble_path(_precondition(state.variables, state.data), state.data))
+        data = _Data(state.data)
+        data["eps"] = jnp.asarray(state.stages[-1].eps)
+        evaluate = _evaluator(opts.metric, opts.rule, opts.fidelity)
+        speeds, fidelity = (np.asarray(x) for x in evaluate(jnp.asarray(path), data))
+        initial_speeds, _ = evaluate(jnp.asarray(state.initial_path), data)
+        dt = 1.0 / (opts.steps - 1)
+        crossings = np.array([_curves.segment_crossings(curve) for curve in path])
+        finite = bool(np.all(np.isfinite(path)) and np.all(np.isfinite(speeds)))
+        if state.cancelled:
+            message = "cancelled"
+        elif state.failure is not None:
+            message = state.failure
+        elif not finite:
+            message = "the path contains non-finite values"
+        elif not state.final_stage_met_tolerance:
+            message = (
+                f"the last stage reached max_iterations={opts.max_iterations} before the "
+                f"relative decrease fell below tolerance={opts.tolerance:g}; the path is usable "
+                "but not fully converged: raise max_iterations"
+            )
+        else:
+            message = f"converged in {state.iterations} iterations"
+        converged = (
+            finite
+            and state.final_stage_met_tolerance
+            and not state.cancelled
+            and state.failure is None
+        )
+        history = np.concatenate(state.history) if state.history else np.zeros(0)
+        return GeodesicResult(
+            path=path / state.scale + state.offset,
+            energy=float(dt * np.sum(speeds**2)),
+            length=float(dt * np.sum(speeds)),
+            speeds=speeds,
+            fidelity=float(fidelity),
+            initial_energy=float(dt * np.sum(np.asarray(initial_speeds) ** 2)),
+            iterations=state.iterations,
+            converged=converged,
+            cancelled=state.cancelled,
+            message=message,
+            seconds=time.perf_counter() - state.started,
+            history=history,
+            crossings=crossings,
+            min_edge_ratio=min(_curves.min_edge_ratio(curve) for curve in path),
+            options=opts,
+        )
+
+
+def _fidelity_scale(start, target, angle, opts, data, stages) -> float:
+    """Energy of the linear path over the kernel distance of the two curves.
+
+    The end-fidelity weight is given relative to this, so it means the same for any pair
+    of shapes: with weight ``w`` the relaxed end stops roughly a fraction ``1/(1 + w)`` of
+    the way short of the target in shape (a balance of ``f²E`` against ``w(1 − f)²E``),
+    while sliding along the target is free (the kernel distance ignores parametrisation).
+    """
+    linear = _initial_path(start, target, opts.steps, "linear", angle)
+    probe = _Data(data, eps=jnp.asarray(stages[-1].eps))
+    evaluate = _evaluator(opts.metric, opts.rule, opts.fidelity)
+    speeds, _ = evaluate(jnp.asarray(linear), probe)
+    _, distance = evaluate(jnp.asarray(np.stack([target, start])), probe)
+    energy = float(jnp.sum(speeds**2)) / (opts.steps - 1)
+    return energy / max(float(distance), 1e-300)
+
+
+def _preconditioner(
+    start: np.ndarray, target: np.ndarray, opts: SolverOptions, exact_ends: bool
+) -> dict[str, jax.Array]:
+    """The linear change of variables of :func:`_precondition`, and its inverse.
+
+    Along the curve, the energy of a Fourier mode ``ω`` of a velocity field on a polygon
+    with uniform edge ``h`` scales like (``s = 4 sin²(ω/2)``, the symbol of ``Δ⁺``)
+
+    - H²: ``λ0 + λ1 s/h² + λ2 s²/h⁴`` (exact for a straight, uniformly sampled curve);
+    - BV²: ``(μ0 + μ1 √s/h + μ2 s/h²)²`` (the squared norm of a mode of the L¹-type norm).
+
+    In time, ``Δt Σ |Γ_{i+1} − Γ_i|²/Δt²`` couples neighbours by a second difference ``T``:
+    with the start fixed and the end free (relaxed stages), or both fixed (exact ends; the
+    end slot is then ignored by the objective and given the identity).
+    """
+    n, steps = opts.points, opts.steps
+    h = 0.5 * (_curves.curve_length(start) + _curves.curve_length(target)) / n
+    s = 4.0 * np.sin(np.pi * np.arange(n // 2 + 1) / n) ** 2
+    w0, w1, w2 = opts.weights
+    if opts.metric == "h2":
+        symbol = w0 + w1 * s / h**2 + w2 * s**2 / h**4
+    else:
+        symbol = (w0 + w1 * np.sqrt(s) / h + w2 * s / h**2) ** 2
+    # A metric without an order-0 term does not see translations; the end fidelity does.
+    # Give such modes the scale of the softest non-constant one instead of infinity.
+    floor = symbol[1] if n > 2 else symbol.max()
+    symbol = np.maximum(symbol, floor * 1e-2)
+    symbol = symbol / symbol[0]
+    coupling = 2.0 * np.eye(steps - 1) - np.eye(steps - 1, k=1) - np.eye(steps - 1, k=-1)
+    if exact_ends:
+        coupling[-1, :] = coupling[:, -1] = 0.0
+        coupling[-1, -1] = 1.0
+    else:
+        coupling[-1, -1] = 1.0
+    values, vectors = np.linalg.eigh(coupling)
+    return {
+        "space_scale": jnp.asarray(symbol**-0.5),
+        "space_scale_inverse": jnp.asarray(symbol**0.5),
+        "time_scale": jnp.asarray((vectors * values**-0.5) @ vectors.T),
+        "time_scale_inverse": jnp.asarray((vectors * values**0.5) @ vectors.T),
+    }
+
+
+def _precondition_inverse(free: np.ndarray, data: _Data) -> np.ndarray:
+    """The optimiser's variables for given free curves (inverse of :func:`_precondition`)."""
+    n = free.shape[-2]
+    spectrum = np.fft.rfft(free, axis=-2) * np.asarray(data["space_scale_inverse"])[:, None]
+    along_curve = np.fft.irfft(spectrum, n=n, axis=-2)
+    return np.einsum("ij,jpc->ipc", np.asarray(data["time_scale_inverse"]), along_curve)
+
+
+def _initial_path(
+    start: np.ndarray, target: np.ndarray, steps: int, init: str, angle: float
+) -> np.ndarray:
+    """The starting guess (METHOD.md §4).
+
+    ``"constant"``: every curve is the source. ``"linear"``: the natural bijection, a blend
+    of the shapes about a moving centre; with a rotation ``angle`` the blend also turns, so a
+    rotated copy is not squashed through its centre on the way.
+    """
+    times = np.linspace(0.0, 1.0, steps)[:, None, None]
+    if init == "constant":
+        return np.broadcast_to(start, (steps, *start.shape)).copy()
+    start_centre, target_centre = start.mean(axis=0), target.mean(axis=0)
+    start_shape = start - start_centre
+    target_shape = _curves.rotate(target - target_centre, -angle)
+    blend = (1 - times) * start_shape + times * target_shape
+    turned = _curves.rotate(blend, angle * times[..., 0])
+    path = (1 - times) * start_centre + times * target_centre + turned
+    path[0], path[-1] = start, target
+    return path
+
+
+def geodesic(
+    source: object,
+    target: object,
+    metric: str = "bv2",
+    steps: int = 10,
+    points: int = 256,
+    weights: object = None,
+    eps: float | None = None,
+    init: str = "linear",
+    exact_ends: bool = True,
+    progress: ProgressCallback | None = None,
+    **options: object,
+) -> GeodesicResult:
+    """Geodesic between two closed planar curves under the BV² or H² metric.
+
+    Args:
+        source: ``shape=[m, 2]``, any ``m >= 3``, closed (last point not repeated), either
+            orientation, any start point.
+        target: ``shape=[k, 2]``, likewise; ``k`` need not equal ``m``.
+        metric: ``"bv2"`` (Finsler; keeps corners sharp) or ``"h2"`` (Sobolev; smooths).
+        steps: ``N``, curves in the path, both ends included.
+        points: ``n``, vertices of each curve.
+        weights: ``(μ0, μ1, μ2)`` / ``(λ0, λ1, λ2)``; default ``(1, 0, 1)`` as in the paper.
+        eps: final BV² smoothing ε; default ``1e-3``.
+        init: ``"linear"`` or ``"constant"``.
+        exact_ends: land the end exactly on the target (see METHOD.md §5).
+        progress: called between chunks as ``progress(Progress(...))``; a true return value
+            stops the solve (the result then has ``cancelled=True``).
+        **options: any other field of :class:`SolverOptions`.
+
+    Returns:
+        A :class:`GeodesicResult`.
+
+    Raises:
+        InputError: bad curves or options (a ``ValueError``); nothing is computed.
+    """
+    settings = SolverOptions.create(
+        metric=metric,
+        steps=steps,
+        points=points,
+        weights=weights,
+        eps=eps,
+        init=init,
+        exact_ends=exact_ends,
+        **options,
+    )
+    solver = GeodesicSolver(settings)
+    state = solver.init(source, target)
+    while not solver.terminate(state):
+        state = solver.step(state)
+        if progress is not None and progress(solver.progress(state)):
+            solver.cancel(state)
+    return solver.postprocess(state)
+
+
+def path_energy(
+    path: object,
+    metric: str = "bv2",
+    weights: object = None,
+    eps: float | None = None,
+    rule: str = "midpoint",
+    normalise: bool = True,
+) -> float:
+    """Discrete geodesic energy ``Δt Σ ‖v_i‖²`` of any path (METHOD.md §2).
+
+    Use it to score a path made elsewhere (a linear shape-key blend, another tool's
+    geodesic) with the same yardstick as :func:`geodesic`.
+
+    Args:
+        path: ``shape=[N, n, 2]``, ``N >= 2``, every curve with the same ``n`` vertices in
+            corresponding order.
+        metric, weights, eps, rule: as for :func:`geodesic`.
+        normalise: first map the path by the similarity that normalises its two end curves
+            (METHOD.md §1), so the value is in the units :func:`geodesic` reports.
+    """
+    _enable_x64()
+    settings = SolverOptions.create(metric=metric, weights=weights, eps=eps, rule=rule)
+    try:
+        array = np.array(path, dtype=np.float64)
+    except (TypeError, ValueError) as error:
+        raise InputError(f"path: could not read it as numbers ({error})") from None
+    if array.ndim != 3 or array.shape[0] < 2 or array.shape[1] < 3 or array.shape[2] != 2:
+        raise InputError(
+            f"path: expected shape (N, n, 2) with N >= 2 and n >= 3, got {array.shape}"
+        )
+    if not np.all(np.isfinite(array)):
+        raise InputError("path: contains NaN or infinite coordinates")
+    if normalise:
+        offset, scale = _curves.normalising_similarity(array[0], array[-1])
+        array = (array - offset) * scale
+    eps_value = settings.eps if settings.metric == "bv2" else 0.0
+    return float(
+        _path_energy_jit(settings.metric, settings.rule)(
+            jnp.asarray(array), jnp.asarray(settings.weights), eps_value
+        )
+    )
+
+
+@functools.cache
+def _path_energy_jit(metric: str, rule: str):
+    return jax.jit(lambda path, weights, eps: path_energy_jax(path, metric, weights, eps, rule))
+
+
+def enable_compilation_cache(directory: str) -> None:
+    """Turn on JAX's persistent compilation cache in ``directory``.
+
+    A later process (another Blender session, the next render-farm job) then loads the
+    compiled solver instead of compiling it again. Caches every compilation, however short.
+    """
+    jax.config.update("jax_compilation_cache_dir", str(directory))
+    jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.0)
+    jax.config.update("jax_persistent_cache_min_entry_size_bytes", 0)
+
+
+__all__ = [
+    "GeodesicSolver",
+    "SolverState",
+    "enable_compilation_cache",
+    "geodesic",
+    "path_energy",
+]

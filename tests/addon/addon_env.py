@@ -1,0 +1,68 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
+"""The isolated Blender the add-on tests run in; imported once, by ``conftest.py``, first.
+
+Before ``bpy`` is imported, ``BLENDER_USER_RESOURCES`` points at a scratch folder, so no
+real user configuration is read or written. In it, ``extensions/user_default/curve_morph``
+links to the repository's ``__init__.py``, ``addon/`` and ``solver_core/`` with a copy of
+the manifest minus its ``wheels`` (the test venv already has JAX; Blender would otherwise try
+to install wheels on enable). ``preferences.addon_enable`` then imports it as
+``bl_ext.user_default.curve_morph`` and runs its real ``register()``.
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+import tempfile
+import tomllib
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parents[2]
+HERE = Path(__file__).resolve().parent
+MODULE = "bl_ext.user_default.curve_morph"
+
+USER_RESOURCES = Path(tempfile.mkdtemp(prefix="curve_morph_user_"))
+EXTENSION_DIR = USER_RESOURCES / "extensions" / "user_default" / "curve_morph"
+
+
+def _toml_value(value: object) -> str:
+    if isinstance(value, str):
+        return '"' + value.replace("\\", "\\\\").replace('"', '\\"') + '"'
+    if isinstance(value, list):
+        return "[" + ", ".join(_toml_value(v) for v in value) + "]"
+    raise TypeError(value)
+
+
+def _install_extension_links() -> None:
+    EXTENSION_DIR.mkdir(parents=True)
+    for name in ("__init__.py", "addon", "solver_core"):
+        (EXTENSION_DIR / name).symlink_to(REPO / name)
+    manifest = tomllib.loads((REPO / "blender_manifest.toml").read_text(encoding="utf-8"))
+    lines = [
+        f"{key} = {_toml_value(value)}"
+        for key, value in manifest.items()
+        if key not in ("wheels", "platforms") and isinstance(value, str | list)
+    ]
+    for table in ("permissions",):
+        if isinstance(manifest.get(table), dict):
+            lines.append(f"[{table}]")
+            lines += [f"{k} = {_toml_value(v)}" for k, v in manifest[table].items()]
+    (EXTENSION_DIR / "blender_manifest.toml").write_text("\n".join(lines) + "\n")
+
+
+if "bpy" in sys.modules:
+    raise RuntimeError("bpy was imported before addon_env could isolate it")
+os.environ["BLENDER_USER_RESOURCES"] = str(USER_RESOURCES)
+_install_extension_links()
+import bpy  # noqa: E402
+
+
+def enable() -> object:
+    """Enable the add-on the way Blender does; return its package module."""
+    result = bpy.ops.preferences.addon_enable(module=MODULE)
+    assert result == {"FINISHED"}, result
+    return sys.modules[MODULE]
+
+
+def disable() -> None:
+    bpy.ops.preferences.addon_disable(module=MODULE)

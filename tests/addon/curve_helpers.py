@@ -1,0 +1,163 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
+"""Scene builders and checks shared by the add-on tests (real ``bpy``, no mocks)."""
+
+from __future__ import annotations
+
+import hashlib
+import math
+
+import bpy
+import numpy as np
+
+# Small solves: these tests are about the add-on, not the solver's accuracy. One size for
+# (nearly) every test, so JAX compiles the solver once per session.
+FAST = {"steps": 5, "points": 64, "max_iterations": 15}
+
+
+def square(size: float = 1.0) -> np.ndarray:
+    h = size / 2
+    return np.array([[-h, -h], [h, -h], [h, h], [-h, h]], dtype=np.float64)
+
+
+def star(points: int = 5, outer: float = 1.0, inner: float = 0.5) -> np.ndarray:
+    angles = np.pi / 2 + np.arange(2 * points) * np.pi / points
+    radii = np.where(np.arange(2 * points) % 2 == 0, outer, inner)
+    return np.stack([radii * np.cos(angles), radii * np.sin(angles)], axis=1)
+
+
+def regular_polygon(count: int, radius: float = 1.0) -> np.ndarray:
+    angles = 2 * np.pi * np.arange(count) / count
+    return radius * np.stack([np.cos(angles), np.sin(angles)], axis=1)
+
+
+def make_poly(
+    name: str,
+    points: np.ndarray,
+    location=(0.0, 0.0, 0.0),
+    rotation=(0.0, 0.0, 0.0),
+    scale=(1.0, 1.0, 1.0),
+    dimensions: str = "2D",
+    cyclic: bool = True,
+    spline_type: str = "POLY",
+) -> bpy.types.Object:
+    """A curve object with one poly (or NURBS) spline through ``points`` (``(m, 2)`` or
+    ``(m, 3)``, local space), linked to the scene."""
+    points = np.asarray(points, dtype=np.float64)
+    xyzw = np.zeros((len(points), 4))
+    xyzw[:, : points.shape[1]] = points
+    xyzw[:, 3] = 1.0
+    curve = bpy.data.curves.new(name, "CURVE")
+    curve.dimensions = dimensions
+    spline = curve.splines.new(spline_type)
+    spline.points.add(len(points) - 1)
+    spline.points.foreach_set("co", xyzw.astype(np.float32).ravel())
+    spline.use_cyclic_u = cyclic
+    ob = bpy.data.objects.new(name, curve)
+    ob.location, ob.rotation_euler, ob.scale = location, rotation, scale
+    bpy.context.scene.collection.objects.link(ob)
+    bpy.context.view_layer.update()
+    return ob
+
+
+def make_bezier_circle(name: str, radius: float = 1.0, location=(0.0, 0.0, 0.0)):
+    bpy.ops.curve.primitive_bezier_circle_add(radius=radius, location=location)
+    ob = bpy.context.active_object
+    ob.name = ob.data.name = name
+    return ob
+
+
+def select_pair(source: bpy.types.Object, target: bpy.types.Object) -> None:
+    """Select both with the target active (Blender's "selected to active")."""
+    for ob in bpy.context.view_layer.objects:
+        ob.select_set(False)
+    source.select_set(True)
+    target.select_set(True)
+    bpy.context.view_layer.objects.active = target
+
+
+def fingerprint(ob: bpy.types.Object) -> str:
+    """A hash of the object and curve data the add-on must never change."""
+    parts: list[str] = [ob.name, ob.type, repr([list(row) for row in ob.matrix_world])]
+    data = ob.data
+    if ob.type == "CURVE":
+        parts += [data.name, data.dimensions, data.fill_mode, repr(data.extrude)]
+        parts += [repr(data.bevel_depth), repr([m.name if m else None for m in data.materials])]
+        parts.append(repr(data.shape_keys.name if data.shape_keys else None))
+        for spline in data.splines:
+            parts += [spline.type, repr(spline.use_cyclic_u), repr(spline.resolution_u)]
+            parts += [repr(spline.order_u), repr(spline.material_index)]
+            for p in spline.bezier_points:
+                parts.append(repr((*p.co, *p.handle_left, *p.handle_right)))
+                parts.append(p.handle_left_type + p.handle_right_type)
+            for p in spline.points:
+                parts.append(repr((*p.co, p.radius, p.tilt)))
+    elif data is not None:
+        parts.append(data.name)
+    return hashlib.sha256("|".join(parts).encode()).hexdigest()
+
+
+def snapshot() -> dict:
+    """The state "unchanged" compares: every datablock name and every object's data."""
+    kinds = ("objects", "curves", "meshes", "materials", "actions", "shape_keys", "collections")
+    return {
+        "datablocks": {kind: sorted(b.name for b in getattr(bpy.data, kind)) for kind in kinds},
+        "objects": {ob.name: fingerprint(ob) for ob in bpy.data.objects},
+        "links": sorted(
+            (collection.name, ob.name)
+            for collection in [bpy.context.scene.collection, *bpy.data.collections]
+            for ob in collection.objects
+        ),
+    }
+
+
+def world(ob: bpy.types.Object, local: np.ndarray) -> np.ndarray:
+    matrix = np.array(ob.matrix_world, dtype=np.float64)
+    return local @ matrix[:3, :3].T + matrix[:3, 3]
+
+
+def key_points(ob: bpy.types.Object, index: int) -> np.ndarray:
+    """World coordinates of one shape key's points, float64."""
+    block = ob.data.shape_keys.key_blocks[index]
+    co = np.empty(len(block.data) * 3, dtype=np.float32)
+    block.data.foreach_get("co", co)
+    return world(ob, co.reshape(-1, 3).astype(np.float64))
+
+
+def evaluated_points(ob: bpy.types.Object, frame: int) -> np.ndarray:
+    """World coordinates of the object's evaluated curve (mesh vertices) at ``frame``."""
+    bpy.context.scene.frame_set(frame)
+    depsgraph = bpy.context.evaluated_depsgraph_get()
+    evaluated = ob.evaluated_get(depsgraph)
+    mesh = evaluated.to_mesh()
+    try:
+        co = np.empty(len(mesh.vertices) * 3, dtype=np.float32)
+        mesh.vertices.foreach_get("co", co)
+    finally:
+        evaluated.to_mesh_clear()
+    return world(ob, co.reshape(-1, 3).astype(np.float64))
+
+
+def distance_to_polygon(points: np.ndarray, polygon: np.ndarray) -> np.ndarray:
+    """Distance of each point ``(k, 3)`` to the closed polygon ``(m, 3)``."""
+    a = polygon
+    b = np.roll(polygon, -1, axis=0)
+    ab = b - a
+    ap = points[:, None, :] - a[None]
+    t = np.clip(np.einsum("kmi,mi->km", ap, ab) / np.einsum("mi,mi->m", ab, ab), 0.0, 1.0)
+    closest = a[None] + t[..., None] * ab[None]
+    return np.linalg.norm(points[:, None, :] - closest, axis=2).min(axis=1)
+
+
+def eval_time_keyframes(ob: bpy.types.Object) -> list[tuple[float, float, str]]:
+    """``(frame, value, interpolation)`` of the morph's ``eval_time`` keyframes."""
+    key = ob.data.shape_keys
+    animation = key.animation_data
+    from bpy_extras import anim_utils
+
+    bag = anim_utils.action_get_channelbag_for_slot(animation.action, animation.action_slot)
+    fcurve = bag.fcurves.find("eval_time")
+    return [(k.co[0], k.co[1], k.interpolation) for k in fcurve.keyframe_points]
+
+
+def rotation_to_plane(normal_tilt_degrees: float) -> tuple[float, float, float]:
+    return (math.radians(normal_tilt_degrees), math.radians(20.0), math.radians(10.0))

@@ -1,0 +1,127 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
+"""Reading Blender curves into the solver's plane (real bpy, no solve)."""
+
+from __future__ import annotations
+
+import math
+
+import bpy
+import numpy as np
+import pytest
+from curve_helpers import evaluated_points, make_bezier_circle, make_poly, square, star
+from mathutils import Vector
+
+# Blender stores coordinates and matrices in float32: about 1.2e-7 relative, so 1e-6 for
+# shapes of size ~1-3 is rounding, not a different point.
+FLOAT32_ATOL = 1e-6
+
+
+def test_bezier_matches_blenders_evaluation(extension) -> None:
+    """Bezier splines are read exactly as Blender evaluates them (world space)."""
+    ob = make_bezier_circle("Circle", radius=1.5, location=(1.0, 2.0, 0.5))
+    ob.rotation_euler = (0.3, 0.0, 0.2)
+    bpy.context.view_layer.update()
+    outline = extension.addon.convert.read_outline(ob, "source")
+    blender = evaluated_points(ob, bpy.context.scene.frame_current)
+    assert outline.points.shape == (4 * ob.data.splines[0].resolution_u, 3)
+    np.testing.assert_allclose(outline.points, blender, atol=FLOAT32_ATOL)
+
+
+def test_bezier_keeps_sharp_anchors_as_corners(extension) -> None:
+    """A Bezier square with vector handles has its four anchors among the points, exactly."""
+    ob = make_bezier_circle("Square", radius=1.0)
+    for point in ob.data.splines[0].bezier_points:
+        point.handle_left_type = point.handle_right_type = "VECTOR"
+    outline = extension.addon.convert.read_outline(ob, "source")
+    anchors = np.array([tuple(p.co) for p in ob.data.splines[0].bezier_points])
+    for anchor in anchors:
+        assert np.min(np.linalg.norm(outline.points - anchor, axis=1)) < FLOAT32_ATOL
+    # Between anchors the segments are straight (vector handles), so every point lies on
+    # the square through the anchors.
+    edges = np.roll(anchors, -1, axis=0) - anchors
+    normals = np.stack([edges[:, 1], -edges[:, 0]], axis=1)
+    offsets = np.einsum("ij,ij->i", normals, anchors[:, :2])
+    on_edge = np.abs(outline.points[:, :2] @ normals.T - offsets).min(axis=1)
+    assert on_edge.max() < FLOAT32_ATOL
+
+
+def test_nurbs_matches_blenders_evaluation_and_leaves_nothing(extension) -> None:
+    ob = make_poly("Nurbs", star(), spline_type="NURBS", location=(0.0, 1.0, 0.0))
+    ob.data.splines[0].order_u = 3
+    ob.data.splines[0].resolution_u = 6
+    ob.data.fill_mode = "BOTH"
+    ob.data.extrude = 0.2
+    curves_before = sorted(c.name for c in bpy.data.curves)
+    outline = extension.addon.convert.read_outline(ob, "source")
+    assert sorted(c.name for c in bpy.data.curves) == curves_before
+    # The evaluated mesh of an extruded curve is a surface; its front outline is Blender's
+    # tessellation of the spline, shifted by the extrusion along local Z.
+    ob.data.extrude = 0.0
+    ob.data.fill_mode = "NONE"
+    blender = evaluated_points(ob, bpy.context.scene.frame_current)
+    assert outline.points.shape == blender.shape
+    np.testing.assert_allclose(outline.points, blender, atol=FLOAT32_ATOL)
+
+
+def test_2d_curves_share_their_local_xy_plane(extension) -> None:
+    """Two 2D curves in one tilted plane map to 2D and back to the same world points."""
+    rotation = (math.radians(35), math.radians(-20), math.radians(10))
+    source = make_poly("S", square(2.0), location=(1, 2, 3), rotation=rotation)
+    target = make_poly("T", star(), location=(1, 2, 3), rotation=rotation, scale=(2, 1, 1))
+    # In the source's plane: a point of its local XY.
+    target.location = source.matrix_world @ Vector((3.0, 0.5, 0.0))
+    bpy.context.view_layer.update()
+    convert, geometry = extension.addon.convert, extension.addon.geometry
+    a, b = convert.read_outline(source, "source"), convert.read_outline(target, "target")
+    plane = geometry.shared_plane(a, b)
+    np.testing.assert_allclose(plane.from_plane(plane.to_plane(a.points)), a.points, atol=1e-9)
+    np.testing.assert_allclose(plane.from_plane(plane.to_plane(b.points)), b.points, atol=1e-6)
+    normal_z = np.array(source.matrix_world.to_3x3().col[2].normalized())
+    # mathutils computes the normal in float32.
+    assert abs(abs(plane.normal @ normal_z) - 1) < 1e-6
+    # The plane's x axis is the source's local x, so 2D coordinates are the source's own.
+    np.testing.assert_allclose(plane.to_plane(a.points), square(2.0), atol=FLOAT32_ATOL)
+
+
+def test_3d_curves_use_their_best_fit_plane(extension) -> None:
+    tilt = np.array([[1.0, 0.0, 0.0], [0.0, 0.6, 0.8], [0.0, -0.8, 0.6]])
+    source = make_poly("S", square() @ tilt[:2], dimensions="3D")
+    target = make_poly("T", (star() + np.array([3.0, 0.0])) @ tilt[:2], dimensions="3D")
+    convert, geometry = extension.addon.convert, extension.addon.geometry
+    plane = geometry.shared_plane(
+        convert.read_outline(source, "source"), convert.read_outline(target, "target")
+    )
+    assert abs(abs(plane.normal @ tilt[2]) - 1) < 1e-6
+
+
+@pytest.mark.parametrize(
+    ("case", "message"),
+    [
+        ("non_planar", "'S' is not planar"),
+        ("different_planes", "lie in different planes"),
+        ("zero_scale", "has zero size: its object scale is 0"),
+        ("coincident", "has zero size: all its points coincide"),
+        ("collinear", "has zero area"),
+    ],
+)
+def test_plane_errors(extension, case: str, message: str) -> None:
+    convert, geometry = extension.addon.convert, extension.addon.geometry
+    target_points = star()
+    source_points: np.ndarray = np.c_[square(), np.zeros(4)]
+    source_kwargs: dict = {"dimensions": "3D"}
+    target_kwargs: dict = {"location": (3, 0, 0)}
+    if case == "non_planar":
+        source_points[0, 2] = 0.3
+    elif case == "different_planes":
+        target_kwargs["location"] = (3, 0, 0.5)
+    elif case == "zero_scale":
+        source_kwargs["scale"] = (1, 0, 1)
+    elif case == "coincident":
+        source_points[:] = 0.25
+    elif case == "collinear":
+        source_points = np.array([[0, 0, 0], [1, 0, 0], [2, 0, 0.0]])
+    source = make_poly("S", source_points, **source_kwargs)
+    target = make_poly("T", target_points, **target_kwargs)
+    a, b = convert.read_outline(source, "source"), convert.read_outline(target, "target")
+    with pytest.raises(extension.addon.errors.MorphError, match=message):
+        geometry.shared_plane(a, b)

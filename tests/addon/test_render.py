@@ -1,0 +1,191 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
+"""Rendering a baked morph (real bpy, Workbench through Mesa, real solver): the pictures are
+compared with OpenImageIO, and bad input must leave no files."""
+
+from __future__ import annotations
+
+import importlib
+import os
+
+import bpy
+import numpy as np
+import OpenImageIO as oiio
+import pytest
+from curve_helpers import FAST, make_poly, snapshot, square, star
+
+SIZE = 128
+FRAMES = (1, 9)  # 5 steps over 9 frames: steps sit on frames 1, 3, 5, 7, 9
+
+
+def _render_module(extension):
+    return importlib.import_module(f"{extension.__name__}.addon.render")
+
+
+def _morph() -> bpy.types.Object:
+    """A filled square "A" morphed into a filled star "B" beside it, in one plane."""
+    source = make_poly("A", square(1.6), location=(0.0, 0.0, 0.0))
+    target = make_poly("B", star(), location=(2.5, 0.4, 0.0))
+    source.data.fill_mode = target.data.fill_mode = "BOTH"
+    result = bpy.ops.curve_morph.geodesic_morph(
+        source="A", target="B", use_scene_frame_range=False,
+        frame_start=FRAMES[0], frame_end=FRAMES[1], **FAST,
+    )  # fmt: skip
+    assert result == {"FINISHED"}
+    return bpy.data.objects["A → B"]
+
+
+def _pixels(path) -> np.ndarray:
+    image = oiio.ImageBuf(str(path))
+    assert not image.has_error, image.geterror()
+    return image.get_pixels(oiio.FLOAT)
+
+
+def _silhouette(path) -> np.ndarray:
+    # Black shape on white: anti-aliased edge pixels count where they are more than half ink.
+    return _pixels(path)[..., :3].mean(axis=2) < 0.5
+
+
+def _iou(a: np.ndarray, b: np.ndarray) -> float:
+    return float((a & b).sum() / (a | b).sum())
+
+
+def test_ends_match_the_curves_and_the_sheet_holds_the_frames(extension, tmp_path) -> None:
+    render = _render_module(extension)
+    ob = _morph()
+    # The user's own camera must be neither used nor changed.
+    camera = bpy.data.objects.new("User Camera", bpy.data.cameras.new("User Camera"))
+    bpy.context.scene.collection.objects.link(camera)
+    bpy.context.scene.camera = camera
+    before = snapshot()
+    counts = (len(bpy.data.scenes), len(bpy.data.cameras), len(bpy.data.worlds))
+
+    options = render.RenderOptions(
+        directory=tmp_path / "morph", width=SIZE, height=SIZE, sheet_tiles=4, movie=True
+    )
+    result = render.render_morph(bpy.context, ob, options)
+
+    assert snapshot() == before
+    assert (len(bpy.data.scenes), len(bpy.data.cameras), len(bpy.data.worlds)) == counts
+    assert bpy.context.scene.camera == camera
+    assert [p.name for p in result.frames] == [f"A_to_B_{f:04d}.png" for f in range(1, 10)]
+    # Nothing but the outputs: the temporary folder is gone.
+    assert sorted(p.name for p in (tmp_path / "morph").iterdir()) == sorted(
+        [p.name for p in result.frames] + ["A_to_B_sheet.png", "A_to_B.mp4"]
+    )
+
+    # The source and the target alone, through the morph's own camera.
+    source, target = bpy.data.objects["A"], bpy.data.objects["B"]
+    alone = render.RenderOptions(
+        directory=tmp_path / "alone", width=SIZE, height=SIZE, contact_sheet=False
+    )
+    source_png = render.render_objects([source], alone, [1], "source", result.framing).frames[0]
+    target_png = render.render_objects([target], alone, [1], "target", result.framing).frames[0]
+    first, middle, last = (_silhouette(result.frames[i]) for i in (0, 4, 8))
+    source_mask, target_mask = _silhouette(source_png), _silhouette(target_png)
+    print("IOU", _iou(first, source_mask), _iou(last, target_mask), _iou(middle, source_mask), _iou(middle, target_mask), first.sum(), last.sum())
+    # 0.99: the ends are the curves resampled to 64 points (corners may be cut by a chord)
+    # and the last step lies on the target only up to the fidelity term; at 128² one pixel
+    # of boundary is ~2% of the square's and ~4% of the star's perimeter pixels, so this
+    # allows about a quarter-pixel average boundary error.
+    assert _iou(first, source_mask) >= 0.99
+    assert _iou(last, target_mask) >= 0.99
+    # The middle frame is a genuinely different shape (and place) from both ends.
+    assert _iou(middle, source_mask) < 0.9
+    assert _iou(middle, target_mask) < 0.9
+
+    # Contact sheet: 4 tiles (frames 1, 4, 6, 9) in a 2×2 grid, each over a 16-px label
+    # band (SIZE // 8); every tile is, pixel for pixel, the frame it names.
+    sheet = _pixels(result.contact_sheet)
+    band = SIZE // 8
+    assert sheet.shape == (2 * (SIZE + band), 2 * SIZE, 3)
+    for index, frame in enumerate(render.sheet_frames(list(range(1, 10)), 4)):
+        y, x = (index // 2) * (SIZE + band), (index % 2) * SIZE
+        tile = sheet[y : y + SIZE, x : x + SIZE]
+        np.testing.assert_array_equal(tile, _pixels(result.frames[frame - 1]))
+    assert render.sheet_frames(list(range(1, 10)), 4) == [1, 4, 6, 9]
+
+    # The movie holds every frame (read back through Blender's own FFmpeg).
+    clip = bpy.data.movieclips.load(str(result.movie))
+    assert (clip.size[0], clip.size[1], clip.frame_duration) == (SIZE, SIZE, 9)
+
+    # A second render refuses to replace the files; with overwrite it replaces them.
+    stamp = result.frames[0].stat().st_mtime_ns
+    with pytest.raises(render.MorphError, match="already exist"):
+        render.render_morph(bpy.context, ob, options)
+    assert result.frames[0].stat().st_mtime_ns == stamp
+    again = render.render_morph(
+        bpy.context, ob, render.RenderOptions(
+            directory=tmp_path / "morph", width=SIZE, height=SIZE, sheet_tiles=4,
+            frame_start=1, frame_end=2, overwrite=True,
+        ),
+    )  # fmt: skip
+    assert len(again.frames) == 2
+
+
+def test_transparent_background(extension, tmp_path) -> None:
+    render = _render_module(extension)
+    ob = _morph()
+    options = render.RenderOptions(
+        directory=tmp_path, width=64, height=64, frame_start=1, frame_end=1,
+        background="TRANSPARENT", contact_sheet=False,
+    )  # fmt: skip
+    pixels = _pixels(render.render_morph(bpy.context, ob, options).frames[0])
+    assert pixels.shape == (64, 64, 4)
+    alpha = pixels[..., 3]
+    # The corners are background (alpha 0); the centre of the square is solid ink.
+    assert alpha[0, 0] == 0.0 and alpha[-1, -1] == 0.0
+    assert alpha.max() == 1.0
+
+
+@pytest.mark.parametrize(
+    ("changes", "message"),
+    [
+        ({"engine": "POVRAY"}, "unknown render engine 'POVRAY'"),
+        ({"width": 0}, "width must be 1 to 8192 pixels, not 0"),
+        ({"height": 100_000}, "height must be 1 to 8192 pixels, not 100000"),
+        ({"frame_start": 10, "frame_end": 3}, "the frame range 10 – 3 is empty"),
+        ({"background": "PINK"}, "unknown background 'PINK'"),
+        ({"movie": True, "width": 65}, "even width and height"),
+    ],
+)
+def test_bad_options_write_nothing(extension, tmp_path, changes, message) -> None:
+    render = _render_module(extension)
+    ob = _morph()
+    options = render.RenderOptions(directory=tmp_path / "out", width=64, height=64)
+    options = render.RenderOptions(**{**options.__dict__, **changes})
+    with pytest.raises(render.MorphError, match=message):
+        render.render_morph(bpy.context, ob, options)
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_bad_folder_and_selection_through_the_operator(extension, tmp_path) -> None:
+    _morph()
+    blocker = tmp_path / "file.txt"
+    blocker.write_text("not a folder")
+    with pytest.raises(RuntimeError, match="is not a folder"):
+        bpy.ops.curve_morph.render_morph(object="A → B", directory=str(blocker / "sub"))
+    if os.geteuid() != 0:  # root may write anywhere: the check would be meaningless
+        locked = tmp_path / "locked"
+        locked.mkdir(mode=0o500)
+        with pytest.raises(RuntimeError, match="is not writable"):
+            bpy.ops.curve_morph.render_morph(object="A → B", directory=str(locked))
+        locked.chmod(0o700)
+    # A curve that is not a morph, then nothing active at all.
+    with pytest.raises(RuntimeError, match="select a baked morph"):
+        bpy.ops.curve_morph.render_morph(object="A", directory=str(tmp_path / "x"))
+    bpy.context.view_layer.objects.active = None
+    with pytest.raises(RuntimeError, match="select a baked morph"):
+        bpy.ops.curve_morph.render_morph(directory=str(tmp_path / "x"))
+    assert sorted(p.name for p in tmp_path.rglob("*")) == ["file.txt"] + (
+        ["locked"] if os.geteuid() != 0 else []
+    )
+
+
+def test_operator_renders_into_the_folder(extension, tmp_path) -> None:
+    _morph()
+    result = bpy.ops.curve_morph.render_morph(
+        object="A → B", directory=str(tmp_path), width=32, height=32, sheet_tiles=3
+    )
+    assert result == {"FINISHED"}
+    names = sorted(p.name for p in tmp_path.iterdir())
+    assert names == [f"A_to_B_{f:04d}.png" for f in range(1, 10)] + ["A_to_B_sheet.png"]

@@ -1,0 +1,153 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
+"""The discrete metrics against the analytic values of METHOD.md §2, and gradients."""
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from solver_core import _shapes, path_energy
+from solver_core._energies import (
+    bv2_norm,
+    fidelity_jax,
+    h2_norm_squared,
+    kernel_inner,
+    path_energy_jax,
+)
+
+RADIUS = 0.7
+ONE_TERM = {0: jnp.array([1.0, 0, 0]), 1: jnp.array([0, 1.0, 0]), 2: jnp.array([0, 0, 1.0])}
+# Circle of radius r, scaling field v = γ − centre (METHOD.md §2).
+BV2_EXACT = {0: 2 * np.pi * RADIUS**2, 1: 2 * np.pi * RADIUS, 2: 2 * np.pi}
+H2_EXACT = {0: 2 * np.pi * RADIUS**3, 1: 2 * np.pi * RADIUS, 2: 2 * np.pi / RADIUS}
+
+
+def _scaling_field(n):
+    curve = jnp.asarray(_shapes.circle(n, RADIUS, centre=(0.3, -0.2)))
+    return curve, curve - jnp.array([0.3, -0.2])
+
+
+@pytest.mark.parametrize("term", [0, 1, 2])
+def test_bv2_terms_converge_to_circle_values_at_second_order(term):
+    sizes = np.array([32, 64, 128, 256, 512])
+    errors = []
+    for n in sizes:
+        curve, field = _scaling_field(n)
+        value = float(bv2_norm(curve, field, ONE_TERM[term], 0.0))
+        errors.append(abs(value - BV2_EXACT[term]) / BV2_EXACT[term])
+    # The inscribed n-gon's perimeter, area and chordal turning (n·2 sin(π/n)) all
+    # converge like 1/n².
+    slope = np.polyfit(np.log(sizes), np.log(errors), 1)[0]
+    assert slope == pytest.approx(-2.0, abs=0.05)
+    assert errors[-1] < 1e-4
+
+
+@pytest.mark.parametrize("term", [0, 1, 2])
+def test_h2_terms_converge_to_circle_values_at_second_order(term):
+    sizes = np.array([32, 64, 128, 256, 512])
+    errors = []
+    for n in sizes:
+        curve, field = _scaling_field(n)
+        value = float(h2_norm_squared(curve, field, ONE_TERM[term]))
+        errors.append(abs(value - H2_EXACT[term]) / H2_EXACT[term])
+    slope = np.polyfit(np.log(sizes), np.log(errors), 1)[0]
+    assert slope == pytest.approx(-2.0, abs=0.05)
+    assert errors[-1] < 1e-4
+
+
+def test_translation_costs_only_the_order_zero_term():
+    curve = jnp.asarray(_shapes.ellipse(200))
+    c = jnp.array([0.3, -0.4])
+    field = jnp.broadcast_to(c, curve.shape)
+    length = float(jnp.sum(jnp.linalg.norm(jnp.roll(curve, -1, 0) - curve, axis=1)))
+    speed = float(jnp.linalg.norm(c))
+    # J0 = |c|·L exactly (trapezoid of a constant), J1 = J2 = 0.
+    assert float(bv2_norm(curve, field, ONE_TERM[0], 0.0)) == pytest.approx(speed * length, 1e-12)
+    assert float(bv2_norm(curve, field, jnp.array([0, 1.0, 1.0]), 0.0)) == pytest.approx(
+        0, abs=1e-12
+    )
+    weights = jnp.array([2.0, 5.0, 7.0])
+    assert float(h2_norm_squared(curve, field, weights)) == pytest.approx(
+        2.0 * speed**2 * length, 1e-12
+    )
+
+
+def test_smoothing_only_adds_and_vanishes_as_eps_goes_to_zero():
+    curve, field = _scaling_field(128)
+    weights = jnp.array([1.0, 1.0, 1.0])
+    exact = float(bv2_norm(curve, field, weights, 0.0))
+    values = [float(bv2_norm(curve, field, weights, eps)) for eps in (1e-1, 1e-2, 1e-3)]
+    assert values[0] > values[1] > values[2] > exact
+    assert values[2] - exact < 1e-3 * 128  # |x|_ε − |x| ≤ ε, summed over n vertices
+
+
+def _finite_difference_check(function, x, seed=0):
+    """Directional derivative by central differences vs autodiff, ε = √eps·scale."""
+    direction = jax.random.normal(jax.random.PRNGKey(seed), x.shape)
+    direction = direction / jnp.linalg.norm(direction)
+    h = np.sqrt(np.finfo(float).eps) * float(jnp.max(jnp.abs(x)))
+    numeric = (function(x + h * direction) - function(x - h * direction)) / (2 * h)
+    analytic = jnp.vdot(jax.grad(function)(x), direction)
+    return float(numeric), float(analytic)
+
+
+@pytest.mark.parametrize("metric", ["bv2", "h2"])
+def test_energy_gradient_matches_finite_differences(metric):
+    source = jnp.asarray(_shapes.circle(64))
+    target = jnp.asarray(_shapes.ellipse(64, 1.2, 0.5) + 0.1)
+    times = jnp.linspace(0, 1, 6)[:, None, None]
+    path = (1 - times) * source + times * target + 0.01 * jnp.sin(7 * times)
+    weights = jnp.array([1.0, 0.5, 1.0])
+    numeric, analytic = _finite_difference_check(
+        lambda p: path_energy_jax(p, metric, weights, 1e-2, "midpoint"), path
+    )
+    # Central differences at h ≈ 1.5e-8 are accurate to ~1e-7 relative here.
+    assert analytic == pytest.approx(numeric, rel=1e-6)
+
+
+@pytest.mark.parametrize("kind", ["currents", "varifold"])
+def test_fidelity_gradient_matches_finite_differences(kind):
+    target = jnp.asarray(_shapes.ellipse(80, 0.5, 0.3))
+    curve = jnp.asarray(_shapes.circle(64, 0.4)) + 0.05
+    target_self = kernel_inner(target, target, 0.25, 0.05, kind)
+    numeric, analytic = _finite_difference_check(
+        lambda c: fidelity_jax(c, target, target_self, 0.25, 0.05, kind), curve, seed=1
+    )
+    assert analytic == pytest.approx(numeric, rel=1e-6)
+
+
+def _square_sampled(per_side, shift=0.0):
+    corners = _shapes.square(1.0)
+    sides = [
+        a + (b - a) * ((np.arange(per_side) + shift) / per_side)[:, None]
+        for a, b in zip(corners, np.roll(corners, -1, 0), strict=True)
+    ]
+    return jnp.asarray(np.concatenate(sides))
+
+
+def test_fidelity_is_zero_on_the_same_curve_and_ignores_parametrisation():
+    target = _square_sampled(60)
+    target_self = kernel_inner(target, target, 0.25, 0.05)
+    assert float(fidelity_jax(target, target, target_self, 0.25, 0.05)) == pytest.approx(
+        0, abs=1e-12
+    )
+    # The same square sampled otherwise (other count, shifted samples) is nearly at
+    # distance 0, while a shift by a tenth of the side is far: only the shape matters.
+    resampled = float(fidelity_jax(_square_sampled(45, 0.5), target, target_self, 0.25, 0.05))
+    moved = float(fidelity_jax(target + 0.1, target, target_self, 0.25, 0.05))
+    assert resampled < 1e-3 * moved
+    # Reversing the orientation gives a large distance: currents are oriented.
+    reversed_square = jnp.asarray(np.asarray(target)[::-1].copy())
+    assert float(fidelity_jax(reversed_square, target, target_self, 0.25, 0.05)) > moved
+
+
+def test_path_energy_of_a_linear_blend_is_positive_and_scale_free():
+    source, target = _shapes.circle(128), _shapes.ellipse(128, 1.5, 0.5)
+    times = np.linspace(0, 1, 10)[:, None, None]
+    blend = (1 - times) * source + times * target
+    energy = path_energy(blend, metric="h2")
+    assert energy > 0
+    # Normalisation makes the value independent of the caller's units.
+    assert path_energy(3.0 * blend + 7.0, metric="h2") == pytest.approx(energy, rel=1e-10)
+    # The left rule differs from the midpoint rule (the paper's rule is not symmetric).
+    assert path_energy(blend, metric="h2", rule="left") != pytest.approx(energy, rel=1e-3)

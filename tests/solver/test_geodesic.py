@@ -1,0 +1,217 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
+"""Behaviour of full solves: ends, optimality, speed, invariances, quality, no retrace."""
+
+import jax
+import numpy as np
+import pytest
+
+from solver_core import SolverOptions, _curves, _shapes, geodesic
+
+
+def _distance_to_polygon(points, polygon):
+    a, b = polygon, np.roll(polygon, -1, 0)
+    ab = b - a
+    t = np.clip(np.einsum("pkc,kc->pk", points[:, None] - a[None], ab) / np.sum(ab**2, 1), 0, 1)
+    nearest = a[None] + t[..., None] * ab[None]
+    return np.min(np.linalg.norm(points[:, None] - nearest, axis=-1), axis=1)
+
+
+def _turning_concentration(curve, corners=6):
+    """Share of a curve's total turning carried by its `corners` sharpest vertices."""
+    turning = _curves.turning_angles(curve)
+    return np.sort(turning)[::-1][:corners].sum() / turning.sum()
+
+
+PAPER_PAIRS = ["circle-ellipse", "square-circle", "star-blob", "articulated"]
+
+
+@pytest.mark.parametrize("metric", ["bv2", "h2"])
+@pytest.mark.parametrize("pair", PAPER_PAIRS)
+def test_ends_are_exact_and_energy_beats_the_initial_path(solve, pair, metric):
+    result = solve(pair, metric)
+    source, target = (make() for make in _shapes.PAIRS[pair])
+    assert result.path.shape == (10, 256, 2)
+    assert result.path.dtype == np.float64
+    # path[0] is the source resampled, counter-clockwise, in the caller's coordinates.
+    expected_start = _curves.resample_closed(_curves.orient_counter_clockwise(source), 256)
+    start_size = np.ptp(source, axis=0).max()
+    assert _distance_to_polygon(result.path[0], source).max() <= 1e-9 * start_size
+    # The same points up to the cyclic start, which resampling and alignment may choose.
+    shift = int(np.argmin(np.linalg.norm(expected_start - result.path[0][0], axis=1)))
+    np.testing.assert_allclose(np.roll(expected_start, -shift, 0), result.path[0], atol=1e-12)
+    size = np.ptp(target, axis=0).max()
+    assert _distance_to_polygon(result.path[-1], target).max() <= 1e-9 * size
+    assert result.energy < result.initial_energy
+    assert np.all(np.isfinite(result.path))
+    assert result.length == pytest.approx(np.sum(result.speeds) / 9, rel=1e-12)
+    assert result.iterations == len(result.history)
+
+
+def test_h2_circle_to_ellipse_has_constant_speed(solve):
+    result = solve("circle-ellipse", "h2")
+    assert result.converged, result.message
+    # A minimiser of the squared energy moves at constant metric speed (METHOD.md §5).
+    assert result.speed_ratio <= 1.05
+    # For a constant-speed path, length² equals energy (Cauchy–Schwarz is tight).
+    assert result.length**2 == pytest.approx(result.energy, rel=1e-3)
+
+
+@pytest.mark.parametrize("metric", ["bv2", "h2"])
+@pytest.mark.parametrize("pair", ["circle-ellipse", "square-circle"])
+def test_in_betweens_do_not_cross_themselves(solve, pair, metric):
+    result = solve(pair, metric)
+    assert result.self_intersections == ()
+    assert result.min_edge_ratio > 0.1
+
+
+@pytest.mark.parametrize("metric", ["bv2", "h2"])
+@pytest.mark.parametrize("pair", ["star-blob", "articulated"])
+def test_quality_figures_are_reported_for_harder_pairs(solve, pair, metric):
+    result = solve(pair, metric)
+    crossings = [_curves.segment_crossings(curve) for curve in result.path]
+    assert result.crossings.tolist() == crossings
+    assert 0 < result.min_edge_ratio <= 1
+    summary = result.to_dict()
+    assert summary["self_intersections"] == list(result.self_intersections)
+
+
+def test_bv2_keeps_the_articulated_arm_straight_where_h2_bends_it(solve):
+    bv2, h2 = solve("articulated", "bv2"), solve("articulated", "h2")
+    bv2_share = np.array([_turning_concentration(c) for c in bv2.path[1:-1]])
+    h2_share = np.array([_turning_concentration(c) for c in h2.path[1:-1]])
+    # The L has 6 corners. BV² in-betweens keep most of their turning at ~6 vertices
+    # (straight arms, sharp joints); H² spreads it along the arms.
+    assert np.all(bv2_share > h2_share)
+    assert bv2_share.mean() - h2_share.mean() > 0.3
+    assert bv2_share.mean() > 0.7
+    assert h2_share.mean() < 0.5
+
+
+SMALL = {"steps": 8, "points": 128}
+
+
+def _small(source, target, metric="h2", **options):
+    return geodesic(source, target, metric=metric, **{**SMALL, **options})
+
+
+def test_similarity_of_both_inputs_moves_the_path_the_same_way():
+    source, target = _shapes.square(2.0), _shapes.ellipse(200, 1.4, 0.6)
+    base = _small(source, target)
+    angle, scale, shift = 0.8, 3.5, np.array([10.0, -4.0])
+
+    def move(x):
+        return scale * _curves.rotate(x, angle) + shift
+
+    moved = _small(move(source), move(target))
+    # The normalised problems are the same up to rounding. The optimiser stops at a
+    # relative decrease of 1e-7 per iteration, and reparametrising the in-betweens costs
+    # little energy, so rounding can slide points along the curves by ~2% of the size.
+    # So compare shapes: every moved in-between lies within 5% of the size of the
+    # transformed one. Measured 0.6–2.3% (the relaxed stage stops at relax_iterations
+    # before it settles: see docs/method.md); a wrong transform, e.g. a missing rotation
+    # by 0.8 rad, would be off by ~70% of the size.
+    size = 2.0 * scale
+    for moved_curve, base_curve in zip(moved.path, move(base.path), strict=True):
+        assert _distance_to_polygon(moved_curve, base_curve).max() < 5e-2 * size
+    assert moved.length == pytest.approx(base.length, rel=1e-2)
+
+
+@pytest.mark.parametrize("metric", ["bv2", "h2"])
+def test_distance_ignores_start_point_point_count_and_orientation(metric):
+    source, target = _shapes.blob(300), _shapes.ellipse(240, 1.3, 0.6)
+    base = _small(source, target, metric)
+    variants = [
+        _small(np.roll(source, 97, axis=0), target, metric),
+        _small(source[::-1], target, metric),
+        _small(_shapes.blob(517), np.roll(target[::-1], 11, 0), metric),
+    ]
+    for variant in variants:
+        assert variant.length == pytest.approx(base.length, rel=0.01)
+
+
+@pytest.mark.parametrize("metric", ["bv2", "h2"])
+def test_distance_is_symmetric_with_the_midpoint_rule(metric):
+    a, b = _shapes.circle(200), _shapes.ellipse(200, 1.5, 0.5, centre=(0.3, 0.1))
+    forward, backward = _small(a, b, metric), _small(b, a, metric)
+    assert forward.length == pytest.approx(backward.length, rel=0.02)
+
+
+def test_rotation_alignment_turns_the_initial_path_instead_of_squashing_it():
+    from solver_core._solver import _initial_path
+
+    source = _curves.resample_closed(_shapes.ellipse(400, 1.5, 0.5), 100)
+    angle = 1.1
+    target = _curves.rotate(source, angle) + np.array([2.0, 1.0])
+    shift, found = _curves.best_cyclic_shift(source, target, allow_rotation=True)
+    assert shift == 0 and found == pytest.approx(angle, abs=1e-9)
+    path = _initial_path(source, target, 5, "linear", found)
+    # Every in-between is the source turned by t·angle about its moving centre: a rigid
+    # motion, so the area never shrinks (a plain blend would pass through a thinner shape).
+    for t, curve in zip(np.linspace(0, 1, 5), path, strict=True):
+        expected = _curves.rotate(source, t * angle) + t * np.array([2.0, 1.0])
+        np.testing.assert_allclose(curve, expected, atol=1e-12)
+
+
+def test_gradient_descent_reaches_a_lower_energy_than_its_start():
+    source, target = _shapes.circle(100), _shapes.ellipse(100, 1.3, 0.7)
+    result = geodesic(
+        source,
+        target,
+        metric="h2",
+        steps=6,
+        points=64,
+        method="gd",
+        max_iterations=200,
+        relax_iterations=200,
+    )
+    assert result.energy < result.initial_energy
+    assert np.all(np.diff(result.history[:200]) <= 1e-12 * abs(result.history[0]))
+
+
+def test_progress_reports_and_cancel_stops_early():
+    seen = []
+
+    def progress(p):
+        seen.append(p)
+        return len(seen) >= 2
+
+    result = _small(_shapes.circle(100), _shapes.square(), progress=progress, chunk=5)
+    assert result.cancelled and not result.converged
+    assert result.message == "cancelled"
+    assert len(seen) == 2 and seen[0].iteration == 5 and seen[1].iteration == 10
+    assert 0 < seen[0].fraction < seen[1].fraction < 1
+    assert result.iterations == 10
+
+
+def test_a_second_solve_of_the_same_size_compiles_nothing():
+    source, target = _shapes.circle(90), _shapes.ellipse(110)
+    _small(source, target, "bv2")
+    compiled, recording = [], [True]
+
+    def listener(event, duration, **kwargs):
+        # JAX has no public way to remove a listener: this one goes quiet after the test.
+        if recording[0] and "compile" in event:
+            compiled.append(event)
+
+    jax.monitoring.register_event_duration_secs_listener(listener)
+    try:
+        # Other inputs, weights, ε and kernel: all traced values, none may recompile.
+        _small(
+            _shapes.blob(70),
+            _shapes.square(),
+            "bv2",
+            weights=(1.0, 0.5, 0.1),
+            eps=2e-3,
+            kernel_sigma=0.3,
+            fidelity_weight=500.0,
+        )
+    finally:
+        recording[0] = False
+    assert compiled == []
+
+
+def test_defaults_are_the_papers_grid_and_weights():
+    options = SolverOptions.defaults("h2")
+    assert (options.steps, options.points, options.weights) == (10, 256, (1.0, 0.0, 1.0))
+    assert options.eps_schedule() == (0.0,)
+    assert SolverOptions.defaults("bv2").eps_schedule() == (1e-2, 1e-3)
