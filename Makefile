@@ -34,8 +34,14 @@ test: lint extension
 test-fast: $(STAMP)
 	$(PY) -m pytest -x -q
 
+# The main job on built-in inputs: the paper's figures from real solves, then (when the
+# demo scene script is present) the demo .blend baked by the add-on. Outputs go to out/.
 demo: $(STAMP)
-	$(PY) -m solver_core figures --out docs/figures
+	@mkdir -p out
+	@start=$$(date +%s); $(PY) -m solver_core figures --out out/figures && \
+	echo "figures: out/figures/geodesics.png out/figures/lastone.png ($$(( $$(date +%s) - start )) s)"
+	@if [ -f demo_blend/build_demo.py ]; then start=$$(date +%s); \
+	$(PY) demo_blend/build_demo.py && echo "demo scene: demo_blend/ ($$(( $$(date +%s) - start )) s)"; fi
 
 figures: $(STAMP)
 	$(PY) -m solver_core figures --out docs/figures

@@ -137,11 +137,11 @@ def test_bad_jobs_file(extension, scene_blend, tmp_path, capsys, jobs, message) 
         (
             ["--out", "{tmp}/out.blend", "--render", "{tmp}/r", "--render-engine", "povray"],
             "--render: unknown render engine 'POVRAY'",
-        ),  # fmt: skip
+        ),
         (
             ["--out", "{tmp}/out.blend", "--render", "{tmp}/r", "--render-size", "0", "64"],
             "--render: the image width must be 1 to",
-        ),  # fmt: skip
+        ),
         (["--out", "{tmp}/out.blend", "--jobs", "{tmp}/jobs.json"], "either --jobs or --source"),
         (["--out", "{tmp}/out.blend", "--steps", "1"], "steps must be an integer >= 2"),
         (["--out", "{tmp}/out.blend", "--metric", "l2"], "invalid choice: 'l2'"),

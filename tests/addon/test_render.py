@@ -82,7 +82,6 @@ def test_ends_match_the_curves_and_the_sheet_holds_the_frames(extension, tmp_pat
     target_png = render.render_objects([target], alone, [1], "target", result.framing).frames[0]
     first, middle, last = (_silhouette(result.frames[i]) for i in (0, 4, 8))
     source_mask, target_mask = _silhouette(source_png), _silhouette(target_png)
-    print("IOU", _iou(first, source_mask), _iou(last, target_mask), _iou(middle, source_mask), _iou(middle, target_mask), first.sum(), last.sum())
     # 0.99: the ends are the curves resampled to 64 points (corners may be cut by a chord)
     # and the last step lies on the target only up to the fidelity term; at 128² one pixel
     # of boundary is ~2% of the square's and ~4% of the star's perimeter pixels, so this
@@ -189,3 +188,23 @@ def test_operator_renders_into_the_folder(extension, tmp_path) -> None:
     assert result == {"FINISHED"}
     names = sorted(p.name for p in tmp_path.iterdir())
     assert names == [f"A_to_B_{f:04d}.png" for f in range(1, 10)] + ["A_to_B_sheet.png"]
+
+
+def test_batch_render(extension, tmp_path, capsys) -> None:
+    """``--render DIR``: the batch bakes, saves, then renders each morph into DIR."""
+    _morph()
+    bpy.data.objects.remove(bpy.data.objects["A → B"])
+    blend = tmp_path / "scene.blend"
+    bpy.ops.wm.save_as_mainfile(filepath=str(blend), copy=True)
+    frames = tmp_path / "frames"
+    argv = ["--blend", blend, "--source", "A", "--target", "B", "--out", tmp_path / "out.blend"]
+    argv += ["--steps", "5", "--points", "64", "--max-iterations", str(FAST["max_iterations"])]
+    argv += ["--frame-start", "1", "--frame-end", "4", "--render", frames]
+    argv += ["--render-size", "32", "32"]
+    assert extension.addon.batch.main([str(a) for a in argv]) == 0
+    names = sorted(p.name for p in frames.iterdir())
+    assert names == [f"A_to_B_{f:04d}.png" for f in range(1, 5)] + ["A_to_B_sheet.png"]
+    assert "rendered 'A → B': 4 frames" in capsys.readouterr().out
+    # Run again: the frames exist, so the render step fails (exit 1) and keeps them.
+    assert extension.addon.batch.main([str(a) for a in argv]) == 1
+    assert sorted(p.name for p in frames.iterdir()) == names
