@@ -57,8 +57,9 @@ def test_bad_options_are_refused_before_any_work(options, words):
 def test_repeated_points_are_removed_not_divided_by():
     square = _shapes.square(2.0)
     doubled = np.repeat(square, 3, axis=0)  # every corner three times
-    result = geodesic(doubled, _shapes.circle(50), metric="h2", steps=4, points=32,
-                      max_iterations=30)
+    result = geodesic(
+        doubled, _shapes.circle(50), metric="h2", steps=4, points=32, max_iterations=30
+    )
     assert np.all(np.isfinite(result.path))
     assert np.isfinite(result.energy)
 
