@@ -41,7 +41,8 @@ demo: $(STAMP)
 	@start=$$(date +%s); $(PY) -m solver_core figures --out out/figures && \
 	echo "figures: out/figures/geodesics.png out/figures/lastone.png ($$(( $$(date +%s) - start )) s)"
 	@if [ -f demo_blend/build_demo.py ]; then start=$$(date +%s); \
-	$(PY) demo_blend/build_demo.py && echo "demo scene: demo_blend/ ($$(( $$(date +%s) - start )) s)"; fi
+	$(PY) demo_blend/build_demo.py --out out/curve_morph_demo.blend --render out/render && \
+	echo "demo scene: out/curve_morph_demo.blend, renders and contact sheets: out/render/ ($$(( $$(date +%s) - start )) s)"; fi
 
 figures: $(STAMP)
 	$(PY) -m solver_core figures --out docs/figures
