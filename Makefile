@@ -34,15 +34,15 @@ test: lint extension
 test-fast: $(STAMP)
 	$(PY) -m pytest -x -q
 
-# The main job on built-in inputs: the paper's figures from real solves, then (when the
-# demo scene script is present) the demo .blend baked by the add-on. Outputs go to out/.
+# The main job on built-in inputs: the paper's figures from real solves, then the demo
+# scene baked by the add-on and rendered. Outputs go to out/.
 demo: $(STAMP)
 	@mkdir -p out
 	@start=$$(date +%s); $(PY) -m solver_core figures --out out/figures && \
 	echo "figures: out/figures/geodesics.png out/figures/lastone.png ($$(( $$(date +%s) - start )) s)"
-	@if [ -f demo_blend/build_demo.py ]; then start=$$(date +%s); \
+	@start=$$(date +%s); \
 	$(PY) demo_blend/build_demo.py --out out/curve_morph_demo.blend --render out/render && \
-	echo "demo scene: out/curve_morph_demo.blend, renders and contact sheets: out/render/ ($$(( $$(date +%s) - start )) s)"; fi
+	echo "demo scene: out/curve_morph_demo.blend, renders and contact sheets: out/render/ ($$(( $$(date +%s) - start )) s)"
 
 figures: $(STAMP)
 	$(PY) -m solver_core figures --out docs/figures

@@ -17,6 +17,8 @@ import textwrap
 import time
 from pathlib import Path
 
+import numpy as np
+
 from . import _shapes
 
 _CHILD = textwrap.dedent(
@@ -65,6 +67,150 @@ def _median_solve(pair: str, repeats: int, **options) -> tuple[float, object]:
     return statistics.median(times), result
 
 
+def _timed_ms(function, *args, repeats: int) -> float:
+    function(*args)[0].block_until_ready()  # compile
+    times = []
+    for _ in range(max(repeats, 20)):
+        started = time.perf_counter()
+        function(*args)[0].block_until_ready()
+        times.append(time.perf_counter() - started)
+    return 1e3 * statistics.median(times)
+
+
+def _fidelity_of(curve, data):
+    from ._energies import fidelity_jax
+
+    return fidelity_jax(curve, data["target"], data["target_self"], data["sigma"], data["delta"])
+
+
+def _energy_of(path, data, metric):
+    from ._energies import path_energy_jax
+
+    return path_energy_jax(path, metric, data["weights"], data["eps"], "midpoint")
+
+
+def _evaluation_cost(repeats: int) -> dict:
+    """Milliseconds of one jitted value-and-gradient at 10 × 256, by part of the objective."""
+    import functools
+
+    import jax
+
+    from ._options import SolverOptions
+    from ._solver import GeodesicSolver, _objective
+
+    print("\n## Cost of one value-and-gradient at 10 x 256 (ms, median)\n")
+    print("| metric | whole objective | kernel fidelity | path energy |")
+    print("|---|---|---|---|")
+    rows = {}
+    for metric in ("bv2", "h2"):
+        source, target = (make() for make in _shapes.PAIRS["circle-ellipse"])
+        solver = GeodesicSolver(SolverOptions.create(metric=metric))
+        state = solver.init(source, target)
+        data = state.data
+        objective = jax.jit(
+            jax.value_and_grad(
+                functools.partial(_objective, metric=metric, rule="midpoint", kind="currents")
+            )
+        )
+        fidelity = jax.jit(jax.value_and_grad(_fidelity_of))
+        energy = jax.jit(jax.value_and_grad(_energy_of), static_argnums=2)
+        path = jax.numpy.asarray(np.stack([data["start"]] * 10))
+        row = {
+            "objective": _timed_ms(objective, state.variables, data, repeats=repeats),
+            "fidelity": _timed_ms(fidelity, data["target"] * 1.01, data, repeats=repeats),
+            "energy": _timed_ms(energy, path + 0.01, data, metric, repeats=repeats),
+        }
+        rows[metric] = row
+        print(
+            f"| {metric} | {row['objective']:.3f} | {row['fidelity']:.3f} | {row['energy']:.3f} |"
+        )
+    return rows
+
+
+def _preconditioner_effect() -> dict:
+    """H² circle-ellipse at 10 × 256 with and without the preconditioner."""
+    from ._solver import geodesic
+
+    print("\n## Preconditioner (H², circle-ellipse, 10 x 256, default limits)\n")
+    print("| preconditioner | iterations | energy | converged |")
+    print("|---|---|---|---|")
+    source, target = (make() for make in _shapes.PAIRS["circle-ellipse"])
+    rows = {}
+    for on in (True, False):
+        result = geodesic(source, target, metric="h2", precondition=on)
+        rows["on" if on else "off"] = {
+            "iterations": result.iterations,
+            "energy": result.energy,
+            "converged": result.converged,
+        }
+        print(
+            f"| {'on' if on else 'off'} | {result.iterations} | {result.energy:.4f} | "
+            f"{result.converged} |"
+        )
+    return rows
+
+
+def _quality(solved: dict) -> dict:
+    """The figures docs/method.md quotes: symmetry, rotation invariance, BV² against H²."""
+    from ._curves import distance_to_polygon, rotate, turning_concentration
+    from ._solver import geodesic
+
+    report: dict = {}
+    print("\n## Symmetry d(a, b) against d(b, a) (H², circle-ellipse variant, 8 x 128)\n")
+    print("| slide_end | d(a, b) | d(b, a) | relative difference |")
+    print("|---|---|---|---|")
+    a = _shapes.circle(200)
+    b = _shapes.ellipse(200, 1.5, 0.5, centre=(0.3, 0.1))
+    small = {"metric": "h2", "steps": 8, "points": 128}
+    for slide in (True, False):
+        forward = geodesic(a, b, slide_end=slide, **small).length
+        backward = geodesic(b, a, slide_end=slide, **small).length
+        gap = abs(forward - backward) / min(forward, backward)
+        report[f"symmetry_slide_{slide}"] = {
+            "forward": forward,
+            "backward": backward,
+            "relative": gap,
+        }
+        print(f"| {slide} | {forward:.4f} | {backward:.4f} | {100 * gap:.1f}% |")
+
+    print("\n## Rotation, scale and translation of both inputs (H², square-ellipse, 8 x 128)\n")
+    source, target = _shapes.square(2.0), _shapes.ellipse(200, 1.4, 0.6)
+    angle, scale, shift = 0.8, 3.5, np.array([10.0, -4.0])
+
+    def move(x):
+        return scale * rotate(x, angle) + shift
+
+    base = geodesic(source, target, **small)
+    moved = geodesic(move(source), move(target), **small)
+    deviation = max(
+        distance_to_polygon(m, b).max() for m, b in zip(moved.path, move(base.path), strict=True)
+    ) / (2.0 * scale)
+    report["rotation_shape_deviation"] = deviation
+    print(
+        f"largest distance of a moved in-between from the transformed one: "
+        f"{100 * deviation:.2f}% of the size; lengths {base.length:.4f} and {moved.length:.4f}"
+    )
+
+    print("\n## BV² against H² on the articulated arm (10 x 256, from the warm solves)\n")
+    print(
+        "| metric | turning at the 6 sharpest vertices (in-betweens) | largest in-between "
+        "/ largest end (diameter) |"
+    )
+    print("|---|---|---|")
+    for metric in ("bv2", "h2"):
+        path = solved["articulated", metric].path
+        shares = [turning_concentration(curve, corners=6) for curve in path[1:-1]]
+        sizes = np.ptp(path, axis=1).max(axis=1)
+        inflation = float(sizes[1:-1].max() / max(sizes[0], sizes[-1]))
+        report[f"articulated_{metric}"] = {
+            "turning_share_min": min(shares),
+            "turning_share_max": max(shares),
+            "inflation": inflation,
+        }
+        print(f"| {metric} | {100 * min(shares):.0f}–{100 * max(shares):.0f}% | {inflation:.2f} |")
+    return report
+
+
 def run(repeats: int = 5, quick: bool = False) -> dict:
     """Run every benchmark and return the numbers (also printed as Markdown tables)."""
     report: dict = {"repeats": repeats}
@@ -72,10 +218,11 @@ def run(repeats: int = 5, quick: bool = False) -> dict:
     print(f"## Warm solves at 10 x 256 (median of {repeats})\n")
     print("| pair | metric | seconds | iterations | energy | converged |")
     print("|---|---|---|---|---|---|")
-    warm = []
+    warm, solved = [], {}
     for pair in ("circle-ellipse", "articulated"):
         for metric in ("bv2", "h2"):
             seconds, result = _median_solve(pair, repeats, metric=metric)
+            solved[pair, metric] = result
             row = {
                 "pair": pair,
                 "metric": metric,
@@ -90,6 +237,9 @@ def run(repeats: int = 5, quick: bool = False) -> dict:
                 f"{result.energy:.4f} | {result.converged} |"
             )
     report["warm"] = warm
+    report["evaluation_ms"] = _evaluation_cost(repeats)
+    report["preconditioner"] = _preconditioner_effect()
+    report["quality"] = _quality(solved)
 
     print("\n## The paper's gradient descent against L-BFGS (H², circle-ellipse, 10 x 64)\n")
     small = {"metric": "h2", "points": 64}

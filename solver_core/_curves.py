@@ -250,23 +250,39 @@ def rotate(points: np.ndarray, angle: float | np.ndarray) -> np.ndarray:
     return np.stack([c * x - s * y, s * x + c * y], axis=-1)
 
 
-def closest_arclength(points: np.ndarray, polygon: np.ndarray, chunk: int = 256) -> np.ndarray:
-    """Arc length along ``polygon`` of the closest polygon point to each of ``points``."""
-    starts = polygon
+def _nearest_on_polygon(
+    points: np.ndarray, polygon: np.ndarray, chunk: int = 256
+) -> tuple[np.ndarray, np.ndarray]:
+    """Arc length of, and distance to, the closest polygon point for each of ``points``.
+
+    Rows are processed in chunks so memory stays ``O(chunk · m)``.
+    """
     edges = edge_vectors(polygon)
     edge_sq = np.maximum(np.sum(edges**2, axis=1), np.finfo(float).tiny)
     knots = _cumulative_length(polygon)
-    result = np.empty(len(points))
+    arclength = np.empty(len(points))
+    distance = np.empty(len(points))
     for first in range(0, len(points), chunk):
         block = points[first : first + chunk]
-        rel = block[:, None, :] - starts[None, :, :]
+        rel = block[:, None, :] - polygon[None, :, :]
         t = np.clip(np.sum(rel * edges[None], axis=-1) / edge_sq[None], 0.0, 1.0)
-        nearest = starts[None] + t[..., None] * edges[None]
-        distance = np.sum((block[:, None, :] - nearest) ** 2, axis=-1)
-        edge = np.argmin(distance, axis=1)
+        nearest = polygon[None] + t[..., None] * edges[None]
+        squared = np.sum((block[:, None, :] - nearest) ** 2, axis=-1)
+        edge = np.argmin(squared, axis=1)
         rows = np.arange(len(block))
-        result[first : first + chunk] = knots[edge] + t[rows, edge] * np.sqrt(edge_sq[edge])
-    return result
+        arclength[first : first + chunk] = knots[edge] + t[rows, edge] * np.sqrt(edge_sq[edge])
+        distance[first : first + chunk] = np.sqrt(squared[rows, edge])
+    return arclength, distance
+
+
+def closest_arclength(points: np.ndarray, polygon: np.ndarray) -> np.ndarray:
+    """Arc length along ``polygon`` of the closest polygon point to each of ``points``."""
+    return _nearest_on_polygon(points, polygon)[0]
+
+
+def distance_to_polygon(points: np.ndarray, polygon: np.ndarray) -> np.ndarray:
+    """Distance from each of ``points`` to the closed polygon, ``shape=[n]``."""
+    return _nearest_on_polygon(points, polygon)[1]
 
 
 def arclength_in_order(
@@ -276,7 +292,8 @@ def arclength_in_order(
 
     Each point goes to its closest polygon point; positions that would step backwards are
     held (so the result never folds back on itself), and each corner of the polygon
-    captures the point nearest to it along the curve, so corners stay sharp.
+    captures the point nearest to it along the curve, so corners stay sharp. The points on
+    the polygon are ``evaluate_at_arclength(polygon, positions)``.
 
     Args:
         points: ``shape=[n, 2]``, a closed curve near ``polygon``, same orientation.
@@ -307,18 +324,6 @@ def arclength_in_order(
             positions[index] = position + turns * total
             at_corner[index] = True
     return positions, at_corner
-
-
-def project_in_order(
-    points: np.ndarray, polygon: np.ndarray, corner_angle_degrees: float = 35.0
-) -> np.ndarray:
-    """Move each point onto ``polygon`` (see :func:`arclength_in_order`).
-
-    Returns:
-        ``shape=[n, 2]``, every vertex on the polygon (to rounding).
-    """
-    positions, _ = arclength_in_order(points, polygon, corner_angle_degrees)
-    return evaluate_at_arclength(polygon, positions)
 
 
 def subdivide_to(polygon: np.ndarray, size: int) -> np.ndarray:
@@ -380,6 +385,16 @@ def segment_crossings(curve: np.ndarray) -> int:
     d3 = orientation(a[j], b[j], a[i])
     d4 = orientation(a[j], b[j], b[i])
     return int(np.sum((d1 * d2 < 0) & (d3 * d4 < 0)))
+
+
+def turning_concentration(curve: np.ndarray, corners: int) -> float:
+    """Share of a curve's total turning carried by its ``corners`` sharpest vertices.
+
+    Near 1 for a polygon with that many corners and straight sides; lower when the turning
+    is spread along the curve (rounded corners, bent sides).
+    """
+    turning = turning_angles(curve)
+    return float(np.sort(turning)[::-1][:corners].sum() / turning.sum())
 
 
 def min_edge_ratio(curve: np.ndarray) -> float:

@@ -61,6 +61,8 @@ class SolverOptions:
             by resampling and by the final projection.
         chunk: iterations run between two calls of the progress callback.
         lbfgs_memory: number of L-BFGS correction pairs.
+        precondition: optimise in the preconditioned variables of ``docs/method.md``;
+            ``False`` optimises the curves' coordinates directly (for comparison only).
     """
 
     metric: str = "bv2"
@@ -85,6 +87,7 @@ class SolverOptions:
     corner_angle: float = 35.0
     chunk: int = 25
     lbfgs_memory: int = 30
+    precondition: bool = True
 
     @classmethod
     def defaults(cls, metric: str = "bv2") -> SolverOptions:
@@ -169,7 +172,7 @@ class SolverOptions:
         _non_negative("fidelity_weight", self.fidelity_weight)
         if not 0 < float(self.corner_angle) < 180:
             raise InputError(f"corner_angle must be in (0, 180) degrees, got {self.corner_angle}")
-        for name in ("align_rotation", "exact_ends", "slide_end"):
+        for name in ("align_rotation", "exact_ends", "slide_end", "precondition"):
             if not isinstance(getattr(self, name), bool):
                 raise InputError(f"{name} must be True or False, got {getattr(self, name)!r}")
 

@@ -182,6 +182,16 @@ def _evaluator(metric: str, rule: str, kind: str):
 
 
 @functools.cache
+def _distance(kind: str):
+    """Jitted kernel distance of a curve to the problem's target."""
+    return jax.jit(
+        lambda curve, data: fidelity_jax(
+            curve, data["target"], data["target_self"], data["sigma"], data["delta"], kind
+        )
+    )
+
+
+@functools.cache
 def _self_inner(kind: str):
     return jax.jit(lambda curve, sigma, delta: kernel_inner(curve, curve, sigma, delta, kind))
 
@@ -206,16 +216,17 @@ class SolverState:
     offset: np.ndarray
     scale: float
     target_polygon: np.ndarray
-    initial_path: np.ndarray
+    initial_energy: float
     data: _Data
     variables: jax.Array
     optimiser_state: object
-    value: float
+    value: float  # objective at the current iterate; inf at the start of a stage
     started: float
     stage_index: int = 0
     stage_iterations: int = 0
     stage_met_tolerance: bool = False
     iterations: int = 0
+    last_value: float = math.inf  # the last objective value reached, for progress reports
     history: list[np.ndarray] = field(default_factory=list)
     final_stage_met_tolerance: bool = False
     cancelled: bool = False
@@ -299,8 +310,22 @@ class GeodesicSolver:
             delta=jnp.asarray(delta),
             fidelity_weight=jnp.asarray(0.0),
         )
+        # Figures of the initial path at the final ε, reported as `initial_energy`. The
+        # end-fidelity weight is relative to the linear path's energy over the kernel
+        # distance of the two curves, so it means the same for any pair of shapes: with
+        # weight w the relaxed end stops roughly 1/(1 + w) of the way short of the target in
+        # shape (f²E against w(1 − f)²E), while sliding along it is free (the kernel
+        # distance ignores parametrisation).
+        probe = _Data(data, eps=jnp.asarray(stages[-1].eps))
+        initial_energy = _energy(initial, probe, opts)
+        if opts.init == "linear":
+            linear_energy = initial_energy
+        else:
+            linear = _initial_path(start, target, opts.steps, "linear", angle)
+            linear_energy = _energy(linear, probe, opts)
+        distance = float(_distance(opts.fidelity)(jnp.asarray(start), probe))
         data["fidelity_weight"] = jnp.asarray(
-            opts.fidelity_weight * _fidelity_scale(start, target, angle, opts, data, stages)
+            opts.fidelity_weight * linear_energy / max(distance, 1e-300)
         )
         data.update(_preconditioner(start, target, opts, exact_ends=False))
         variables = jnp.asarray(_precondition_inverse(initial[1:], data))
@@ -310,7 +335,7 @@ class GeodesicSolver:
             offset=offset,
             scale=scale,
             target_polygon=target_polygon,
-            initial_path=initial,
+            initial_energy=initial_energy,
             data=data,
             variables=variables,
             optimiser_state=self._init(variables, data),
@@ -352,6 +377,8 @@ class GeodesicSolver:
             )
             return state
         state.variables, state.optimiser_state, state.value = variables, optimiser_state, value
+        if done:
+            state.last_value = value
         if bool(met) or state.stage_iterations >= limit:
             if state.stage_index == len(state.stages) - 1:
                 state.final_stage_met_tolerance = bool(met)
@@ -415,10 +442,7 @@ class GeodesicSolver:
             else 1.0
         )
         fraction = 1.0 if self.terminate(state) else (state.stage_index + within) / stages
-        # At a stage change the running value restarts at inf: report the last one reached.
-        done = [h for h in state.history if len(h)]
-        energy = float(done[-1][-1]) if done else state.value
-        return Progress(state.iterations, energy, fraction, state.stages[index].name)
+        return Progress(state.iterations, state.last_value, fraction, state.stages[index].name)
 
     def postprocess(self, state: SolverState) -> GeodesicResult:
         """The result: the path in the caller's coordinates and its quality figures."""
@@ -428,7 +452,6 @@ class GeodesicSolver:
         data["eps"] = jnp.asarray(state.stages[-1].eps)
         evaluate = _evaluator(opts.metric, opts.rule, opts.fidelity)
         speeds, fidelity = (np.asarray(x) for x in evaluate(jnp.asarray(path), data))
-        initial_speeds, _ = evaluate(jnp.asarray(state.initial_path), data)
         dt = 1.0 / (opts.steps - 1)
         crossings = np.array([_curves.segment_crossings(curve) for curve in path])
         finite = bool(np.all(np.isfinite(path)) and np.all(np.isfinite(speeds)))
@@ -459,7 +482,7 @@ class GeodesicSolver:
             length=float(dt * np.sum(speeds)),
             speeds=speeds,
             fidelity=float(fidelity),
-            initial_energy=float(dt * np.sum(np.asarray(initial_speeds) ** 2)),
+            initial_energy=state.initial_energy,
             iterations=state.iterations,
             converged=converged,
             cancelled=state.cancelled,
@@ -472,21 +495,10 @@ class GeodesicSolver:
         )
 
 
-def _fidelity_scale(start, target, angle, opts, data, stages) -> float:
-    """Energy of the linear path over the kernel distance of the two curves.
-
-    The end-fidelity weight is given relative to this, so it means the same for any pair
-    of shapes: with weight ``w`` the relaxed end stops roughly a fraction ``1/(1 + w)`` of
-    the way short of the target in shape (a balance of ``f²E`` against ``w(1 − f)²E``),
-    while sliding along the target is free (the kernel distance ignores parametrisation).
-    """
-    linear = _initial_path(start, target, opts.steps, "linear", angle)
-    probe = _Data(data, eps=jnp.asarray(stages[-1].eps))
-    evaluate = _evaluator(opts.metric, opts.rule, opts.fidelity)
-    speeds, _ = evaluate(jnp.asarray(linear), probe)
-    _, distance = evaluate(jnp.asarray(np.stack([target, start])), probe)
-    energy = float(jnp.sum(speeds**2)) / (opts.steps - 1)
-    return energy / max(float(distance), 1e-300)
+def _energy(path: np.ndarray, data: _Data, opts: SolverOptions) -> float:
+    """Discrete energy ``Δt Σ ‖v_i‖²`` of a normalised path."""
+    speeds, _ = _evaluator(opts.metric, opts.rule, opts.fidelity)(jnp.asarray(path), data)
+    return float(jnp.sum(speeds**2)) / (opts.steps - 1)
 
 
 def _preconditioner(
@@ -519,10 +531,12 @@ def _preconditioner(
     symbol = symbol / symbol[0]
     coupling = 2.0 * np.eye(steps - 1) - np.eye(steps - 1, k=1) - np.eye(steps - 1, k=-1)
     if exact_ends:
+        # The end slot is ignored by the objective (or holds positions): decouple it.
         coupling[-1, :] = coupling[:, -1] = 0.0
-        coupling[-1, -1] = 1.0
-    else:
-        coupling[-1, -1] = 1.0
+    coupling[-1, -1] = 1.0
+    if not opts.precondition:
+        # The plain problem (to measure what preconditioning buys): identity maps.
+        symbol, coupling = np.ones_like(symbol), np.eye(steps - 1)
     values, vectors = np.linalg.eigh(coupling)
     return {
         "space_scale": jnp.asarray(symbol**-0.5),

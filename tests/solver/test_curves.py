@@ -5,14 +5,7 @@ import numpy as np
 import pytest
 
 from solver_core import _curves, _shapes
-
-
-def _distance_to_polygon(points, polygon):
-    a, b = polygon, np.roll(polygon, -1, 0)
-    ab = b - a
-    t = np.clip(np.einsum("pkc,kc->pk", points[:, None] - a[None], ab) / np.sum(ab**2, 1), 0, 1)
-    nearest = a[None] + t[..., None] * ab[None]
-    return np.min(np.linalg.norm(points[:, None] - nearest, axis=-1), axis=1)
+from tests.solver.oracles import distance_to_polygon
 
 
 def test_resampling_a_square_keeps_its_four_corners_and_uniform_spacing():
@@ -29,7 +22,7 @@ def test_resampling_a_square_keeps_its_four_corners_and_uniform_spacing():
 def test_resampling_a_smooth_curve_is_uniform_in_arc_length():
     ellipse = _shapes.ellipse(1000, 2.0, 0.5)
     resampled = _curves.resample_closed(ellipse, 100)
-    assert _distance_to_polygon(resampled, ellipse).max() < 1e-12
+    assert distance_to_polygon(resampled, ellipse).max() < 1e-12
     # Equal arc length between samples along the polygon (chords are shorter where the
     # curve bends, so compare arc lengths, not chords).
     s = _curves.closest_arclength(resampled, ellipse)
@@ -63,8 +56,10 @@ def test_projection_lands_on_the_polygon_in_order_and_keeps_corners():
     square = _shapes.square(2.0)
     rng = np.random.default_rng(3)
     near = _curves.resample_closed(square, 80) + rng.normal(scale=0.01, size=(80, 2))
-    landed = _curves.project_in_order(near, square)
-    assert _distance_to_polygon(landed, square).max() < 1e-12
+    positions, at_corner = _curves.arclength_in_order(near, square)
+    landed = _curves.evaluate_at_arclength(square, positions)
+    assert at_corner.sum() == 4
+    assert distance_to_polygon(landed, square).max() < 1e-12
     for corner in square:
         assert np.min(np.linalg.norm(landed - corner, axis=1)) < 1e-12
     # In order: the arc-length parameters increase once around the polygon.

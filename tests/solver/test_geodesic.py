@@ -6,21 +6,7 @@ import numpy as np
 import pytest
 
 from solver_core import SolverOptions, _curves, _shapes, geodesic
-
-
-def _distance_to_polygon(points, polygon):
-    a, b = polygon, np.roll(polygon, -1, 0)
-    ab = b - a
-    t = np.clip(np.einsum("pkc,kc->pk", points[:, None] - a[None], ab) / np.sum(ab**2, 1), 0, 1)
-    nearest = a[None] + t[..., None] * ab[None]
-    return np.min(np.linalg.norm(points[:, None] - nearest, axis=-1), axis=1)
-
-
-def _turning_concentration(curve, corners=6):
-    """Share of a curve's total turning carried by its `corners` sharpest vertices."""
-    turning = _curves.turning_angles(curve)
-    return np.sort(turning)[::-1][:corners].sum() / turning.sum()
-
+from tests.solver.oracles import distance_to_polygon
 
 PAPER_PAIRS = ["circle-ellipse", "square-circle", "star-blob", "articulated"]
 
@@ -35,12 +21,12 @@ def test_ends_are_exact_and_energy_beats_the_initial_path(solve, pair, metric):
     # path[0] is the source resampled, counter-clockwise, in the caller's coordinates.
     expected_start = _curves.resample_closed(_curves.orient_counter_clockwise(source), 256)
     start_size = np.ptp(source, axis=0).max()
-    assert _distance_to_polygon(result.path[0], source).max() <= 1e-9 * start_size
+    assert distance_to_polygon(result.path[0], source).max() <= 1e-9 * start_size
     # The same points up to the cyclic start, which resampling and alignment may choose.
     shift = int(np.argmin(np.linalg.norm(expected_start - result.path[0][0], axis=1)))
     np.testing.assert_allclose(np.roll(expected_start, -shift, 0), result.path[0], atol=1e-12)
     size = np.ptp(target, axis=0).max()
-    assert _distance_to_polygon(result.path[-1], target).max() <= 1e-9 * size
+    assert distance_to_polygon(result.path[-1], target).max() <= 1e-9 * size
     assert result.energy < result.initial_energy
     assert np.all(np.isfinite(result.path))
     assert result.length == pytest.approx(np.sum(result.speeds) / 9, rel=1e-12)
@@ -77,8 +63,8 @@ def test_quality_figures_are_reported_for_harder_pairs(solve, pair, metric):
 
 def test_bv2_keeps_the_articulated_arm_straight_where_h2_bends_it(solve):
     bv2, h2 = solve("articulated", "bv2"), solve("articulated", "h2")
-    bv2_share = np.array([_turning_concentration(c) for c in bv2.path[1:-1]])
-    h2_share = np.array([_turning_concentration(c) for c in h2.path[1:-1]])
+    bv2_share = np.array([_curves.turning_concentration(c, corners=6) for c in bv2.path[1:-1]])
+    h2_share = np.array([_curves.turning_concentration(c, corners=6) for c in h2.path[1:-1]])
     # The L has 6 corners. BV² in-betweens keep most of their turning at ~6 vertices
     # (straight arms, sharp joints); H² spreads it along the arms.
     assert np.all(bv2_share > h2_share)
@@ -112,7 +98,7 @@ def test_similarity_of_both_inputs_moves_the_path_the_same_way():
     # by 0.8 rad, would be off by ~70% of the size.
     size = 2.0 * scale
     for moved_curve, base_curve in zip(moved.path, move(base.path), strict=True):
-        assert _distance_to_polygon(moved_curve, base_curve).max() < 5e-2 * size
+        assert distance_to_polygon(moved_curve, base_curve).max() < 5e-2 * size
     assert moved.length == pytest.approx(base.length, rel=1e-2)
 
 

@@ -23,7 +23,7 @@ GOOD = _shapes.circle(40)
     ],
 )
 def test_bad_curves_are_refused_with_a_clear_message(source, words):
-    with pytest.raises(InputError, match=None) as error:
+    with pytest.raises(InputError) as error:
         geodesic(source, GOOD)
     assert words in str(error.value)
     assert "source" in str(error.value)
