@@ -11,7 +11,7 @@ BV² and, beside it, with H²; square → circle. The input curves sit in a coll
 hidden in renders, so a render shows only the morphs. ``--render DIR`` also renders every
 morph (frames and a contact sheet) with ``curve_morph.render_morph``.
 
-The add-on is enabled exactly as the tests do it (``tests/addon/addon_env.py``: a scratch
+The add-on is enabled exactly as the tests do it (``tools/addon_env.py``: a scratch
 ``BLENDER_USER_RESOURCES`` with the extension linked in), so no user configuration is
 touched.
 """
@@ -25,7 +25,7 @@ import time
 from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(REPO / "tests" / "addon"))
+sys.path.insert(0, str(REPO / "tools"))
 
 import addon_env  # noqa: E402  (must come before bpy)
 import bpy  # noqa: E402

@@ -1,5 +1,8 @@
 # SPDX-License-Identifier: GPL-3.0-or-later
-"""The isolated Blender the add-on tests run in; imported once, by ``conftest.py``, first.
+"""An isolated ``bpy`` module with the add-on installed from this checkout.
+
+Imported first (before ``bpy``) by the add-on tests' ``conftest.py``, the add-on benchmark and
+``demo_blend/build_demo.py``.
 
 Before ``bpy`` is imported, ``BLENDER_USER_RESOURCES`` points at a scratch folder, so no
 real user configuration is read or written. In it, ``extensions/user_default/curve_morph``
@@ -17,8 +20,7 @@ import tempfile
 import tomllib
 from pathlib import Path
 
-REPO = Path(__file__).resolve().parents[2]
-HERE = Path(__file__).resolve().parent
+REPO = Path(__file__).resolve().parents[1]
 MODULE = "bl_ext.user_default.curve_morph"
 
 USER_RESOURCES = Path(tempfile.mkdtemp(prefix="curve_morph_user_"))
