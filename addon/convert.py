@@ -129,6 +129,21 @@ def _bezier_points(spline: bpy.types.Spline) -> np.ndarray:
     return np.array(points, dtype=np.float64)
 
 
+def mesh_vertices(ob: bpy.types.Object) -> np.ndarray:
+    """Local coordinates ``(k, 3)`` of the vertices of the mesh Blender makes of ``ob``.
+
+    Pass an evaluated object (``ob.evaluated_get(depsgraph)``) to follow shape keys and
+    modifiers at the current frame. The temporary mesh is always freed.
+    """
+    mesh = ob.to_mesh()
+    try:
+        flat = np.empty(len(mesh.vertices) * 3, dtype=np.float64)
+        mesh.vertices.foreach_get("co", flat)
+    finally:
+        ob.to_mesh_clear()
+    return flat.reshape(-1, 3)
+
+
 def _nurbs_points(spline: bpy.types.Spline) -> np.ndarray:
     """Blender's tessellation of a NURBS spline (local space), closing point not repeated.
 
@@ -148,17 +163,11 @@ def _nurbs_points(spline: bpy.types.Spline) -> np.ndarray:
         for name in ("use_cyclic_u", "use_endpoint_u", "use_bezier_u", "order_u", "resolution_u"):
             setattr(copy, name, getattr(spline, name))
         ob = bpy.data.objects.new("curve_morph_tessellate", curve)
-        mesh = ob.to_mesh()
-        try:
-            flat = np.empty(len(mesh.vertices) * 3, dtype=np.float64)
-            mesh.vertices.foreach_get("co", flat)
-        finally:
-            ob.to_mesh_clear()
+        points = mesh_vertices(ob)
     finally:
         if ob is not None:
             bpy.data.objects.remove(ob)
         bpy.data.curves.remove(curve)
-    points = flat.reshape(-1, 3)
     if len(points) > 1 and np.allclose(points[0], points[-1]):
         points = points[:-1]
     return points

@@ -28,6 +28,7 @@ import bpy
 import numpy as np
 from mathutils import Matrix, Vector
 
+from .convert import mesh_vertices
 from .errors import MorphError
 
 ENGINES = ("WORKBENCH", "EEVEE", "CYCLES")
@@ -185,13 +186,7 @@ def frame_objects(
             # The evaluated mesh, not bound_box: a curve's bound_box does not follow its
             # shape keys from frame to frame.
             evaluated = ob.evaluated_get(depsgraph)
-            mesh = evaluated.to_mesh()
-            try:
-                co = np.empty(len(mesh.vertices) * 3, dtype=np.float32)
-                mesh.vertices.foreach_get("co", co)
-            finally:
-                evaluated.to_mesh_clear()
-            local = co.reshape(-1, 3).astype(np.float64)
+            local = mesh_vertices(evaluated)
             matrix = np.array(evaluated.matrix_world, dtype=np.float64)
             corners.append(local @ matrix[:3, :3].T + matrix[:3, 3])
     points = np.concatenate(corners) @ to_camera.T
