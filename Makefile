@@ -6,8 +6,8 @@ VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed-$(shell sha1sum requirements.txt | cut -c1-12)
 
-.PHONY: venv test test-fast lint format demo figures bench extension blender test-blender clean \
-	clean-blender
+.PHONY: venv test test-fast lint format demo figures bench bench-peer extension blender \
+	test-blender clean clean-blender
 
 $(STAMP): requirements.txt
 	@test -x $(PY) || $(PYTHON) -m venv $(VENV)
@@ -16,6 +16,16 @@ $(STAMP): requirements.txt
 	@touch $@
 
 venv: $(STAMP)
+
+# The peer benchmark's own environment: fdasrsf needs numpy 2, Blender's bpy numpy 1.26.
+PEER := .venv-peer
+PEER_STAMP := $(PEER)/.installed-$(shell sha1sum tools/peer/requirements.txt | cut -c1-12)
+
+$(PEER_STAMP): tools/peer/requirements.txt
+	@test -x $(PEER)/bin/python || $(PYTHON) -m venv $(PEER)
+	$(PEER)/bin/python -m pip install -q --disable-pip-version-check -r tools/peer/requirements.txt
+	@rm -f $(PEER)/.installed-*
+	@touch $@
 
 lint: $(STAMP)
 	$(VENV)/bin/ruff check .
@@ -38,11 +48,14 @@ test-fast: $(STAMP)
 # scene baked by the add-on and rendered. Outputs go to out/.
 demo: $(STAMP)
 	@mkdir -p out
-	@start=$$(date +%s); $(PY) -m solver_core figures --out out/figures && \
-	echo "figures: out/figures/geodesics.png out/figures/lastone.png ($$(( $$(date +%s) - start )) s)"
+	@start=$$(date +%s); $(PY) -m solver_core figures --out out/figures > out/figures.log 2>&1 \
+	|| { tail -n 30 out/figures.log; exit 1; }; \
+	echo "demo: paper figures: $$(ls out/figures/*.png | tr '\n' ' ')($$(( $$(date +%s) - start )) s)"
 	@start=$$(date +%s); \
-	$(PY) demo_blend/build_demo.py --out out/curve_morph_demo.blend --render out/render && \
-	echo "demo scene: out/curve_morph_demo.blend, renders and contact sheets: out/render/ ($$(( $$(date +%s) - start )) s)"
+	$(PY) demo_blend/build_demo.py --out out/curve_morph_demo.blend --render out/render \
+	> out/demo.log 2>&1 || { tail -n 30 out/demo.log; exit 1; }; \
+	grep '^demo: ' out/demo.log; \
+	echo "demo: built and rendered in $$(( $$(date +%s) - start )) s (Blender's log: out/demo.log)"
 
 figures: $(STAMP)
 	$(PY) -m solver_core figures --out docs/figures
@@ -50,6 +63,11 @@ figures: $(STAMP)
 bench: $(STAMP)
 	$(PY) -m solver_core bench --out docs/benchmarks.json
 	$(PY) tests/addon/bench_addon.py
+	$(PY) tests/addon/bench_addon.py --render
+
+# fdasrsf's path_straightening side by side with solver_core (docs/benchmarks.md, "Peer").
+bench-peer: $(STAMP) $(PEER_STAMP)
+	$(PY) tools/peer/compare.py --out docs/peer_benchmark.json
 
 extension: $(STAMP)
 	$(PY) tools/build_extension.py
@@ -63,7 +81,7 @@ test-blender: $(STAMP) extension
 	$(PY) -m pytest tests/blender
 
 clean:
-	rm -rf $(VENV) wheels dist .pytest_cache .ruff_cache
+	rm -rf $(VENV) $(PEER) wheels dist .pytest_cache .ruff_cache
 
 # Kept apart from `clean`: rebuilding the chroot takes a while.
 clean-blender:

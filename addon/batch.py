@@ -112,7 +112,7 @@ def build_parser() -> argparse.ArgumentParser:
         "--render",
         type=Path,
         metavar="DIR",
-        help="after saving, render every baked morph into DIR (PNG frames + contact sheet)",
+        help="after saving, render every baked morph into DIR (frames, contact sheet, figure)",
     )
     parser.add_argument(
         "--render-engine",
@@ -121,7 +121,19 @@ def build_parser() -> argparse.ArgumentParser:
         help="WORKBENCH (default), EEVEE or CYCLES",
     )
     parser.add_argument("--render-size", type=int, nargs=2, default=(512, 512), metavar=("W", "H"))
+    parser.add_argument(
+        "--render-format",
+        default="PNG",
+        type=str.upper,
+        help="the frames' format: PNG (default) or EXR (float, scene-linear)",
+    )
     parser.add_argument("--render-movie", action="store_true", help="also write an MP4")
+    parser.add_argument(
+        "--render-figure",
+        action=argparse.BooleanOptionalAction,
+        default=True,
+        help="draw the paper-style figure of each path (default: on; needs matplotlib)",
+    )
     parser.add_argument(
         "--render-overwrite", action="store_true", help="replace existing render files"
     )
@@ -152,6 +164,8 @@ def parse(argv: list[str]) -> Batch:
             height=args.render_size[1],
             movie=args.render_movie,
             overwrite=args.render_overwrite,
+            file_format=args.render_format,
+            path_figure=args.render_figure,
         )
         try:
             check_options(render)
@@ -382,10 +396,13 @@ def _render_all(options: RenderOptions, names: list[str]) -> list[str]:
             continue
         sheet = f", sheet {result.contact_sheet}" if result.contact_sheet else ""
         movie = f", movie {result.movie}" if result.movie else ""
+        figure = f", figure {result.figure}" if result.figure else ""
         _print(
             f"rendered '{name}': {len(result.frames)} frames to {options.directory}"
-            f"{sheet}{movie} in {result.seconds:.1f} s"
+            f"{sheet}{figure}{movie} in {result.seconds:.1f} s"
         )
+        for warning in result.warnings:
+            _print(f"render '{name}': warning: {warning}")
     return failures
 
 

@@ -1,5 +1,6 @@
 # SPDX-License-Identifier: GPL-3.0-or-later
-"""Render a baked morph headless: PNG frames, a labelled contact sheet, optionally an MP4.
+"""Render a baked morph headless: PNG (or OpenEXR) frames, a labelled contact sheet, the
+paper-style figure of the path, optionally an MP4.
 
 The user's scene is never changed. Everything renders in a temporary scene that links the
 morph object (an object can sit in several scenes), with a temporary orthographic camera
@@ -28,11 +29,15 @@ import bpy
 import numpy as np
 from mathutils import Matrix, Vector
 
+from . import path_figure
 from .convert import mesh_vertices
 from .errors import MorphError
 
 ENGINES = ("WORKBENCH", "EEVEE", "CYCLES")
 BACKGROUNDS = ("WHITE", "TRANSPARENT")
+# The frames' file formats, with their file extensions. The contact sheet and the figure are
+# always PNG: they are for looking at, EXR frames are for compositing.
+FILE_FORMATS = {"PNG": "png", "EXR": "exr"}
 # Larger renders are almost certainly a typo (and would take minutes on software GL).
 MAX_SIZE = 8192
 # Blank border around the morph's extent, as a fraction of it on each side.
@@ -41,7 +46,13 @@ MARGIN = 0.08
 
 @dataclass(frozen=True)
 class RenderOptions:
-    """What to render and where. ``frame_start``/``frame_end`` of ``None``: the morph's."""
+    """What to render and where. ``frame_start``/``frame_end`` of ``None``: the morph's.
+
+    ``file_format`` ``"EXR"`` writes the frames as 32-bit float OpenEXR in scene-linear
+    colour (no view transform), for compositing. ``path_figure`` draws the paper-style
+    picture of the path (:mod:`.path_figure`) when a morph is rendered; it is skipped, with
+    a warning in :attr:`RenderResult.warnings`, where matplotlib is not installed.
+    """
 
     directory: Path
     engine: str = "WORKBENCH"
@@ -58,6 +69,8 @@ class RenderOptions:
     sheet_columns: int = 0
     movie: bool = False
     samples: int = 16
+    file_format: str = "PNG"
+    path_figure: bool = True
 
 
 @dataclass(frozen=True)
@@ -75,7 +88,9 @@ class RenderResult:
     frames: list[Path] = field(default_factory=list)
     contact_sheet: Path | None = None
     movie: Path | None = None
+    figure: Path | None = None
     labels_drawn: bool = True
+    warnings: list[str] = field(default_factory=list)
     framing: Framing | None = None
     seconds: float = 0.0
 
@@ -114,14 +129,20 @@ def morph_object(context: bpy.types.Context, name: str = "") -> bpy.types.Object
     return ob
 
 
-def output_paths(options: RenderOptions, prefix: str, frames: list[int]) -> dict[str, Path]:
-    """Every file this render will write, by a key (``frame_0001``, ``sheet``, ``movie``)."""
+def output_paths(
+    options: RenderOptions, prefix: str, frames: list[int], figure: bool = False
+) -> dict[str, Path]:
+    """Every file this render will write, by a key (``frame_0001``, ``sheet``, ``movie``,
+    ``figure``); ``figure``: whether a path figure is drawn (only for a morph)."""
     folder = options.directory
-    paths = {f"frame_{f:04d}": folder / f"{prefix}_{f:04d}.png" for f in frames}
+    extension = FILE_FORMATS[options.file_format]
+    paths = {f"frame_{f:04d}": folder / f"{prefix}_{f:04d}.{extension}" for f in frames}
     if options.contact_sheet:
         paths["sheet"] = folder / f"{prefix}_sheet.png"
     if options.movie:
         paths["movie"] = folder / f"{prefix}.mp4"
+    if figure:
+        paths["figure"] = folder / f"{prefix}_path.png"
     return paths
 
 
@@ -131,6 +152,10 @@ def check_options(options: RenderOptions) -> None:
     if options.background not in BACKGROUNDS:
         raise MorphError(
             f"unknown background {options.background!r}; choose {' or '.join(BACKGROUNDS)}"
+        )
+    if options.file_format not in FILE_FORMATS:
+        raise MorphError(
+            f"unknown frame format {options.file_format!r}; choose {' or '.join(FILE_FORMATS)}"
         )
     for label, size in (("width", options.width), ("height", options.height)):
         if not 1 <= size <= MAX_SIZE:
@@ -343,6 +368,7 @@ def render_objects(
     frames: list[int],
     prefix: str,
     framing: Framing | None = None,
+    morph: bpy.types.Object | None = None,
 ) -> RenderResult:
     """Render ``objects`` (alone, in a temporary scene) over ``frames`` into
     ``options.directory``; see the module docstring for what is promised.
@@ -350,6 +376,8 @@ def render_objects(
     Args:
         framing: the camera to use (e.g. the morph's, to render its source alike); by
             default one that frames every object at every frame.
+        morph: the baked morph whose path figure to draw (with ``options.path_figure``);
+            ``None``: no figure.
 
     Raises:
         MorphError: bad options, existing outputs, or a failed render; nothing was written.
@@ -359,7 +387,13 @@ def render_objects(
     engine = resolve_engine(options.engine)
     if not frames:
         raise MorphError("the frame range is empty")
-    paths = output_paths(options, prefix, frames)
+    draw_figure = options.path_figure and morph is not None
+    if draw_figure and not path_figure.matplotlib_available():
+        draw_figure = False
+        result_warnings = ["matplotlib is not installed here: no path figure was drawn"]
+    else:
+        result_warnings = []
+    paths = output_paths(options, prefix, frames, figure=draw_figure)
     if not options.overwrite:
         taken = [p for p in paths.values() if p.exists()]
         if taken:
@@ -371,7 +405,7 @@ def render_objects(
     user_frame = user_scene.frame_current
     stage = _Stage()
     scratch: Path | None = None
-    result = RenderResult()
+    result = RenderResult(warnings=result_warnings)
     try:
         scene = _build_scene(stage, objects, options, engine)
         if not any(_has_surface(scene, ob, frames[0]) for ob in objects):
@@ -390,12 +424,18 @@ def render_objects(
             raise MorphError(f"cannot write to {options.directory}: {error.strerror}") from None
 
         image = scene.render.image_settings
-        image.file_format = "PNG"
         image.color_mode = "RGBA" if options.background == "TRANSPARENT" else "RGB"
-        image.color_depth = "8"
-        image.compression = 15
+        if options.file_format == "EXR":
+            image.file_format = "OPEN_EXR"
+            image.color_depth = "32"
+            image.exr_codec = "ZIP"  # lossless
+        else:
+            image.file_format = "PNG"
+            image.color_depth = "8"
+            image.compression = 15
         _render_animation(scene, frames[0], frames[-1], str(scratch / "frame_"))
-        rendered = {f: scratch / f"frame_{f:04d}.png" for f in frames}
+        extension = FILE_FORMATS[options.file_format]
+        rendered = {f: scratch / f"frame_{f:04d}.{extension}" for f in frames}
         missing = [f for f, p in rendered.items() if not p.is_file()]
         if missing:
             raise MorphError(f"the render did not write frame(s) {missing[:5]}")
@@ -409,10 +449,15 @@ def render_objects(
                 [f"frame {f}" for f in picks],
                 sheet,
                 columns=options.sheet_columns,
+                linear=options.file_format == "EXR",
             )
             staged["sheet"] = sheet
+        if draw_figure:
+            figure = scratch / "path.png"
+            path_figure.write_path_figure(morph, figure, options.width, options.height)
+            staged["figure"] = figure
         if options.movie:
-            staged["movie"] = _render_movie(scene, frames, scratch)
+            staged["movie"] = _render_movie(scene, frames, scratch, extension)
 
         # Every output is complete: only now do they take their final names.
         for key, source in staged.items():
@@ -420,6 +465,7 @@ def render_objects(
         result.frames = [paths[f"frame_{f:04d}"] for f in frames]
         result.contact_sheet = paths.get("sheet")
         result.movie = paths.get("movie")
+        result.figure = paths.get("figure")
     except OSError as error:
         raise MorphError(f"rendering failed: {error}") from None
     finally:
@@ -441,18 +487,19 @@ def render_morph(
     check_options(options)
     frames = frame_range(ob, options)
     prefix = options.prefix or slug(ob.name)
-    return render_objects([ob], options, frames, prefix)
+    return render_objects([ob], options, frames, prefix, morph=ob)
 
 
-def _render_movie(scene: bpy.types.Scene, frames: list[int], scratch: Path) -> Path:
-    """Encode the rendered PNGs to MP4/H.264 through Blender's FFmpeg output, by playing
-    them in the sequencer (no second 3D render)."""
+def _render_movie(scene: bpy.types.Scene, frames: list[int], scratch: Path, extension: str) -> Path:
+    """Encode the rendered frames to MP4/H.264 through Blender's FFmpeg output, by playing
+    them in the sequencer (no second 3D render; EXR frames go through the same view
+    transform as a PNG render would)."""
     editor = scene.sequence_editor_create()
     strips = editor.strips if hasattr(editor, "strips") else editor.sequences
-    first = scratch / f"frame_{frames[0]:04d}.png"
+    first = scratch / f"frame_{frames[0]:04d}.{extension}"
     strip = strips.new_image("frames", str(first), 1, frames[0])
     for f in frames[1:]:
-        strip.elements.append(f"frame_{f:04d}.png")
+        strip.elements.append(f"frame_{f:04d}.{extension}")
     render = scene.render
     render.use_sequencer = True
     image = render.image_settings
@@ -482,8 +529,15 @@ def _oiio():
     return OpenImageIO
 
 
-def write_contact_sheet(images: list[Path], labels: list[str], out: Path, columns: int = 0) -> bool:
-    """Paste ``images`` (all one size) into a grid, each over a label band; write ``out``.
+def write_contact_sheet(
+    images: list[Path], labels: list[str], out: Path, columns: int = 0, linear: bool = False
+) -> bool:
+    """Paste ``images`` (all one size) into a grid, each over a label band; write ``out``
+    (8-bit PNG).
+
+    Args:
+        linear: the images hold scene-linear colour (EXR frames): they are converted to
+            sRGB first, so the sheet looks like a PNG render.
 
     Returns whether the labels could be drawn (OpenImageIO needs a font it can find; if it
     finds none, the bands stay plain).
@@ -491,6 +545,10 @@ def write_contact_sheet(images: list[Path], labels: list[str], out: Path, column
     oiio = _oiio()
     algo = oiio.ImageBufAlgo
     tiles = [oiio.ImageBuf(str(p)) for p in images]
+    if linear:
+        tiles = [
+            _linear_to_srgb(oiio, tile, path) for tile, path in zip(tiles, images, strict=True)
+        ]
     spec = tiles[0].spec()
     width, height, channels = spec.width, spec.height, spec.nchannels
     columns = columns or math.ceil(math.sqrt(len(tiles)))
@@ -516,3 +574,11 @@ def write_contact_sheet(images: list[Path], labels: list[str], out: Path, column
     if not sheet.write(str(out)):
         raise MorphError(f"cannot write the contact sheet {out}: {sheet.geterror()}")
     return labels_drawn
+
+
+def _linear_to_srgb(oiio, tile, path: Path):
+    """``tile``'s colour channels from scene-linear to sRGB (alpha untouched)."""
+    converted = oiio.ImageBufAlgo.colorconvert(tile, "linear", "sRGB")
+    if converted.has_error:
+        raise MorphError(f"cannot convert {path} to sRGB: {converted.geterror()}")
+    return converted

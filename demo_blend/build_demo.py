@@ -4,12 +4,17 @@ camera, ready to play and render.
 
 Run from the repository root with the project's venv (the ``bpy`` module)::
 
-    .venv/bin/python demo_blend/build_demo.py [--out FILE] [--render DIR]
+    .venv/bin/python demo_blend/build_demo.py [--out FILE] [--render DIR] [--no-movie]
 
 Rows, top to bottom: circle → star; the articulated L (an arm bending at the elbow) with
-BV² and, beside it, with H²; square → circle. The input curves sit in a collection that is
-hidden in renders, so a render shows only the morphs. ``--render DIR`` also renders every
-morph (frames and a contact sheet) with ``curve_morph.render_morph``.
+BV² and, beside it, with H²; square → circle; the letters S → Z and C → G, outlines of
+Blender's built-in font. The input curves sit in a collection that is hidden in renders, so
+a render shows only the morphs. ``--render DIR`` also renders every morph with
+``curve_morph.render_morph`` (frames, a contact sheet, the path figure and an MP4).
+
+What the file holds is declared here as data (:data:`PAIRS`, :func:`expected_scene`), and
+``tests/addon/test_demo.py`` checks the committed file against it with
+:func:`describe_scene`, so the numbers are written once.
 
 The add-on is enabled exactly as the tests do it (``tools/addon_env.py``: a scratch
 ``BLENDER_USER_RESOURCES`` with the extension linked in), so no user configuration is
@@ -19,9 +24,12 @@ touched.
 from __future__ import annotations
 
 import argparse
+import functools
 import math
 import sys
 import time
+from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[1]
@@ -31,9 +39,18 @@ import addon_env  # noqa: E402  (must come before bpy)
 import bpy  # noqa: E402
 import numpy as np  # noqa: E402
 
+DEMO_BLEND = REPO / "demo_blend" / "curve_morph_demo.blend"
 FRAMES = (1, 48)
-SETTINGS = {"steps": 9, "points": 96}
+STEPS = 9
 ROW = 3.6  # vertical spacing between rows
+INPUTS = "Inputs"
+MORPHS = "Morphs"
+CAMERA = "Camera"
+# The render size of each morph's frames (``--render``); the contact sheets show 8 of them.
+RENDER = {"width": 256, "height": 256, "sheet_tiles": 8}
+# Capitals of Blender's built-in font are 0.7 units tall at size 1: at 3.1 they stand about
+# 2.2 units, as tall as the other shapes.
+GLYPH_SIZE = 3.1
 
 
 def _poly(name, points, location, collection):
@@ -92,54 +109,248 @@ def _arm(name, location, collection, elbow_degrees):
     return _poly(name, points, location, collection)
 
 
-def build(out: Path, render_dir: Path | None) -> None:
-    started = time.monotonic()
+def _glyph(letter, name, location, collection):
+    """The outline of ``letter`` in Blender's built-in font, as a filled 2D Bezier curve
+    centred on its object's origin.
+
+    A text object cannot be morphed (``convert.read_outline`` refuses it), so it is
+    converted to a curve; of the letter's contours only the outer one is kept (the one with
+    the largest extent: holes, as in O or A, lie inside it).
+    """
+    text = bpy.data.curves.new(name, "FONT")
+    text.body = letter
+    text.size = GLYPH_SIZE
+    ob = bpy.data.objects.new(name, text)
+    ob.location = location
+    collection.objects.link(ob)
+    with bpy.context.temp_override(
+        object=ob, active_object=ob, selected_objects=[ob], selected_editable_objects=[ob]
+    ):
+        if bpy.ops.object.convert(target="CURVE") != {"FINISHED"}:
+            raise SystemExit(f"could not convert the letter {letter} to a curve")
+    ob = bpy.data.objects[name]  # the same object, now with curve data
+    if text.users == 0:  # the text data is left behind, unused
+        bpy.data.curves.remove(text)
+    curve = ob.data
+    curve.name = name
+
+    def extent(spline):
+        co = np.array([p.co[:2] for p in spline.bezier_points])
+        return float(np.prod(co.max(axis=0) - co.min(axis=0)))
+
+    outer = max(curve.splines, key=extent)
+    for spline in [s for s in curve.splines if s != outer]:
+        curve.splines.remove(spline)
+    # Centre the letter on its origin, as the other shapes are (a text's origin is on
+    # its baseline, at the left).
+    count = len(outer.bezier_points)
+    arrays = {}
+    for attribute in ("co", "handle_left", "handle_right"):
+        arrays[attribute] = np.empty(count * 3)
+        outer.bezier_points.foreach_get(attribute, arrays[attribute])
+    co = arrays["co"].reshape(count, 3)
+    centre = np.zeros(3)
+    centre[:2] = (co[:, :2].min(axis=0) + co[:, :2].max(axis=0)) / 2
+    for attribute, flat in arrays.items():
+        moved = flat.reshape(count, 3) - centre
+        outer.bezier_points.foreach_set(attribute, moved.ravel())
+    curve.dimensions = "2D"
+    curve.fill_mode = "BOTH"
+    return ob
+
+
+@dataclass(frozen=True)
+class Shape:
+    """An input curve: its object name, how it is made, where it stands."""
+
+    name: str
+    make: Callable[[str, tuple[float, float, float], bpy.types.Collection], bpy.types.Object]
+    location: tuple[float, float, float]
+
+
+@dataclass(frozen=True)
+class DemoPair:
+    """One morph of the demo: ``source`` → ``target`` under ``metric``."""
+
+    metric: str
+    source: Shape
+    target: Shape
+    points: int = 96
+
+    @property
+    def morph_name(self) -> str:
+        # The name Geodesic Morph gives its result.
+        return f"{self.source.name} → {self.target.name}"
+
+
+def _row(index: int, x: float) -> tuple[float, float, float]:
+    return (x, -index * ROW, 0.0)
+
+
+PAIRS: tuple[DemoPair, ...] = (
+    DemoPair("bv2", Shape("Circle", _circle, _row(0, 0.0)), Shape("Star", _star, _row(0, 3.5))),
+    DemoPair(
+        "bv2",
+        Shape("Arm bent (BV²)", functools.partial(_arm, elbow_degrees=90), _row(1, 0.0)),
+        Shape("Arm straight (BV²)", functools.partial(_arm, elbow_degrees=0), _row(1, 3.5)),
+    ),
+    DemoPair(
+        "h2",
+        Shape("Arm bent (H²)", functools.partial(_arm, elbow_degrees=90), _row(1, 8.0)),
+        Shape("Arm straight (H²)", functools.partial(_arm, elbow_degrees=0), _row(1, 11.5)),
+    ),
+    DemoPair(
+        "bv2", Shape("Square", _square, _row(2, 0.0)), Shape("Circle 2", _circle, _row(2, 3.5))
+    ),
+    # Thin strokes need more points than the blobs above to keep their width.
+    DemoPair(
+        "bv2",
+        Shape("Letter S", functools.partial(_glyph, "S"), _row(3, 0.0)),
+        Shape("Letter Z", functools.partial(_glyph, "Z"), _row(3, 3.5)),
+        points=128,
+    ),
+    DemoPair(
+        "bv2",
+        Shape("Letter C", functools.partial(_glyph, "C"), _row(3, 8.0)),
+        Shape("Letter G", functools.partial(_glyph, "G"), _row(3, 11.5)),
+        points=128,
+    ),
+)
+# The morph whose MP4 ``--render`` writes (every morph gets frames, a sheet and a figure).
+MOVIE_PAIRS = ("Circle → Star", "Letter S → Letter Z")
+
+
+def expected_scene() -> dict:
+    """What :func:`build` puts in the file, in the form :func:`describe_scene` reads."""
+    morphs = {
+        pair.morph_name: {
+            "source": pair.source.name,
+            "target": pair.target.name,
+            "metric": pair.metric,
+            "steps": STEPS,
+            "points": pair.points,
+            "shape_keys": STEPS + 1,  # the Basis, then one key per step
+            "key_points": pair.points,
+            "frames": FRAMES,
+            # Absolute keys sit at eval times 10, 20, …: the first step at the first frame,
+            # the last step at the last one.
+            "eval_time": (10.0, 10.0 * STEPS),
+        }
+        for pair in PAIRS
+    }
+    inputs = sorted(shape.name for pair in PAIRS for shape in (pair.source, pair.target))
+    return {
+        "frame_range": FRAMES,
+        "camera": CAMERA,
+        "inputs": inputs,
+        "morph_collection": sorted(morphs),
+        "objects": sorted([*inputs, *morphs, CAMERA]),
+        "morphs": morphs,
+    }
+
+
+def describe_scene(scene: bpy.types.Scene) -> dict:
+    """The open file as :func:`expected_scene` describes it (``scene``: the demo's scene)."""
+    morphs = {}
+    for ob in bpy.data.objects:
+        record = ob.curve_morph
+        if not record.is_morph:
+            continue
+        blocks = ob.data.shape_keys.key_blocks
+        eval_times = []
+        for frame in FRAMES:
+            scene.frame_set(frame)
+            eval_times.append(round(ob.data.shape_keys.eval_time, 3))
+        morphs[ob.name] = {
+            "source": record.source.name if record.source else None,
+            "target": record.target.name if record.target else None,
+            "metric": record.metric,
+            "steps": record.steps,
+            "points": record.points,
+            "shape_keys": len(blocks),
+            "key_points": _one_or_all(len(block.data) for block in blocks),
+            "frames": (record.frame_start, record.frame_end),
+            "eval_time": tuple(eval_times),
+        }
+    scene.frame_set(FRAMES[0])
+    inputs, morph_collection = (bpy.data.collections.get(name) for name in (INPUTS, MORPHS))
+    return {
+        "frame_range": (scene.frame_start, scene.frame_end),
+        "camera": scene.camera.name if scene.camera else None,
+        "inputs": sorted(ob.name for ob in inputs.objects) if inputs else [],
+        "morph_collection": sorted(ob.name for ob in morph_collection.objects)
+        if morph_collection
+        else [],
+        "objects": sorted(ob.name for ob in bpy.data.objects),
+        "morphs": morphs,
+    }
+
+
+def _one_or_all(values) -> int | list[int]:
+    """The value, if every one is the same; otherwise all the distinct ones (a mismatch)."""
+    distinct = sorted(set(values))
+    return distinct[0] if len(distinct) == 1 else distinct
+
+
+def bake_pair(
+    pair: DemoPair, inputs: bpy.types.Collection, morphs: bpy.types.Collection
+) -> bpy.types.Object:
+    """Make ``pair``'s two curves in ``inputs``, morph them and move the morph into
+    ``morphs``; the baked morph."""
+    source = pair.source.make(pair.source.name, pair.source.location, inputs)
+    target = pair.target.make(pair.target.name, pair.target.location, inputs)
+    result = bpy.ops.curve_morph.geodesic_morph(
+        source=source.name, target=target.name, metric=pair.metric.upper(),
+        use_scene_frame_range=False, frame_start=FRAMES[0], frame_end=FRAMES[1],
+        steps=STEPS, points=pair.points,
+    )  # fmt: skip
+    if result != {"FINISHED"}:
+        raise SystemExit(f"morph {pair.morph_name} failed")
+    morph = bpy.data.objects[pair.morph_name]
+    # Geodesic Morph puts the morph beside its source, in Inputs, which renders hide.
+    for collection in list(morph.users_collection):
+        collection.objects.unlink(morph)
+    morphs.objects.link(morph)
+    return morph
+
+
+def new_demo_scene() -> tuple[bpy.types.Scene, bpy.types.Collection, bpy.types.Collection]:
+    """An empty file with the add-on enabled, the demo's frame range, its ``Inputs``
+    collection (hidden in renders) and its ``Morphs`` collection."""
     bpy.ops.wm.read_factory_settings(use_empty=True)
     addon_env.enable()
     scene = bpy.context.scene
     scene.frame_start, scene.frame_end = FRAMES
     scene.render.fps = 24
-    inputs = bpy.data.collections.new("Inputs")
+    inputs = bpy.data.collections.new(INPUTS)
     scene.collection.children.link(inputs)
     inputs.hide_render = True  # the render shows the morphs only
+    morphs = bpy.data.collections.new(MORPHS)
+    scene.collection.children.link(morphs)
+    return scene, inputs, morphs
 
-    pairs = [
-        ("bv2", _circle("Circle", (0, 0, 0), inputs), _star("Star", (3.5, 0, 0), inputs)),
-        (
-            "bv2",
-            _arm("Arm bent (BV²)", (0, -ROW, 0), inputs, 90),
-            _arm("Arm straight (BV²)", (3.5, -ROW, 0), inputs, 0),
-        ),
-        (
-            "h2",
-            _arm("Arm bent (H²)", (8.0, -ROW, 0), inputs, 90),
-            _arm("Arm straight (H²)", (11.5, -ROW, 0), inputs, 0),
-        ),
-        (
-            "bv2",
-            _square("Square", (0, -2 * ROW, 0), inputs),
-            _circle("Circle 2", (3.5, -2 * ROW, 0), inputs),
-        ),
-    ]
+
+def _step(message: str, started: float | None = None) -> None:
+    # Every line of this script's own starts with "demo: ", so ``make demo`` can pick them
+    # out of Blender's render log.
+    took = "" if started is None else f" ({time.monotonic() - started:.1f} s)"
+    print(f"demo: {message}{took}", flush=True)
+
+
+def build(out: Path, render_dir: Path | None, movie: bool = True) -> None:
+    started = time.monotonic()
+    scene, inputs, morph_collection = new_demo_scene()
     morphs = []
-    for metric, source, target in pairs:
+    for pair in PAIRS:
         t = time.monotonic()
-        result = bpy.ops.curve_morph.geodesic_morph(
-            source=source.name, target=target.name, metric=metric.upper(),
-            use_scene_frame_range=False, frame_start=FRAMES[0], frame_end=FRAMES[1],
-            **SETTINGS,
-        )  # fmt: skip
-        if result != {"FINISHED"}:
-            raise SystemExit(f"morph {source.name} → {target.name} failed")
-        morph = bpy.data.objects[f"{source.name} → {target.name}"]
-        morphs.append(morph)
-        print(f"baked {morph.name} ({metric}) in {time.monotonic() - t:.1f} s", flush=True)
+        morphs.append(bake_pair(pair, inputs, morph_collection))
+        _step(f"baked {pair.morph_name} ({pair.metric}, {STEPS} × {pair.points})", t)
 
     # A top-down orthographic camera over all rows, and a flat Workbench look.
-    camera = bpy.data.objects.new("Camera", bpy.data.cameras.new("Camera"))
+    camera = bpy.data.objects.new(CAMERA, bpy.data.cameras.new(CAMERA))
     camera.data.type = "ORTHO"
-    camera.data.ortho_scale = 18.0  # 18 × 10 units at 16:9: all three rows
-    camera.location = (5.75, -ROW, 20.0)
+    camera.data.ortho_scale = 26.0  # 26 × 14.6 units at 16:9: all four rows
+    camera.location = (5.75, -1.5 * ROW, 20.0)
     scene.collection.objects.link(camera)
     scene.camera = camera
     scene.render.engine = "BLENDER_WORKBENCH"
@@ -151,27 +362,53 @@ def build(out: Path, render_dir: Path | None) -> None:
     world = bpy.data.worlds.new("White")
     world.color = (1.0, 1.0, 1.0)
     scene.world = world
+    scene.frame_set(FRAMES[0])
 
     out.parent.mkdir(parents=True, exist_ok=True)
-    bpy.ops.wm.save_as_mainfile(filepath=str(out), check_existing=False)
-    print(f"wrote {out} in {time.monotonic() - started:.1f} s", flush=True)
+    # A copy, so Blender keeps no ``.blend1`` backup of the previous file beside it.
+    bpy.ops.wm.save_as_mainfile(filepath=str(out), check_existing=False, copy=True)
+    _step(f"scene saved: {out}", started)
 
     if render_dir is not None:
+        render_started = time.monotonic()
+        slug = sys.modules[addon_env.MODULE].addon.render.slug
+        written: dict[str, list[Path]] = {"contact sheets": [], "path figures": [], "movies": []}
         for morph in morphs:
             t = time.monotonic()
+            with_movie = movie and morph.name in MOVIE_PAIRS
             result = bpy.ops.curve_morph.render_morph(
-                object=morph.name, directory=str(render_dir), width=256, height=256,
-                sheet_tiles=8, overwrite=True,
+                object=morph.name, directory=str(render_dir), overwrite=True,
+                movie=with_movie, **RENDER,
             )  # fmt: skip
-            print(f"rendered {morph.name} in {time.monotonic() - t:.1f} s: {result}", flush=True)
+            if result != {"FINISHED"}:
+                raise SystemExit(f"render of {morph.name} failed: {result}")
+            name = slug(morph.name)
+            written["contact sheets"].append(render_dir / f"{name}_sheet.png")
+            written["path figures"].append(render_dir / f"{name}_path.png")
+            if with_movie:
+                written["movies"].append(render_dir / f"{name}.mp4")
+            _step(f"rendered {morph.name}: {FRAMES[1] - FRAMES[0] + 1} frames", t)
+        _step(f"rendered every morph into {render_dir}", render_started)
+        for kind, paths in written.items():
+            missing = [path for path in paths if not path.is_file()]
+            if missing:
+                raise SystemExit(f"the render did not write {missing[0]}")
+            if paths:
+                _step(f"{kind}: {' '.join(str(path) for path in paths)}")
 
 
 def main(argv: list[str]) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--out", type=Path, default=REPO / "demo_blend" / "curve_morph_demo.blend")
+    parser.add_argument("--out", type=Path, default=DEMO_BLEND)
     parser.add_argument("--render", type=Path, metavar="DIR", help="also render every morph")
+    parser.add_argument(
+        "--movie",
+        action=argparse.BooleanOptionalAction,
+        default=True,
+        help=f"with --render, also write MP4s of {' and '.join(MOVIE_PAIRS)} (default: on)",
+    )
     args = parser.parse_args(argv)
-    build(args.out, args.render)
+    build(args.out, args.render, args.movie)
     return 0
 
 

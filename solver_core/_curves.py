@@ -234,13 +234,25 @@ def best_cyclic_shift(
         ``(shift, angle)``: ``target[(j + shift) % n]`` corresponds to ``source[j]`` and
         ``exp(i·angle)·(source − centre)`` best matches the shifted target's shape.
     """
+    shifts, angles = cyclic_shift_candidates(source, target, allow_rotation, 1)
+    return int(shifts[0]), float(angles[0])
+
+
+def cyclic_shift_candidates(
+    source: np.ndarray, target: np.ndarray, allow_rotation: bool, count: int
+) -> tuple[np.ndarray, np.ndarray]:
+    """The ``count`` best shifts of :func:`best_cyclic_shift`, best first, and their angles.
+
+    Returns:
+        ``(shifts, angles)``, each ``shape=[min(count, n)]``.
+    """
     a = _as_complex(source - source.mean(axis=0))
     b = _as_complex(target - target.mean(axis=0))
     correlation = np.fft.ifft(np.conj(np.fft.fft(a)) * np.fft.fft(b))
     score = np.abs(correlation) if allow_rotation else correlation.real
-    shift = int(np.argmax(score))
-    angle = float(np.angle(correlation[shift])) if allow_rotation else 0.0
-    return shift, angle
+    shifts = np.argsort(-score, kind="stable")[: max(1, count)]
+    angles = np.angle(correlation[shifts]) if allow_rotation else np.zeros(len(shifts))
+    return shifts, angles
 
 
 def rotate(points: np.ndarray, angle: float | np.ndarray) -> np.ndarray:

@@ -20,6 +20,7 @@ INITS = ("linear", "constant")
 METHODS = ("lbfgs", "gd")
 RULES = ("midpoint", "left")
 FIDELITIES = ("currents", "varifold")
+MATCHES = ("energy", "correlation")
 
 
 @dataclass(frozen=True)
@@ -38,6 +39,9 @@ class SolverOptions:
             ``"constant"`` (the paper's trivial start, every curve the source).
         align_rotation: match the curves up to a rotation when choosing the bijection, and
             let the initial path rotate.
+        match: how the start point of the target is chosen: ``"energy"`` (the FFT
+            cross-correlation's best candidates compared by the energy of their linear paths)
+            or ``"correlation"`` (the best-correlated shift alone, METHOD.md §4).
         exact_ends: after the relaxed solve, put the end exactly on the target and
             re-minimise the energy with both ends fixed.
         slide_end: in the exact-ends stage, let the end's points slide along the target
@@ -73,6 +77,7 @@ class SolverOptions:
     eps_start: float = 1e-2
     init: str = "linear"
     align_rotation: bool = False
+    match: str = "energy"
     exact_ends: bool = True
     slide_end: bool = True
     method: str = "lbfgs"
@@ -131,6 +136,7 @@ class SolverOptions:
         _choice("method", self.method, METHODS)
         _choice("rule", self.rule, RULES)
         _choice("fidelity", self.fidelity, FIDELITIES)
+        _choice("match", self.match, MATCHES)
         _integer("steps", self.steps, 2, "a path needs at least its two end curves")
         _integer("points", self.points, 8, "fewer points cannot represent a shape")
         _integer("max_iterations", self.max_iterations, 1, "")

@@ -51,6 +51,16 @@ def _enable_x64() -> None:
 _Data = dict
 
 
+def _f64(value: object) -> jax.Array:
+    """A float64 array with a fixed ("strong") dtype.
+
+    ``jnp.asarray(0.5)`` is weakly typed while ``jnp.asarray(np.float64(0.5))`` is not, and
+    jit compiles separately for each: every array the jitted runners see goes through here,
+    so a solve compiles each runner once.
+    """
+    return jnp.asarray(np.asarray(value, dtype=np.float64))
+
+
 def _assemble_path(free: jax.Array, data: _Data) -> jax.Array:
     """The full path from the free curves ``Γ_2 … Γ_N`` and the end mode of the stage.
 
@@ -85,6 +95,13 @@ def _precondition(variables: jax.Array, data: _Data) -> jax.Array:
     return jnp.einsum("ij,jpc->ipc", data["time_scale"], along_curve)
 
 
+@jax.jit
+def _free_and_path(variables: jax.Array, data: _Data) -> tuple[jax.Array, jax.Array]:
+    """The free curves and the full path of an iterate, for the host (one compiled call)."""
+    free = _precondition(variables, data)
+    return free, _assemble_path(free, data)
+
+
 def _objective(variables: jax.Array, data: _Data, *, metric: str, rule: str, kind: str):
     path = _assemble_path(_precondition(variables, data), data)
     energy = path_energy_jax(path, metric, data["weights"], data["eps"], rule)
@@ -111,7 +128,12 @@ def _runners(metric: str, rule: str, kind: str, method: str, memory: int, chunk:
         value_and_grad = optax.value_and_grad_from_state(objective)
 
         def init(variables, data):
-            return optimiser.init(variables)
+            # Strong dtypes, as the state returned by a chunk has: else the first chunk of a
+            # stage would compile apart from the later ones.
+            return jax.tree.map(
+                lambda leaf: jax.lax.convert_element_type(leaf, leaf.dtype),
+                optimiser.init(variables),
+            )
 
         def iterate(variables, state, data):
             value, grad = value_and_grad(variables, data, state=state)
@@ -172,13 +194,18 @@ def _evaluator(metric: str, rule: str, kind: str):
     """Jitted figures of a finished path: step speeds and end fidelity."""
 
     def evaluate(path, data):
+        data = {key: data[key] for key in _EVALUATOR_KEYS}  # one pytree shape: one compile
         speeds = step_speeds(path, metric, data["weights"], data["eps"], rule)
         fidelity = fidelity_jax(
             path[-1], data["target"], data["target_self"], data["sigma"], data["delta"], kind
         )
         return speeds, fidelity
 
-    return jax.jit(evaluate)
+    jitted = jax.jit(evaluate)
+    return lambda path, data: jitted(path, {key: data[key] for key in _EVALUATOR_KEYS})
+
+
+_EVALUATOR_KEYS = ("weights", "eps", "target", "target_self", "sigma", "delta")
 
 
 @functools.cache
@@ -270,8 +297,7 @@ class GeodesicSolver:
         target_polygon = (target_polygon - offset) * scale
         start = _curves.resample_closed(source_polygon, opts.points, opts.corner_angle)
         target = _curves.resample_closed(target_polygon, opts.points, opts.corner_angle)
-        shift, angle = _curves.best_cyclic_shift(start, target, opts.align_rotation)
-        target = np.roll(target, -shift, axis=0)
+        target, angle = _match_ends(start, target, opts)
         initial = _initial_path(start, target, opts.steps, opts.init, angle)
 
         stages = [
@@ -286,7 +312,7 @@ class GeodesicSolver:
                 stages.append(_Stage("slide ends", stages[-1].eps, "slide"))
 
         sigma, delta = opts.kernel_sigma, opts.kernel_delta
-        target_self = _self_inner(opts.fidelity)(jnp.asarray(target), sigma, delta)
+        target_self = _self_inner(opts.fidelity)(_f64(target), _f64(sigma), _f64(delta))
         # The target with a vertex count from a few fixed sizes, so a new target does not
         # compile again; geometrically the same polygon.
         bucket = max(4 * opts.points, 1 << (len(target_polygon) - 1).bit_length())
@@ -294,21 +320,21 @@ class GeodesicSolver:
         closed = np.concatenate([target_polygon, target_polygon[:1]])
         knots = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(closed, axis=0), axis=1))])
         data = _Data(
-            start=jnp.asarray(start),
-            fixed_end=jnp.asarray(target),
-            end_free=jnp.asarray(1.0),
-            end_slide=jnp.asarray(0.0),
-            end_polygon=jnp.asarray(closed),
-            end_knots=jnp.asarray(knots),
+            start=_f64(start),
+            fixed_end=_f64(target),
+            end_free=_f64(1.0),
+            end_slide=_f64(0.0),
+            end_polygon=_f64(closed),
+            end_knots=_f64(knots),
             corner_mask=jnp.zeros(opts.points),
             corner_positions=jnp.zeros(opts.points),
-            target=jnp.asarray(target),
+            target=_f64(target),
             target_self=target_self,
-            weights=jnp.asarray(opts.weights, dtype=jnp.float64),
-            eps=jnp.asarray(stages[0].eps),
-            sigma=jnp.asarray(sigma),
-            delta=jnp.asarray(delta),
-            fidelity_weight=jnp.asarray(0.0),
+            weights=_f64(opts.weights),
+            eps=_f64(stages[0].eps),
+            sigma=_f64(sigma),
+            delta=_f64(delta),
+            fidelity_weight=_f64(0.0),
         )
         # Figures of the initial path at the final ε, reported as `initial_energy`. The
         # end-fidelity weight is relative to the linear path's energy over the kernel
@@ -316,19 +342,17 @@ class GeodesicSolver:
         # weight w the relaxed end stops roughly 1/(1 + w) of the way short of the target in
         # shape (f²E against w(1 − f)²E), while sliding along it is free (the kernel
         # distance ignores parametrisation).
-        probe = _Data(data, eps=jnp.asarray(stages[-1].eps))
+        probe = _Data(data, eps=_f64(stages[-1].eps))
         initial_energy = _energy(initial, probe, opts)
         if opts.init == "linear":
             linear_energy = initial_energy
         else:
             linear = _initial_path(start, target, opts.steps, "linear", angle)
             linear_energy = _energy(linear, probe, opts)
-        distance = float(_distance(opts.fidelity)(jnp.asarray(start), probe))
-        data["fidelity_weight"] = jnp.asarray(
-            opts.fidelity_weight * linear_energy / max(distance, 1e-300)
-        )
+        distance = float(_distance(opts.fidelity)(_f64(start), probe))
+        data["fidelity_weight"] = _f64(opts.fidelity_weight * linear_energy / max(distance, 1e-300))
         data.update(_preconditioner(start, target, opts, exact_ends=False))
-        variables = jnp.asarray(_precondition_inverse(initial[1:], data))
+        variables = _f64(_precondition_inverse(initial[1:], data))
         state = SolverState(
             options=opts,
             stages=tuple(stages),
@@ -361,9 +385,9 @@ class GeodesicSolver:
             state.variables,
             state.optimiser_state,
             state.data,
-            jnp.asarray(state.value),
-            budget,
-            opts.tolerance,
+            _f64(state.value),
+            np.int32(budget),
+            _f64(opts.tolerance),
         )
         done = int(done)
         value = float(value)
@@ -399,8 +423,8 @@ class GeodesicSolver:
             return
         stage = state.stages[state.stage_index]
         data = _Data(state.data)
-        data["eps"] = jnp.asarray(stage.eps)
-        free = np.array(_precondition(state.variables, state.data))
+        data["eps"] = _f64(stage.eps)
+        free = np.array(_free_and_path(state.variables, state.data)[0])
         if stage.end == "fixed":
             # Land the relaxed end on the target polygon itself, keeping its order, so the
             # morph ends exactly on the target; then the end is fixed.
@@ -408,22 +432,22 @@ class GeodesicSolver:
                 free[-1], state.target_polygon, self.options.corner_angle
             )
             end = _curves.evaluate_at_arclength(state.target_polygon, positions)
-            data["fixed_end"] = jnp.asarray(end)
-            data["end_free"] = jnp.asarray(0.0)
-            data["fidelity_weight"] = jnp.asarray(0.0)
-            data["corner_mask"] = jnp.asarray(at_corner, dtype=jnp.float64)
-            data["corner_positions"] = jnp.asarray(positions)
+            data["fixed_end"] = _f64(end)
+            data["end_free"] = _f64(0.0)
+            data["fidelity_weight"] = _f64(0.0)
+            data["corner_mask"] = _f64(at_corner)
+            data["corner_positions"] = _f64(positions)
             free[-1] = end
             data.update(
                 _preconditioner(np.asarray(data["start"]), end, self.options, exact_ends=True)
             )
         elif stage.end == "slide":
             # The end slot now holds arc-length positions along the target (first column).
-            data["end_slide"] = jnp.asarray(1.0)
+            data["end_slide"] = _f64(1.0)
             positions = np.asarray(data["corner_positions"])
             free[-1] = np.stack([positions, np.zeros_like(positions)], axis=-1)
         state.data = data
-        state.variables = jnp.asarray(_precondition_inverse(free, data))
+        state.variables = _f64(_precondition_inverse(free, data))
         # The objective changed: old curvature pairs would mislead L-BFGS.
         state.optimiser_state = self._init(state.variables, data)
 
@@ -447,11 +471,11 @@ class GeodesicSolver:
     def postprocess(self, state: SolverState) -> GeodesicResult:
         """The result: the path in the caller's coordinates and its quality figures."""
         opts = self.options
-        path = np.asarray(_assemble_path(_precondition(state.variables, state.data), state.data))
+        path = np.asarray(_free_and_path(state.variables, state.data)[1])
         data = _Data(state.data)
-        data["eps"] = jnp.asarray(state.stages[-1].eps)
+        data["eps"] = _f64(state.stages[-1].eps)
         evaluate = _evaluator(opts.metric, opts.rule, opts.fidelity)
-        speeds, fidelity = (np.asarray(x) for x in evaluate(jnp.asarray(path), data))
+        speeds, fidelity = (np.asarray(x) for x in evaluate(_f64(path), data))
         dt = 1.0 / (opts.steps - 1)
         crossings = np.array([_curves.segment_crossings(curve) for curve in path])
         finite = bool(np.all(np.isfinite(path)) and np.all(np.isfinite(speeds)))
@@ -497,7 +521,7 @@ class GeodesicSolver:
 
 def _energy(path: np.ndarray, data: _Data, opts: SolverOptions) -> float:
     """Discrete energy ``Δt Σ ‖v_i‖²`` of a normalised path."""
-    speeds, _ = _evaluator(opts.metric, opts.rule, opts.fidelity)(jnp.asarray(path), data)
+    speeds, _ = _evaluator(opts.metric, opts.rule, opts.fidelity)(_f64(path), data)
     return float(jnp.sum(speeds**2)) / (opts.steps - 1)
 
 
@@ -539,10 +563,10 @@ def _preconditioner(
         symbol, coupling = np.ones_like(symbol), np.eye(steps - 1)
     values, vectors = np.linalg.eigh(coupling)
     return {
-        "space_scale": jnp.asarray(symbol**-0.5),
-        "space_scale_inverse": jnp.asarray(symbol**0.5),
-        "time_scale": jnp.asarray((vectors * values**-0.5) @ vectors.T),
-        "time_scale_inverse": jnp.asarray((vectors * values**0.5) @ vectors.T),
+        "space_scale": _f64(symbol**-0.5),
+        "space_scale_inverse": _f64(symbol**0.5),
+        "time_scale": _f64((vectors * values**-0.5) @ vectors.T),
+        "time_scale_inverse": _f64((vectors * values**0.5) @ vectors.T),
     }
 
 
@@ -552,6 +576,50 @@ def _precondition_inverse(free: np.ndarray, data: _Data) -> np.ndarray:
     spectrum = np.fft.rfft(free, axis=-2) * np.asarray(data["space_scale_inverse"])[:, None]
     along_curve = np.fft.irfft(spectrum, n=n, axis=-2)
     return np.einsum("ij,jpc->ipc", np.asarray(data["time_scale_inverse"]), along_curve)
+
+
+# How many of the best-correlated start points `match="energy"` compares by path energy.
+_CANDIDATE_SHIFTS = 64
+
+
+def _match_ends(start: np.ndarray, target: np.ndarray, opts: SolverOptions):
+    """The target rolled to the start point that corresponds to ``start[0]``, and the angle.
+
+    The FFT cross-correlation (METHOD.md §4) ranks every cyclic shift in ``O(n log n)``, but
+    the best-correlated shift is not always a good correspondence: on the articulated arm it
+    gives a linear path of 5.5 times the energy of the straight one-to-one match, and the
+    solve then keeps the twist. With ``match="energy"`` the best-ranked candidates are
+    compared by the energy of their linear paths, in the solve's own metric, and the
+    cheapest is kept.
+    """
+    count = _CANDIDATE_SHIFTS if opts.match == "energy" else 1
+    shifts, angles = _curves.cyclic_shift_candidates(start, target, opts.align_rotation, count)
+    if len(shifts) > 1:
+        paths = np.stack(
+            [
+                _initial_path(start, np.roll(target, -shift, axis=0), opts.steps, "linear", angle)
+                for shift, angle in zip(shifts, angles, strict=True)
+            ]
+        )
+        eps = opts.eps if opts.metric == "bv2" else 0.0
+        energies = np.asarray(
+            _candidate_energies(opts.metric, opts.rule)(_f64(paths), _f64(opts.weights), _f64(eps))
+        )
+        best = int(np.argmin(np.where(np.isfinite(energies), energies, np.inf)))
+        shifts, angles = shifts[best:], angles[best:]
+    return np.roll(target, -int(shifts[0]), axis=0), float(angles[0])
+
+
+@functools.cache
+def _candidate_energies(metric: str, rule: str):
+    def energies(paths, weights, eps):
+        def one(path):
+            return path_energy_jax(path, metric, weights, eps, rule)
+
+        # A few paths at a time: memory stays small for long curves and many steps.
+        return jax.lax.map(one, paths, batch_size=8)
+
+    return jax.jit(energies)
 
 
 def _initial_path(

@@ -1,6 +1,7 @@
 # SPDX-License-Identifier: GPL-3.0-or-later
-"""``curve_morph.render_morph``: render a baked morph to PNG frames, a contact sheet and
-optionally an MP4 (see :mod:`..render`; the user's scene and camera are never changed).
+"""``curve_morph.render_morph``: render a baked morph to PNG (or EXR) frames, a contact
+sheet, the paper-style figure of its path and optionally an MP4 (see :mod:`..render`; the
+user's scene and camera are never changed).
 
 No ``from __future__ import annotations``: Blender reads properties from annotations.
 """
@@ -16,7 +17,7 @@ from ..render import RenderOptions, morph_object, render_morph
 
 
 class CURVE_MORPH_OT_render_morph(bpy.types.Operator):
-    """Render the active baked morph headless: PNG frames, a labelled contact sheet and optionally an MP4"""  # noqa: E501
+    """Render the active baked morph headless: PNG or EXR frames, a labelled contact sheet, a figure of the path and optionally an MP4"""  # noqa: E501
 
     bl_idname = "curve_morph.render_morph"
     bl_label = "Render Morph"
@@ -58,9 +59,21 @@ class CURVE_MORPH_OT_render_morph(bpy.types.Operator):
         "color": FloatVectorProperty(
             name="Colour", subtype="COLOR", size=3, min=0.0, max=1.0, default=(0.0, 0.0, 0.0)
         ),
+        "file_format": EnumProperty(
+            name="Frames",
+            items=(
+                ("PNG", "PNG", "8-bit PNG frames, as displayed"),
+                ("EXR", "OpenEXR", "32-bit float OpenEXR frames in scene-linear colour"),
+            ),
+        ),
         "contact_sheet": BoolProperty(name="Contact Sheet", default=True),
         "sheet_tiles": IntProperty(name="Tiles", default=8, soft_min=1, soft_max=64),
         "movie": BoolProperty(name="Movie (MP4)", default=False),
+        "path_figure": BoolProperty(
+            name="Path Figure",
+            description="Also draw every step overlaid, blue to red (needs matplotlib)",
+            default=True,
+        ),
         "overwrite": BoolProperty(
             name="Overwrite", description="Replace existing files of the same names"
         ),
@@ -94,6 +107,8 @@ class CURVE_MORPH_OT_render_morph(bpy.types.Operator):
                 contact_sheet=self.contact_sheet,
                 sheet_tiles=self.sheet_tiles,
                 movie=self.movie,
+                file_format=self.file_format,
+                path_figure=self.path_figure,
             )
             result = render_morph(context, ob, options)
         except MorphError as error:
@@ -106,6 +121,8 @@ class CURVE_MORPH_OT_render_morph(bpy.types.Operator):
         )
         if options.contact_sheet and not result.labels_drawn:
             self.report({"WARNING"}, "No font found: the contact sheet's labels are blank")
+        for warning in result.warnings:
+            self.report({"WARNING"}, warning)
         return {"FINISHED"}
 
 

@@ -127,7 +127,8 @@ class VIEW3D_PT_curve_morph(bpy.types.Panel):
                 return
             ob = morphs[0]
         record = ob.curve_morph
-        # Renders this morph with the operator's defaults (Workbench, 512², //render).
+        # Renders this morph with the operator's defaults (Workbench, 512² PNG frames, a
+        # contact sheet and the path figure, into //render).
         layout.operator(
             "curve_morph.render_morph", text="Render", icon="RENDER_ANIMATION"
         ).object = ob.name

@@ -1,12 +1,19 @@
 # SPDX-License-Identifier: GPL-3.0-or-later
-"""Add-on timings of issue 3 §8 on the real bpy module (a benchmark, not a test).
+"""Add-on timings of issue 3 §8 and issue 4 §5 on the real bpy module (a benchmark, not a
+test).
 
     .venv/bin/python tests/addon/bench_addon.py [--steps 10] [--points 256] [--repeat 5]
+    .venv/bin/python tests/addon/bench_addon.py --render [--repeat 3]
 
 Prints, as JSON: enabling the add-on (median over repeats, in this process after a first
 enable, and in a fresh process), the first solve (JAX import and compilation included), the
 warm operator call from call to baked object, its solve time as the solver reports it, and
 the bake alone (``bake_plan`` on the solved result: median).
+
+With ``--render``: a 48-frame morph (circle → star, 9 steps × 96 points) rendered with
+Workbench at 512² into PNG frames plus its 8-tile contact sheet, each repeat into a fresh
+folder (median, min and max over the repeats), then the same with the path figure and with
+the MP4 added; printed as markdown table rows for ``docs/benchmarks.md``.
 """
 
 from __future__ import annotations
@@ -17,6 +24,7 @@ import os
 import statistics
 import subprocess
 import sys
+import tempfile
 import textwrap
 import time
 from pathlib import Path
@@ -58,12 +66,59 @@ def _fresh_process_enable_seconds() -> float:
     return statistics.median(seconds[1:])
 
 
+def _render_benchmark(repeat: int) -> None:
+    """The render rows of ``docs/benchmarks.md`` (see the module docstring)."""
+    package = addon_env.enable()
+    render = package.addon.render
+    make_bezier_circle("Circle")
+    source = bpy.data.objects["Circle"]
+    target = make_poly("Star", star(), location=(3.0, 0.0, 0.0))
+    source.data.dimensions = target.data.dimensions = "2D"
+    source.data.fill_mode = target.data.fill_mode = "BOTH"
+    bpy.ops.curve_morph.geodesic_morph(
+        source="Circle", target="Star", steps=9, points=96, use_scene_frame_range=False,
+        frame_start=1, frame_end=48,
+    )  # fmt: skip
+    morph = bpy.data.objects["Circle → Star"]
+    cases = (
+        ("48 frames 512² PNG + contact sheet", {"path_figure": False}),
+        ("the same + path figure", {"path_figure": True}),
+        ("the same + path figure + MP4", {"path_figure": True, "movie": True}),
+    )
+    rows = []
+    with tempfile.TemporaryDirectory() as scratch:
+        for label, extra in cases:
+            seconds = []
+            for index in range(repeat):
+                options = render.RenderOptions(
+                    directory=Path(scratch) / f"{len(rows)}_{index}", width=512, height=512,
+                    sheet_tiles=8, **extra,
+                )  # fmt: skip
+                start = time.perf_counter()
+                render.render_morph(bpy.context, morph, options)
+                seconds.append(time.perf_counter() - start)
+            rows.append(
+                f"| {label} | {statistics.median(seconds):.2f} s | {min(seconds):.2f} s | "
+                f"{max(seconds):.2f} s |"
+            )
+    addon_env.disable()
+    print(f"| Workbench render (median of {repeat}) | median | min | max |")
+    print("|---|---|---|---|")
+    print("\n".join(rows))
+
+
 def main() -> None:
     parser = argparse.ArgumentParser()
     parser.add_argument("--steps", type=int, default=10)
     parser.add_argument("--points", type=int, default=256)
-    parser.add_argument("--repeat", type=int, default=5)
+    parser.add_argument("--repeat", type=int, default=None, help="default: 5 (--render: 3)")
+    parser.add_argument("--render", action="store_true", help="time the render instead")
     args = parser.parse_args()
+    if args.render:
+        bpy.ops.wm.read_factory_settings(use_empty=True)
+        _render_benchmark(args.repeat or 3)
+        return
+    args.repeat = args.repeat or 5
     report: dict[str, object] = {"steps": args.steps, "points": args.points}
 
     bpy.ops.wm.read_factory_settings(use_empty=True)

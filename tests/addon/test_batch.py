@@ -142,6 +142,14 @@ def test_bad_jobs_file(extension, scene_blend, tmp_path, capsys, jobs, message) 
             ["--out", "{tmp}/out.blend", "--render", "{tmp}/r", "--render-size", "0", "64"],
             "--render: the image width must be 1 to",
         ),
+        (
+            ["--out", "{tmp}/out.blend", "--render", "{tmp}/r", "--render-format", "tiff"],
+            "--render: unknown frame format 'TIFF'; choose PNG or EXR",
+        ),
+        (
+            ["--out", "{tmp}/out.blend", "--render", "{tmp}/r", "--render-size", "64", "0"],
+            "--render: the image height must be 1 to 8192 pixels, not 0",
+        ),
         (["--out", "{tmp}/out.blend", "--jobs", "{tmp}/jobs.json"], "either --jobs or --source"),
         (["--out", "{tmp}/out.blend", "--steps", "1"], "steps must be an integer >= 2"),
         (["--out", "{tmp}/out.blend", "--metric", "l2"], "invalid choice: 'l2'"),

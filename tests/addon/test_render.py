@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import importlib
 import os
+from pathlib import Path
 
 import bpy
 import numpy as np
@@ -70,7 +71,7 @@ def test_ends_match_the_curves_and_the_sheet_holds_the_frames(extension, tmp_pat
     assert [p.name for p in result.frames] == [f"A_to_B_{f:04d}.png" for f in range(1, 10)]
     # Nothing but the outputs: the temporary folder is gone.
     assert sorted(p.name for p in (tmp_path / "morph").iterdir()) == sorted(
-        [p.name for p in result.frames] + ["A_to_B_sheet.png", "A_to_B.mp4"]
+        [p.name for p in result.frames] + ["A_to_B_sheet.png", "A_to_B_path.png", "A_to_B.mp4"]
     )
 
     # The source and the target alone, through the morph's own camera.
@@ -145,6 +146,8 @@ def test_transparent_background(extension, tmp_path) -> None:
         ({"frame_start": 10, "frame_end": 3}, "the frame range 10 – 3 is empty"),
         ({"background": "PINK"}, "unknown background 'PINK'"),
         ({"movie": True, "width": 65}, "even width and height"),
+        ({"file_format": "TIFF"}, "unknown frame format 'TIFF'; choose PNG or EXR"),
+        ({"sheet_tiles": 0}, "the contact sheet needs at least one tile"),
     ],
 )
 def test_bad_options_write_nothing(extension, tmp_path, changes, message) -> None:
@@ -169,12 +172,31 @@ def test_bad_folder_and_selection_through_the_operator(extension, tmp_path) -> N
         with pytest.raises(RuntimeError, match="is not writable"):
             bpy.ops.curve_morph.render_morph(object="A → B", directory=str(locked))
         locked.chmod(0o700)
+    elif Path("/proc/self").is_dir() and Path("/sys").is_dir():
+        # As root (as in CI containers), Linux's /proc/self refuses even root (found up
+        # front), and /sys lets the check pass but refuses the mkdir (found late, before
+        # anything is rendered): both are clear messages.
+        with pytest.raises(RuntimeError, match="/proc/self is not writable"):
+            bpy.ops.curve_morph.render_morph(object="A → B", directory="/proc/self/frames")
+        with pytest.raises(RuntimeError, match="cannot write to /sys/curve_morph_frames"):
+            bpy.ops.curve_morph.render_morph(object="A → B", directory="/sys/curve_morph_frames")
     # A curve that is not a morph, then nothing active at all.
     with pytest.raises(RuntimeError, match="select a baked morph"):
         bpy.ops.curve_morph.render_morph(object="A", directory=str(tmp_path / "x"))
     bpy.context.view_layer.objects.active = None
     with pytest.raises(RuntimeError, match="select a baked morph"):
         bpy.ops.curve_morph.render_morph(directory=str(tmp_path / "x"))
+    # The operator's own properties reach the same checks (no silent clamping).
+    for changes, message in (
+        ({"width": 0}, "width must be 1 to 8192 pixels, not 0"),
+        ({"height": 9000}, "height must be 1 to 8192 pixels, not 9000"),
+        ({"use_morph_frame_range": False, "frame_start": 5, "frame_end": 2},
+         "the frame range 5 – 2 is empty"),
+    ):  # fmt: skip
+        with pytest.raises(RuntimeError, match=message):
+            bpy.ops.curve_morph.render_morph(
+                object="A → B", directory=str(tmp_path / "x"), **changes
+            )
     assert sorted(p.name for p in tmp_path.rglob("*")) == ["file.txt"] + (
         ["locked"] if os.geteuid() != 0 else []
     )
@@ -187,7 +209,10 @@ def test_operator_renders_into_the_folder(extension, tmp_path) -> None:
     )
     assert result == {"FINISHED"}
     names = sorted(p.name for p in tmp_path.iterdir())
-    assert names == [f"A_to_B_{f:04d}.png" for f in range(1, 10)] + ["A_to_B_sheet.png"]
+    assert names == [f"A_to_B_{f:04d}.png" for f in range(1, 10)] + [
+        "A_to_B_path.png",
+        "A_to_B_sheet.png",
+    ]
 
 
 def test_batch_render(extension, tmp_path, capsys) -> None:
@@ -200,11 +225,102 @@ def test_batch_render(extension, tmp_path, capsys) -> None:
     argv = ["--blend", blend, "--source", "A", "--target", "B", "--out", tmp_path / "out.blend"]
     argv += ["--steps", "5", "--points", "64", "--max-iterations", str(FAST["max_iterations"])]
     argv += ["--frame-start", "1", "--frame-end", "4", "--render", frames]
-    argv += ["--render-size", "32", "32"]
+    argv += ["--render-size", "32", "32", "--render-format", "exr", "--no-render-figure"]
     assert extension.addon.batch.main([str(a) for a in argv]) == 0
     names = sorted(p.name for p in frames.iterdir())
-    assert names == [f"A_to_B_{f:04d}.png" for f in range(1, 5)] + ["A_to_B_sheet.png"]
+    assert names == [f"A_to_B_{f:04d}.exr" for f in range(1, 5)] + ["A_to_B_sheet.png"]
     assert "rendered 'A → B': 4 frames" in capsys.readouterr().out
     # Run again: the frames exist, so the render step fails (exit 1) and keeps them.
     assert extension.addon.batch.main([str(a) for a in argv]) == 1
     assert sorted(p.name for p in frames.iterdir()) == names
+
+
+def test_exr_frames_are_float_and_the_sheet_is_png(extension, tmp_path) -> None:
+    render = _render_module(extension)
+    ob = _morph()
+    options = render.RenderOptions(
+        directory=tmp_path, width=64, height=48, frame_start=1, frame_end=3,
+        file_format="EXR", sheet_tiles=3, path_figure=False,
+    )  # fmt: skip
+    result = render.render_morph(bpy.context, ob, options)
+    assert [p.name for p in result.frames] == [f"A_to_B_{f:04d}.exr" for f in (1, 2, 3)]
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted(
+        [p.name for p in result.frames] + ["A_to_B_sheet.png"]
+    )
+    for path in result.frames:
+        image = oiio.ImageBuf(str(path))
+        spec = image.spec()
+        assert (spec.width, spec.height, spec.nchannels) == (64, 48, 3)
+        assert spec.format == oiio.FLOAT  # 32-bit float, as asked: not half, not 8-bit
+    pixels = _pixels(result.frames[0])
+    # Scene-linear: the background is white (1 up to the renderer's half-float film,
+    # ~0.998) and the shape black, with anti-aliased edge pixels in between.
+    assert pixels.max() > 0.99 and pixels.min() == 0.0
+    assert ((pixels > 0.02) & (pixels < 0.98)).any()
+
+    # The sheet is still an 8-bit PNG, its tiles converted from linear to sRGB: each
+    # tile's silhouette is the EXR frame's (sRGB lifts the half-ink edge pixels, so a few
+    # edge pixels of 64 × 48 may change sides: IoU 0.95).
+    sheet = oiio.ImageBuf(str(result.contact_sheet))
+    assert sheet.spec().format == oiio.UINT8
+    band = max(14, 48 // 8)
+    assert (sheet.spec().width, sheet.spec().height) == (2 * 64, 2 * (48 + band))
+    tile = sheet.get_pixels(oiio.FLOAT)[:48, :64, :3].mean(axis=2) < 0.5
+    assert _iou(tile, _silhouette(result.frames[0])) >= 0.95
+
+
+def test_path_figure(extension, tmp_path) -> None:
+    """The paper-style figure: written beside the frames, exactly its promised size, and
+    drawn (blue first steps, red last ones, black ends) on a white page."""
+    render = _render_module(extension)
+    ob = _morph()
+    options = render.RenderOptions(directory=tmp_path, width=SIZE, height=SIZE // 2)
+    result = render.render_morph(bpy.context, ob, options)
+    assert result.figure == tmp_path / "A_to_B_path.png"
+    assert result.warnings == []
+    image = oiio.ImageBuf(str(result.figure))
+    # 128 × 64 frames: scaled up so the shorter side is 600 px, the aspect kept.
+    assert (image.spec().width, image.spec().height) == (1200, 600)
+    rgb = image.get_pixels(oiio.FLOAT)[..., :3]
+    red, green, blue = rgb[..., 0], rgb[..., 1], rgb[..., 2]
+    # Mostly white page; lines of a few hundred pixels' length each (1 px wide at 100
+    # dpi): thresholds far below what 5 curves of that length make, far above noise.
+    assert (rgb.min(axis=2) > 0.95).mean() > 0.8
+    assert ((blue - red) > 0.3).sum() > 300  # the first steps (coolwarm's blue end)
+    assert ((red - blue) > 0.3).sum() > 300  # the last steps (its red end)
+    assert ((red < 0.2) & (green < 0.2) & (blue < 0.2)).sum() > 500  # the black ends
+    assert rgb.std() > 0.05
+
+    # The figure follows the frames' own overwrite rule.
+    with pytest.raises(render.MorphError, match="already exist"):
+        render.render_morph(bpy.context, ob, options)
+
+
+def test_a_failure_midway_leaves_no_files(extension, tmp_path, monkeypatch) -> None:
+    """Every frame is rendered, then the contact sheet fails: no frame, sheet or figure
+    appears, the temporary folder is gone and the temporary scene too."""
+    render = _render_module(extension)
+    ob = _morph()
+    counts = (len(bpy.data.scenes), len(bpy.data.cameras), len(bpy.data.worlds))
+
+    def failing_sheet(*args, **kwargs):
+        raise render.MorphError("the sheet failed")
+
+    # Our own pure-Python step, not bpy: the frames before it are really rendered.
+    monkeypatch.setattr(render, "write_contact_sheet", failing_sheet)
+    options = render.RenderOptions(directory=tmp_path / "out", width=32, height=32)
+    with pytest.raises(render.MorphError, match="the sheet failed"):
+        render.render_morph(bpy.context, ob, options)
+    assert list((tmp_path / "out").iterdir()) == []
+    assert (len(bpy.data.scenes), len(bpy.data.cameras), len(bpy.data.worlds)) == counts
+
+
+def test_operator_exr_without_figure(extension, tmp_path) -> None:
+    _morph()
+    result = bpy.ops.curve_morph.render_morph(
+        object="A → B", directory=str(tmp_path), width=32, height=32, file_format="EXR",
+        path_figure=False, contact_sheet=False, use_morph_frame_range=False, frame_start=2,
+        frame_end=3,
+    )  # fmt: skip
+    assert result == {"FINISHED"}
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["A_to_B_0002.exr", "A_to_B_0003.exr"]

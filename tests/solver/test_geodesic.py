@@ -138,6 +138,30 @@ def test_rotation_alignment_turns_the_initial_path_instead_of_squashing_it():
         np.testing.assert_allclose(curve, expected, atol=1e-12)
 
 
+@pytest.mark.parametrize("metric", ["bv2", "h2"])
+def test_start_point_is_the_cheapest_linear_path_of_all_shifts(metric):
+    from solver_core import path_energy
+    from solver_core._solver import _initial_path
+
+    source, target = (make() for make in _shapes.PAIRS["articulated"])
+    # 64 points: the energy match compares its 64 best-correlated shifts, so every shift.
+    options = {"steps": 6, "points": 64, "max_iterations": 1, "relax_iterations": 1}
+    chosen = geodesic(source, target, metric, **options).initial_energy
+    correlated = geodesic(source, target, metric, match="correlation", **options)
+    # Brute force over every start point of the resampled target, in the solver's units.
+    offset, scale = _curves.normalising_similarity(source, target)
+    start = _curves.resample_closed((source - offset) * scale, 64)
+    end = _curves.resample_closed((target - offset) * scale, 64)
+    energies = [
+        path_energy(_initial_path(start, np.roll(end, -k, 0), 6, "linear", 0.0), metric,
+                    normalise=False)
+        for k in range(64)
+    ]  # fmt: skip
+    assert chosen == pytest.approx(min(energies), rel=1e-12)
+    # The best-correlated shift alone is far from it here (5.5x at 10 x 128 for BV²).
+    assert correlated.initial_energy > 1.5 * chosen
+
+
 def test_gradient_descent_reaches_a_lower_energy_than_its_start():
     source, target = _shapes.circle(100), _shapes.ellipse(100, 1.3, 0.7)
     result = geodesic(

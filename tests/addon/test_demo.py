@@ -1,0 +1,80 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
+"""The committed demo scene (``demo_blend/curve_morph_demo.blend``) against what
+``demo_blend/build_demo.py`` declares and makes, on the real ``bpy`` module.
+
+A failure here after a change to the solver or the bake usually means the demo is stale:
+rebuild it with ``.venv/bin/python demo_blend/build_demo.py`` (about a minute).
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import sys
+from pathlib import Path
+
+import bpy
+import numpy as np
+import pytest
+
+BUILD_DEMO = Path(__file__).resolve().parents[2] / "demo_blend" / "build_demo.py"
+
+
+@pytest.fixture(scope="module")
+def build_demo():
+    """``build_demo.py`` as a module (its import only defines things; it builds nothing)."""
+    spec = importlib.util.spec_from_file_location("build_demo", BUILD_DEMO)
+    module = importlib.util.module_from_spec(spec)
+    sys.modules["build_demo"] = module  # dataclasses look their module up by name
+    try:
+        spec.loader.exec_module(module)
+        yield module
+    finally:
+        sys.modules.pop("build_demo", None)
+
+
+def _keys(ob: bpy.types.Object) -> np.ndarray:
+    """The morph's steps (its shape keys after the Basis): ``(steps, points, 3)``."""
+    steps = []
+    for block in ob.data.shape_keys.key_blocks[1:]:
+        co = np.empty(len(block.data) * 3)
+        block.data.foreach_get("co", co)
+        steps.append(co.reshape(-1, 3))
+    return np.stack(steps)
+
+
+def test_the_committed_demo_is_what_build_demo_declares(extension, build_demo) -> None:
+    assert build_demo.DEMO_BLEND.is_file(), "the demo .blend is not committed"
+    bpy.ops.wm.open_mainfile(filepath=str(build_demo.DEMO_BLEND))
+    scene = bpy.context.scene
+    expected = build_demo.expected_scene()
+    # Compared as one dictionary, so a failure shows every difference at once.
+    assert build_demo.describe_scene(scene) == expected
+    # The glyph pairs are in it (the issue asks for them by name), and every declared
+    # pair is a different morph.
+    assert {"Letter S → Letter Z", "Letter C → Letter G"} <= set(expected["morphs"])
+    assert len(expected["morphs"]) == len(build_demo.PAIRS) == 6
+    # Renders show the morphs, not their inputs; the camera is the scene's.
+    assert bpy.data.collections[build_demo.INPUTS].hide_render
+    assert not bpy.data.collections[build_demo.MORPHS].hide_render
+    assert scene.camera.data.type == "ORTHO"
+
+
+def test_one_pair_rebuilds_as_committed(extension, build_demo) -> None:
+    """Baking the first declared pair again (circle → star, a few seconds) gives the morph
+    the committed file holds: the same description and the same steps."""
+    pair = build_demo.PAIRS[0]
+    bpy.ops.wm.open_mainfile(filepath=str(build_demo.DEMO_BLEND))
+    committed = build_demo.describe_scene(bpy.context.scene)["morphs"][pair.morph_name]
+    committed_keys = _keys(bpy.data.objects[pair.morph_name])
+
+    scene, inputs, morphs = build_demo.new_demo_scene()
+    ob = build_demo.bake_pair(pair, inputs, morphs)
+    assert build_demo.describe_scene(scene)["morphs"] == {pair.morph_name: committed}
+    rebuilt = _keys(ob)
+    assert rebuilt.shape == committed_keys.shape == (build_demo.STEPS, pair.points, 3)
+    # The ends are the inputs, so they agree to float32 rounding of the stored keys.
+    np.testing.assert_allclose(rebuilt[[0, -1]], committed_keys[[0, -1]], atol=1e-5)
+    # The in-betweens are one converged solve of the same problem: on this machine they
+    # agree to rounding, but another CPU (another XLA vectorisation) may stop L-BFGS a few
+    # iterations apart; 1% of the ~2.2-unit shapes is far below anything visible.
+    np.testing.assert_allclose(rebuilt, committed_keys, atol=0.022)
