@@ -82,17 +82,18 @@ def _assemble_path(free: jax.Array, data: _Data) -> jax.Array:
 
 
 def _precondition(variables: jax.Array, data: _Data) -> jax.Array:
-    """The free curves from the optimiser's variables: ``free = (T^{-1/2} ⊗ A^{-1/2}) y``.
+    """The free curves from the optimiser's variables: ``free = A^{-1/2} (T^{-1/2} ⊗ I) y``.
 
-    ``T`` is the energy's coupling in time (a second difference) and ``A`` a circulant
-    model of its coupling along the curve (see :func:`_preconditioner`). In these variables
-    the Hessian is close to a multiple of the identity, so L-BFGS needs tens of iterations
-    where it needed thousands: the raw problem's condition number grows like ``n⁴``.
+    ``T`` is the energy's coupling in time (a second difference) and ``A`` block-diagonal,
+    one circulant model per curve of its coupling along the curve, at that curve's edge
+    length (see :func:`_preconditioner`). In these variables the Hessian is close to a
+    multiple of the identity, so L-BFGS needs tens of iterations where it needed thousands:
+    the raw problem's condition number grows like ``n⁴``.
     """
     n = variables.shape[-2]
-    spectrum = jnp.fft.rfft(variables, axis=-2) * data["space_scale"][:, None]
-    along_curve = jnp.fft.irfft(spectrum, n=n, axis=-2)
-    return jnp.einsum("ij,jpc->ipc", data["time_scale"], along_curve)
+    mixed = jnp.einsum("ij,jpc->ipc", data["time_scale"], variables)
+    spectrum = jnp.fft.rfft(mixed, axis=-2) * data["space_scale"][:, :, None]
+    return jnp.fft.irfft(spectrum, n=n, axis=-2)
 
 
 @jax.jit
@@ -116,6 +117,11 @@ def _objective(variables: jax.Array, data: _Data, *, metric: str, rule: str, kin
         data["fidelity_weight"] > 0, with_fidelity, lambda: jnp.zeros((), path.dtype)
     )
     return energy + fidelity
+
+
+# A stage stops after this many iterations in a row each lowering the objective by less than
+# `tolerance` (relative).
+_PATIENCE = 5
 
 
 @functools.cache
@@ -168,23 +174,26 @@ def _runners(metric: str, rule: str, kind: str, method: str, memory: int, chunk:
             variables = variables - step * grad
             return variables, step, objective(variables, data)
 
-    def run_chunk(variables, state, data, previous, budget, tolerance):
+    def run_chunk(variables, state, data, previous, calm, budget, tolerance):
         history = jnp.full((chunk,), jnp.nan, variables.dtype)
 
         def keep_going(carry):
-            k, _, _, _, _, stop = carry
-            return (k < budget) & ~stop
+            k, _, _, _, _, calm, failed = carry
+            return (k < budget) & (calm < _PATIENCE) & ~failed
 
         def body(carry):
-            k, variables, state, previous, history, _ = carry
+            k, variables, state, previous, history, calm, _ = carry
             variables, state, value = iterate(variables, state, data)
             decrease = jnp.abs(previous - value) / jnp.maximum(jnp.abs(value), 1e-300)
-            stop = (decrease < tolerance) | ~jnp.isfinite(value)
-            return k + 1, variables, state, value, history.at[k].set(value), stop
+            # One short step (a cautious line search, a fresh L-BFGS memory) also makes a
+            # small decrease: a stage has converged only after several in a row.
+            calm = jnp.where(decrease < tolerance, calm + 1, 0)
+            failed = ~jnp.isfinite(value)
+            return k + 1, variables, state, value, history.at[k].set(value), calm, failed
 
-        carry = (0, variables, state, previous, history, jnp.asarray(False))
-        k, variables, state, value, history, stop = jax.lax.while_loop(keep_going, body, carry)
-        return variables, state, value, history, k, stop
+        carry = (0, variables, state, previous, history, calm, jnp.asarray(False))
+        k, variables, state, value, history, calm, _ = jax.lax.while_loop(keep_going, body, carry)
+        return variables, state, value, history, k, calm
 
     return jax.jit(init), jax.jit(run_chunk)
 
@@ -252,6 +261,7 @@ class SolverState:
     stage_index: int = 0
     stage_iterations: int = 0
     stage_met_tolerance: bool = False
+    calm: int = 0  # iterations in a row whose relative decrease was below the tolerance
     iterations: int = 0
     last_value: float = math.inf  # the last objective value reached, for progress reports
     history: list[np.ndarray] = field(default_factory=list)
@@ -351,7 +361,7 @@ class GeodesicSolver:
             linear_energy = _energy(linear, probe, opts)
         distance = float(_distance(opts.fidelity)(_f64(start), probe))
         data["fidelity_weight"] = _f64(opts.fidelity_weight * linear_energy / max(distance, 1e-300))
-        data.update(_preconditioner(start, target, opts, exact_ends=False))
+        data.update(_preconditioner(initial[1:], opts, exact_ends=False))
         variables = _f64(_precondition_inverse(initial[1:], data))
         state = SolverState(
             options=opts,
@@ -381,11 +391,12 @@ class GeodesicSolver:
         opts = self.options
         limit = self._stage_limit(state)
         budget = min(opts.chunk, limit - state.stage_iterations)
-        variables, optimiser_state, value, history, done, met = self._run_chunk(
+        variables, optimiser_state, value, history, done, calm = self._run_chunk(
             state.variables,
             state.optimiser_state,
             state.data,
             _f64(state.value),
+            np.int32(state.calm),
             np.int32(budget),
             _f64(opts.tolerance),
         )
@@ -403,10 +414,14 @@ class GeodesicSolver:
         state.variables, state.optimiser_state, state.value = variables, optimiser_state, value
         if done:
             state.last_value = value
-        if bool(met) or state.stage_iterations >= limit:
+        state.calm = int(calm)
+        met = state.calm >= _PATIENCE
+        if met or state.stage_iterations >= limit:
             if state.stage_index == len(state.stages) - 1:
-                state.final_stage_met_tolerance = bool(met)
+                state.final_stage_met_tolerance = met
             self._next_stage(state)
+        elif self.options.precondition:
+            self._rescale_if_needed(state)
         return state
 
     def _stage_limit(self, state: SolverState) -> int:
@@ -418,13 +433,15 @@ class GeodesicSolver:
     def _next_stage(self, state: SolverState) -> None:
         state.stage_index += 1
         state.stage_iterations = 0
+        state.calm = 0
         state.value = math.inf
         if state.stage_index >= len(state.stages):
             return
         stage = state.stages[state.stage_index]
         data = _Data(state.data)
         data["eps"] = _f64(stage.eps)
-        free = np.array(_free_and_path(state.variables, state.data)[0])
+        free, path = (np.array(x) for x in _free_and_path(state.variables, state.data))
+        curves = path[1:]  # what each slot stands for (the end slot may hold positions)
         if stage.end == "fixed":
             # Land the relaxed end on the target polygon itself, keeping its order, so the
             # morph ends exactly on the target; then the end is fixed.
@@ -437,19 +454,38 @@ class GeodesicSolver:
             data["fidelity_weight"] = _f64(0.0)
             data["corner_mask"] = _f64(at_corner)
             data["corner_positions"] = _f64(positions)
-            free[-1] = end
-            data.update(
-                _preconditioner(np.asarray(data["start"]), end, self.options, exact_ends=True)
-            )
+            free[-1] = curves[-1] = end
         elif stage.end == "slide":
             # The end slot now holds arc-length positions along the target (first column).
             data["end_slide"] = _f64(1.0)
             positions = np.asarray(data["corner_positions"])
             free[-1] = np.stack([positions, np.zeros_like(positions)], axis=-1)
         state.data = data
-        state.variables = _f64(_precondition_inverse(free, data))
         # The objective changed: old curvature pairs would mislead L-BFGS.
-        state.optimiser_state = self._init(state.variables, data)
+        self._reset_variables(state, free, curves)
+
+    def _reset_variables(self, state: SolverState, free: np.ndarray, curves: np.ndarray):
+        """New preconditioned variables for ``free`` (scaled for ``curves``), fresh L-BFGS."""
+        relaxed = state.stages[state.stage_index].end == "relaxed"
+        state.data = _Data(state.data, **_preconditioner(curves, self.options, not relaxed))
+        state.variables = _f64(_precondition_inverse(free, state.data))
+        state.optimiser_state = self._init(state.variables, state.data)
+        state.calm = 0
+
+    def _rescale_if_needed(self, state: SolverState) -> None:
+        """Re-derive the preconditioner when the curves' sizes have drifted from its own.
+
+        In-betweens can grow or shrink a lot during a stage (H² inflates them around
+        corners); a preconditioner built for the old size makes the fine modes stiff or
+        soft by the fourth power of the ratio. Changing variables drops L-BFGS's memory, so
+        it is done only past a 25% drift.
+        """
+        free, path = (np.array(x) for x in _free_and_path(state.variables, state.data))
+        curves = path[1:]
+        h = np.linalg.norm(np.roll(curves, -1, axis=1) - curves, axis=-1).mean(axis=1)
+        drift = np.max(np.abs(np.log(h / np.asarray(state.data["edge_scale"]))))
+        if drift > math.log(1.25):
+            self._reset_variables(state, free, curves)
 
     def cancel(self, state: SolverState) -> SolverState:
         """Mark the solve as cancelled; ``postprocess`` still returns the current path."""
@@ -525,23 +561,26 @@ def _energy(path: np.ndarray, data: _Data, opts: SolverOptions) -> float:
     return float(jnp.sum(speeds**2)) / (opts.steps - 1)
 
 
-def _preconditioner(
-    start: np.ndarray, target: np.ndarray, opts: SolverOptions, exact_ends: bool
-) -> dict[str, jax.Array]:
+def _preconditioner(curves: np.ndarray, opts: SolverOptions, exact_ends: bool) -> _Data:
     """The linear change of variables of :func:`_precondition`, and its inverse.
 
-    Along the curve, the energy of a Fourier mode ``ω`` of a velocity field on a polygon
-    with uniform edge ``h`` scales like (``s = 4 sin²(ω/2)``, the symbol of ``Δ⁺``)
+    Along curve ``i`` (``curves[i]`` is the path's curve ``Γ_{i+2}``, the one held by the
+    optimiser's slot ``i``), the energy of a Fourier mode ``ω`` of a velocity field on a
+    polygon with uniform edge ``h_i`` scales like (``s = 4 sin²(ω/2)``, the symbol of ``Δ⁺``)
 
     - H²: ``λ0 + λ1 s/h² + λ2 s²/h⁴`` (exact for a straight, uniformly sampled curve);
     - BV²: ``(μ0 + μ1 √s/h + μ2 s/h²)²`` (the squared norm of a mode of the L¹-type norm).
 
+    Each curve gets its own ``h_i``: an in-between that has grown to three times the size
+    of the ends is 81 times softer in its finest H² modes, and one shared ``h`` left those
+    modes so badly scaled that L-BFGS crept for a thousand iterations.
+
     In time, ``Δt Σ |Γ_{i+1} − Γ_i|²/Δt²`` couples neighbours by a second difference ``T``:
     with the start fixed and the end free (relaxed stages), or both fixed (exact ends; the
-    end slot is then ignored by the objective and given the identity).
+    end slot is then ignored by the objective, or holds positions, and is decoupled).
     """
     n, steps = opts.points, opts.steps
-    h = 0.5 * (_curves.curve_length(start) + _curves.curve_length(target)) / n
+    h = (np.linalg.norm(np.roll(curves, -1, axis=1) - curves, axis=-1).sum(axis=1) / n)[:, None]
     s = 4.0 * np.sin(np.pi * np.arange(n // 2 + 1) / n) ** 2
     w0, w1, w2 = opts.weights
     if opts.metric == "h2":
@@ -550,30 +589,34 @@ def _preconditioner(
         symbol = (w0 + w1 * np.sqrt(s) / h + w2 * s / h**2) ** 2
     # A metric without an order-0 term does not see translations; the end fidelity does.
     # Give such modes the scale of the softest non-constant one instead of infinity.
-    floor = symbol[1] if n > 2 else symbol.max()
+    floor = symbol[:, 1:2] if n > 2 else symbol.max(axis=1, keepdims=True)
     symbol = np.maximum(symbol, floor * 1e-2)
-    symbol = symbol / symbol[0]
+    symbol = symbol / symbol[:, :1]
     coupling = 2.0 * np.eye(steps - 1) - np.eye(steps - 1, k=1) - np.eye(steps - 1, k=-1)
     if exact_ends:
-        # The end slot is ignored by the objective (or holds positions): decouple it.
         coupling[-1, :] = coupling[:, -1] = 0.0
     coupling[-1, -1] = 1.0
     if not opts.precondition:
         # The plain problem (to measure what preconditioning buys): identity maps.
         symbol, coupling = np.ones_like(symbol), np.eye(steps - 1)
+    if exact_ends:
+        # The end slot holds positions along the target while sliding: smaller steps there
+        # reach lower energies (docs/method.md, "Sliding ends").
+        symbol[-1] = symbol[-1] / opts.slide_scale**2
     values, vectors = np.linalg.eigh(coupling)
     return {
         "space_scale": _f64(symbol**-0.5),
         "space_scale_inverse": _f64(symbol**0.5),
         "time_scale": _f64((vectors * values**-0.5) @ vectors.T),
         "time_scale_inverse": _f64((vectors * values**0.5) @ vectors.T),
+        "edge_scale": _f64(h[:, 0]),
     }
 
 
 def _precondition_inverse(free: np.ndarray, data: _Data) -> np.ndarray:
     """The optimiser's variables for given free curves (inverse of :func:`_precondition`)."""
     n = free.shape[-2]
-    spectrum = np.fft.rfft(free, axis=-2) * np.asarray(data["space_scale_inverse"])[:, None]
+    spectrum = np.fft.rfft(free, axis=-2) * np.asarray(data["space_scale_inverse"])[:, :, None]
     along_curve = np.fft.irfft(spectrum, n=n, axis=-2)
     return np.einsum("ij,jpc->ipc", np.asarray(data["time_scale_inverse"]), along_curve)
 

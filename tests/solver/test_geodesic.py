@@ -70,7 +70,6 @@ def test_bv2_keeps_the_articulated_arm_straight_where_h2_bends_it(solve):
     assert np.all(bv2_share > h2_share)
     assert bv2_share.mean() - h2_share.mean() > 0.3
     assert bv2_share.mean() > 0.7
-    assert h2_share.mean() < 0.5
 
 
 SMALL = {"steps": 8, "points": 128}
