@@ -7,7 +7,7 @@ Run from the repository root with the project's venv (the ``bpy`` module)::
     .venv/bin/python demo_blend/build_demo.py [--out FILE] [--render DIR] [--no-movie]
 
 Rows, top to bottom: circle → star; the articulated L (an arm bending at the elbow) with
-BV² and, beside it, with H²; square → circle; the letters S → Z and C → G, outlines of
+BV² and, beside it, with H²; square → circle; the letters U → V and C → G (in place), outlines of
 Blender's built-in font. The input curves sit in a collection that is hidden in renders, so
 a render shows only the morphs. ``--render DIR`` also renders every morph with
 ``curve_morph.render_morph`` (frames, a contact sheet, the path figure and an MP4).
@@ -202,22 +202,25 @@ PAIRS: tuple[DemoPair, ...] = (
     DemoPair(
         "bv2", Shape("Square", _square, _row(2, 0.0)), Shape("Circle 2", _circle, _row(2, 3.5))
     ),
-    # Thin strokes need more points than the blobs above to keep their width.
+    # Letters morph in place, as text animation does, and need more points than the blobs
+    # above to keep their thin strokes. U → V and C → G were picked from single-contour
+    # capitals because their in-betweens do not cross themselves (S → Z's do: the metric
+    # has no term against it; docs/gallery.md).
     DemoPair(
         "bv2",
-        Shape("Letter S", functools.partial(_glyph, "S"), _row(3, 0.0)),
-        Shape("Letter Z", functools.partial(_glyph, "Z"), _row(3, 3.5)),
-        points=128,
+        Shape("Letter U", functools.partial(_glyph, "U"), _row(3, 0.0)),
+        Shape("Letter V", functools.partial(_glyph, "V"), _row(3, 0.0)),
+        points=256,
     ),
     DemoPair(
         "bv2",
-        Shape("Letter C", functools.partial(_glyph, "C"), _row(3, 8.0)),
-        Shape("Letter G", functools.partial(_glyph, "G"), _row(3, 11.5)),
-        points=128,
+        Shape("Letter C", functools.partial(_glyph, "C"), _row(3, 5.0)),
+        Shape("Letter G", functools.partial(_glyph, "G"), _row(3, 5.0)),
+        points=256,
     ),
 )
 # The morph whose MP4 ``--render`` writes (every morph gets frames, a sheet and a figure).
-MOVIE_PAIRS = ("Circle → Star", "Letter S → Letter Z")
+MOVIE_PAIRS = ("Circle → Star", "Letter C → Letter G")
 
 
 def expected_scene() -> dict:

@@ -119,9 +119,8 @@ def _objective(variables: jax.Array, data: _Data, *, metric: str, rule: str, kin
     return energy + fidelity
 
 
-# A stage stops after this many iterations in a row each lowering the objective by less than
-# `tolerance` (relative).
-_PATIENCE = 5
+# Convergence is judged over windows of this many iterations.
+_WINDOW = 10
 
 
 @functools.cache
@@ -174,26 +173,36 @@ def _runners(metric: str, rule: str, kind: str, method: str, memory: int, chunk:
             variables = variables - step * grad
             return variables, step, objective(variables, data)
 
-    def run_chunk(variables, state, data, previous, calm, budget, tolerance):
+    def run_chunk(variables, state, data, window, budget, tolerance):
         history = jnp.full((chunk,), jnp.nan, variables.dtype)
+        reference, counted = window
 
         def keep_going(carry):
-            k, _, _, _, _, calm, failed = carry
-            return (k < budget) & (calm < _PATIENCE) & ~failed
+            k, _, _, _, _, _, done = carry
+            return (k < budget) & ~done
 
         def body(carry):
-            k, variables, state, previous, history, calm, _ = carry
+            k, variables, state, _, history, (reference, counted), _ = carry
             variables, state, value = iterate(variables, state, data)
-            decrease = jnp.abs(previous - value) / jnp.maximum(jnp.abs(value), 1e-300)
-            # One short step (a cautious line search, a fresh L-BFGS memory) also makes a
-            # small decrease: a stage has converged only after several in a row.
-            calm = jnp.where(decrease < tolerance, calm + 1, 0)
-            failed = ~jnp.isfinite(value)
-            return k + 1, variables, state, value, history.at[k].set(value), calm, failed
+            counted = counted + 1
+            # Converged once the last _WINDOW iterations together lowered the objective by
+            # less than `tolerance` each on average: one short step (a cautious line search,
+            # a fresh L-BFGS memory) does not stop a stage, a long slow creep does.
+            full = counted >= _WINDOW
+            decrease = (reference - value) / jnp.maximum(jnp.abs(value), 1e-300)
+            converged = full & (decrease < _WINDOW * tolerance)
+            reference = jnp.where(full, value, reference)
+            counted = jnp.where(full, 0, counted)
+            done = converged | ~jnp.isfinite(value)
+            window = (reference, counted)
+            return k + 1, variables, state, value, history.at[k].set(value), window, done
 
-        carry = (0, variables, state, previous, history, calm, jnp.asarray(False))
-        k, variables, state, value, history, calm, _ = jax.lax.while_loop(keep_going, body, carry)
-        return variables, state, value, history, k, calm
+        value = jnp.asarray(reference, variables.dtype)
+        carry = (0, variables, state, value, history, (reference, counted), jnp.asarray(False))
+        k, variables, state, value, history, window, done = jax.lax.while_loop(
+            keep_going, body, carry
+        )
+        return variables, state, value, history, k, window, done & jnp.isfinite(value)
 
     return jax.jit(init), jax.jit(run_chunk)
 
@@ -261,7 +270,8 @@ class SolverState:
     stage_index: int = 0
     stage_iterations: int = 0
     stage_met_tolerance: bool = False
-    calm: int = 0  # iterations in a row whose relative decrease was below the tolerance
+    # The objective where the current convergence window began, and iterations since.
+    window: tuple[float, int] = (math.inf, 0)
     iterations: int = 0
     last_value: float = math.inf  # the last objective value reached, for progress reports
     history: list[np.ndarray] = field(default_factory=list)
@@ -391,12 +401,11 @@ class GeodesicSolver:
         opts = self.options
         limit = self._stage_limit(state)
         budget = min(opts.chunk, limit - state.stage_iterations)
-        variables, optimiser_state, value, history, done, calm = self._run_chunk(
+        variables, optimiser_state, value, history, done, window, met = self._run_chunk(
             state.variables,
             state.optimiser_state,
             state.data,
-            _f64(state.value),
-            np.int32(state.calm),
+            (_f64(state.window[0]), np.int32(state.window[1])),
             np.int32(budget),
             _f64(opts.tolerance),
         )
@@ -414,8 +423,8 @@ class GeodesicSolver:
         state.variables, state.optimiser_state, state.value = variables, optimiser_state, value
         if done:
             state.last_value = value
-        state.calm = int(calm)
-        met = state.calm >= _PATIENCE
+        state.window = (float(window[0]), int(window[1]))
+        met = bool(met)
         if met or state.stage_iterations >= limit:
             if state.stage_index == len(state.stages) - 1:
                 state.final_stage_met_tolerance = met
@@ -433,7 +442,7 @@ class GeodesicSolver:
     def _next_stage(self, state: SolverState) -> None:
         state.stage_index += 1
         state.stage_iterations = 0
-        state.calm = 0
+        state.window = (math.inf, 0)
         state.value = math.inf
         if state.stage_index >= len(state.stages):
             return
@@ -470,7 +479,7 @@ class GeodesicSolver:
         state.data = _Data(state.data, **_preconditioner(curves, self.options, not relaxed))
         state.variables = _f64(_precondition_inverse(free, state.data))
         state.optimiser_state = self._init(state.variables, state.data)
-        state.calm = 0
+        state.window = (math.inf, 0)
 
     def _rescale_if_needed(self, state: SolverState) -> None:
         """Re-derive the preconditioner when the curves' sizes have drifted from its own.

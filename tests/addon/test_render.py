@@ -259,14 +259,16 @@ def test_exr_frames_are_float_and_the_sheet_is_png(extension, tmp_path) -> None:
     assert ((pixels > 0.02) & (pixels < 0.98)).any()
 
     # The sheet is still an 8-bit PNG, its tiles converted from linear to sRGB: each
-    # tile's silhouette is the EXR frame's (sRGB lifts the half-ink edge pixels, so a few
-    # edge pixels of 64 × 48 may change sides: IoU 0.95).
+    # tile is the EXR frame through the sRGB transfer function. Thresholded alike, only
+    # pixels within 8-bit rounding of the threshold may differ: IoU 0.99.
     sheet = oiio.ImageBuf(str(result.contact_sheet))
     assert sheet.spec().format == oiio.UINT8
     band = max(14, 48 // 8)
     assert (sheet.spec().width, sheet.spec().height) == (2 * 64, 2 * (48 + band))
-    tile = sheet.get_pixels(oiio.FLOAT)[:48, :64, :3].mean(axis=2) < 0.5
-    assert _iou(tile, _silhouette(result.frames[0])) >= 0.95
+    tile = sheet.get_pixels(oiio.FLOAT)[:48, :64, :3].mean(axis=2)
+    linear = np.clip(pixels[..., :3], 0.0, 1.0)
+    srgb = np.where(linear <= 0.0031308, 12.92 * linear, 1.055 * linear ** (1 / 2.4) - 0.055)
+    assert _iou(tile < 0.5, srgb.mean(axis=2) < 0.5) >= 0.99
 
 
 def test_path_figure(extension, tmp_path) -> None:
