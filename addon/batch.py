@@ -350,7 +350,10 @@ def main(argv: list[str]) -> int:
             _print(f"{label}: FAILED: unexpected {type(error).__name__}: {error}")
             continue
         baked.append(ob.name)
-        state = "converged" if result.converged else f"NOT converged ({result.message})"
+        state = {
+            "converged": "converged",
+            "iteration_limit": f"at the iteration limit ({result.message})",
+        }.get(result.status, f"NOT converged ({result.message})")
         _print(
             f"{label}: baked '{ob.name}' in {time.monotonic() - started:.1f} s: distance "
             f"{result.length:.5g}, {result.iterations} iterations, {state}"

@@ -211,6 +211,43 @@ def _quality(solved: dict) -> dict:
     return report
 
 
+def _choices() -> dict:
+    """The solver's own decisions beyond METHOD.md, each against its alternative."""
+    from ._solver import geodesic
+
+    print("\n## Decisions, each against its alternative (10 x 256, one solve each)\n")
+    print("| pair | metric | setting | energy | initial energy | iterations | converged |")
+    print("|---|---|---|---|---|---|---|")
+    settings = {
+        "defaults": {},
+        'match="correlation"': {"match": "correlation"},
+        "slide_scale=1": {"slide_scale": 1.0},
+        "max_iterations=3000": {"max_iterations": 3000},
+    }
+    rows = []
+    for pair in ("circle-ellipse", "articulated"):
+        source, target = (make() for make in _shapes.PAIRS[pair])
+        for metric in ("bv2", "h2"):
+            for label, options in settings.items():
+                result = geodesic(source, target, metric=metric, **options)
+                rows.append(
+                    {
+                        "pair": pair,
+                        "metric": metric,
+                        "setting": label,
+                        "energy": result.energy,
+                        "initial_energy": result.initial_energy,
+                        "iterations": result.iterations,
+                        "converged": result.converged,
+                    }
+                )
+                print(
+                    f"| {pair} | {metric} | {label} | {result.energy:.4f} | "
+                    f"{result.initial_energy:.4f} | {result.iterations} | {result.converged} |"
+                )
+    return {"rows": rows}
+
+
 def run(repeats: int = 5, quick: bool = False) -> dict:
     """Run every benchmark and return the numbers (also printed as Markdown tables)."""
     report: dict = {"repeats": repeats}
@@ -240,6 +277,7 @@ def run(repeats: int = 5, quick: bool = False) -> dict:
     report["evaluation_ms"] = _evaluation_cost(repeats)
     report["preconditioner"] = _preconditioner_effect()
     report["quality"] = _quality(solved)
+    report["choices"] = _choices()
 
     print("\n## The paper's gradient descent against L-BFGS (H², circle-ellipse, 10 x 64)\n")
     small = {"metric": "h2", "points": 64}

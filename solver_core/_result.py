@@ -28,6 +28,9 @@ class Progress(NamedTuple):
     stage: str
 
 
+STATUSES = ("converged", "iteration_limit", "cancelled", "failed")
+
+
 @dataclass(frozen=True)
 class GeodesicResult:
     """A discrete geodesic and every figure of its quality.
@@ -46,6 +49,10 @@ class GeodesicResult:
         initial_energy: energy of the initial path, for comparison.
         iterations: optimiser iterations, all stages together.
         converged: every stage met the tolerance and all values are finite.
+        status: how the solve ended, one of :data:`STATUSES`: ``"converged"``;
+            ``"iteration_limit"`` (finite and usable, but the last stage stopped at
+            ``max_iterations`` while still improving); ``"cancelled"``; ``"failed"`` (a
+            non-finite value: the path must not be used).
         cancelled: the progress callback asked to stop.
         message: a sentence on how the solve ended.
         seconds: wall time of the solve, compilation included.
@@ -63,6 +70,7 @@ class GeodesicResult:
     initial_energy: float
     iterations: int
     converged: bool
+    status: str
     cancelled: bool
     message: str
     seconds: float
@@ -92,6 +100,7 @@ class GeodesicResult:
             "initial_energy": self.initial_energy,
             "iterations": self.iterations,
             "converged": self.converged,
+            "status": self.status,
             "cancelled": self.cancelled,
             "message": self.message,
             "seconds": self.seconds,

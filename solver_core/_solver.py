@@ -93,7 +93,11 @@ def _precondition(variables: jax.Array, data: _Data) -> jax.Array:
     n = variables.shape[-2]
     mixed = jnp.einsum("ij,jpc->ipc", data["time_scale"], variables)
     spectrum = jnp.fft.rfft(mixed, axis=-2) * data["space_scale"][:, :, None]
-    return jnp.fft.irfft(spectrum, n=n, axis=-2)
+    free = jnp.fft.irfft(spectrum, n=n, axis=-2)
+    # Sliding along a target with corners, the end slot has its own diagonal scale.
+    jacobi = data["end_jacobi"]
+    end = jacobi * data["end_scale"][:, None] * mixed[-1] + (1.0 - jacobi) * free[-1]
+    return free.at[-1].set(end)
 
 
 @jax.jit
@@ -117,6 +121,38 @@ def _objective(variables: jax.Array, data: _Data, *, metric: str, rule: str, kin
         data["fidelity_weight"] > 0, with_fidelity, lambda: jnp.zeros((), path.dtype)
     )
     return energy + fidelity
+
+
+@functools.cache
+def _position_curvature(metric: str, rule: str):
+    """Jitted diagonal of the path energy's Hessian in the sliding end's positions.
+
+    The H² energy couples positions at most two apart (second differences along the
+    curve), so perturbing every fifth position at once gives disjoint columns per product:
+    five Hessian-vector products (and one more per point left over when ``n`` is not a
+    multiple of five, so that no colour meets itself across the closing edge) give its
+    diagonal exactly. The BV² norm is squared, and its rank-one part adds a little of every
+    same-coloured point to each entry: close enough for a scale (``test_preconditioner``).
+    """
+
+    def curvature(free, data):
+        def energy(positions):
+            slot = jnp.stack([positions, jnp.zeros_like(positions)], -1)
+            path = _assemble_path(free.at[-1].set(slot), data)
+            return path_energy_jax(path, metric, data["weights"], data["eps"], rule)
+
+        positions = free[-1][:, 0]
+        n = positions.shape[0]
+        regular = n - n % 5
+        colours = np.where(np.arange(n) < regular, np.arange(n) % 5, 5 + np.arange(n) - regular)
+        diagonal = jnp.zeros_like(positions)
+        for colour in range(int(colours.max()) + 1):
+            probe = jnp.asarray(colours == colour, dtype=positions.dtype)
+            column = jax.jvp(jax.grad(energy), (positions,), (probe,))[1]
+            diagonal = diagonal + probe * column
+        return diagonal
+
+    return jax.jit(curvature)
 
 
 # Convergence is judged over windows of this many iterations.
@@ -355,6 +391,8 @@ class GeodesicSolver:
             sigma=_f64(sigma),
             delta=_f64(delta),
             fidelity_weight=_f64(0.0),
+            end_scale=_f64(np.ones(opts.points)),
+            end_jacobi=_f64(0.0),
         )
         # Figures of the initial path at the final ε, reported as `initial_energy`. The
         # end-fidelity weight is relative to the linear path's energy over the kernel
@@ -469,6 +507,16 @@ class GeodesicSolver:
             data["end_slide"] = _f64(1.0)
             positions = np.asarray(data["corner_positions"])
             free[-1] = np.stack([positions, np.zeros_like(positions)], axis=-1)
+            if np.any(np.asarray(data["corner_mask"]) > 0):
+                # Between pinned corners each stretch slides on its own, and the points next
+                # to a corner are far stiffer than the rest: scale each position by its own
+                # curvature (Jacobi) instead of the curve model. On smooth targets the points
+                # slide together and the curve model is the better one (method.md).
+                curvature = _position_curvature(self.options.metric, self.options.rule)
+                diagonal = np.asarray(curvature(_f64(free), data))
+                floor = 1e-4 * np.median(np.abs(diagonal))
+                data["end_scale"] = _f64(np.maximum(diagonal, floor) ** -0.5)
+                data["end_jacobi"] = _f64(1.0)
         state.data = data
         # The objective changed: old curvature pairs would mislead L-BFGS.
         self._reset_variables(state, free, curves)
@@ -524,20 +572,21 @@ class GeodesicSolver:
         dt = 1.0 / (opts.steps - 1)
         crossings = np.array([_curves.segment_crossings(curve) for curve in path])
         finite = bool(np.all(np.isfinite(path)) and np.all(np.isfinite(speeds)))
+        status = "iteration_limit"
         if state.cancelled:
-            message = "cancelled"
+            message, status = "cancelled", "cancelled"
         elif state.failure is not None:
-            message = state.failure
+            message, status = state.failure, "failed"
         elif not finite:
-            message = "the path contains non-finite values"
+            message, status = "the path contains non-finite values", "failed"
         elif not state.final_stage_met_tolerance:
             message = (
-                f"the last stage reached max_iterations={opts.max_iterations} before the "
-                f"relative decrease fell below tolerance={opts.tolerance:g}; the path is usable "
-                "but not fully converged: raise max_iterations"
+                f"stopped at max_iterations={opts.max_iterations} while the energy was still "
+                f"falling by more than tolerance={opts.tolerance:g} per iteration; the path is "
+                "usable, and a higher max_iterations brings it closer to the geodesic"
             )
         else:
-            message = f"converged in {state.iterations} iterations"
+            message, status = f"converged in {state.iterations} iterations", "converged"
         converged = (
             finite
             and state.final_stage_met_tolerance
@@ -554,6 +603,7 @@ class GeodesicSolver:
             initial_energy=state.initial_energy,
             iterations=state.iterations,
             converged=converged,
+            status=status,
             cancelled=state.cancelled,
             message=message,
             seconds=time.perf_counter() - state.started,
@@ -627,7 +677,11 @@ def _precondition_inverse(free: np.ndarray, data: _Data) -> np.ndarray:
     n = free.shape[-2]
     spectrum = np.fft.rfft(free, axis=-2) * np.asarray(data["space_scale_inverse"])[:, :, None]
     along_curve = np.fft.irfft(spectrum, n=n, axis=-2)
-    return np.einsum("ij,jpc->ipc", np.asarray(data["time_scale_inverse"]), along_curve)
+    variables = np.einsum("ij,jpc->ipc", np.asarray(data["time_scale_inverse"]), along_curve)
+    if float(data["end_jacobi"]) > 0:
+        # The end slot is decoupled in time, so its variables are its own.
+        variables[-1] = free[-1] / np.asarray(data["end_scale"])[:, None]
+    return variables
 
 
 # How many of the best-correlated start points `match="energy"` compares by path energy.

@@ -170,7 +170,10 @@ class CURVE_MORPH_OT_geodesic_morph(bpy.types.Operator):
             f"Baked '{ob.name}': distance {record.distance:.4g}, {record.steps} steps × "
             f"{record.points} points, {record.iterations} iterations in {record.seconds:.2f} s",
         )
-        if not result.converged:
+        if result.status == "iteration_limit":
+            # Usable: the morph is baked and exact at both ends, just not the last word.
+            self.report({"INFO"}, f"'{ob.name}': {result.message}")
+        elif not result.converged:
             self.report({"WARNING"}, f"'{ob.name}': the solver did not converge: {result.message}")
         if result.self_intersections:
             self.report(

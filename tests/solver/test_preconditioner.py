@@ -55,3 +55,35 @@ def test_preconditioner_follows_curves_that_grow_during_a_stage():
     assert edges.max() > 1.5 * start_edge  # the case this is about: the curves did grow
     # Rebuilt past a 25% drift, so never further off than that (at the last check).
     np.testing.assert_array_less(np.abs(np.log(edges / scale)), np.log(1.25) + 0.05)
+
+
+@pytest.mark.parametrize("metric", ["h2", "bv2"])
+def test_sliding_positions_curvature_is_the_hessian_diagonal(metric):
+    # Five coloured Hessian-vector products against jax.hessian itself, on the sliding
+    # stage of a square target (corners pinned), at a size where the full Hessian is cheap.
+    from solver_core._energies import path_energy_jax
+    from solver_core._solver import _assemble_path, _position_curvature
+
+    solver = GeodesicSolver(SolverOptions.create(metric=metric, steps=4, points=32))
+    state = solver.init(_shapes.circle(64), _shapes.square())
+    while state.stages[state.stage_index].end != "slide":
+        state = solver.step(state)
+    assert float(state.data["end_jacobi"]) == 1.0  # corners pinned: the per-point scale
+    free = _free_and_path(state.variables, state.data)[0]
+    data = state.data
+
+    def energy(positions):
+        slot = jax.numpy.stack([positions, jax.numpy.zeros_like(positions)], -1)
+        path = _assemble_path(free.at[-1].set(slot), data)
+        return path_energy_jax(path, metric, data["weights"], data["eps"], "midpoint")
+
+    exact = np.diag(np.asarray(jax.hessian(energy)(free[-1][:, 0])))
+    fast = np.asarray(_position_curvature(metric, "midpoint")(free, data))
+    if metric == "h2":
+        # A sum of terms coupling points at most two apart: the colouring is exact.
+        np.testing.assert_allclose(fast, exact, rtol=1e-9, atol=1e-12 * np.abs(exact).max())
+    else:
+        # The BV² norm is squared: its rank-one part couples every point of the last step
+        # and leaks into the coloured sums. A scale needs no more than its size (measured
+        # within 17% here); the pinned corners, which do not move, read zero in both.
+        np.testing.assert_allclose(fast, exact, rtol=0.25, atol=1e-12 * np.abs(exact).max())
