@@ -7,7 +7,7 @@ Run from the repository root with the project's venv (the ``bpy`` module)::
     .venv/bin/python demo_blend/build_demo.py [--out FILE] [--render DIR] [--no-movie]
 
 Rows, top to bottom: circle → star; the articulated L (an arm bending at the elbow) with
-BV² and, beside it, with H²; square → circle; the letters U → V and C → G (in place), outlines of
+BV² and, beside it, with H²; square → circle; the letters U → V and L → T (in place), outlines of
 Blender's built-in font. The input curves sit in a collection that is hidden in renders, so
 a render shows only the morphs. ``--render DIR`` also renders every morph with
 ``curve_morph.render_morph`` (frames, a contact sheet, the path figure and an MP4).
@@ -203,9 +203,9 @@ PAIRS: tuple[DemoPair, ...] = (
         "bv2", Shape("Square", _square, _row(2, 0.0)), Shape("Circle 2", _circle, _row(2, 3.5))
     ),
     # Letters morph in place, as text animation does, and need more points than the blobs
-    # above to keep their thin strokes. U → V and C → G were picked from single-contour
-    # capitals because their in-betweens do not cross themselves (S → Z's do: the metric
-    # has no term against it; docs/gallery.md).
+    # above to keep their thin strokes. U → V and L → T were picked from single-contour
+    # capitals because their in-betweens do not cross themselves (S → Z's and C → G's do:
+    # the metric has no term against it; docs/gallery.md).
     DemoPair(
         "bv2",
         Shape("Letter U", functools.partial(_glyph, "U"), _row(3, 0.0)),
@@ -214,13 +214,13 @@ PAIRS: tuple[DemoPair, ...] = (
     ),
     DemoPair(
         "bv2",
-        Shape("Letter C", functools.partial(_glyph, "C"), _row(3, 5.0)),
-        Shape("Letter G", functools.partial(_glyph, "G"), _row(3, 5.0)),
+        Shape("Letter L", functools.partial(_glyph, "L"), _row(3, 5.0)),
+        Shape("Letter T", functools.partial(_glyph, "T"), _row(3, 5.0)),
         points=256,
     ),
 )
 # The morph whose MP4 ``--render`` writes (every morph gets frames, a sheet and a figure).
-MOVIE_PAIRS = ("Circle → Star", "Letter C → Letter G")
+MOVIE_PAIRS = ("Circle → Star", "Letter L → Letter T")
 
 
 def expected_scene() -> dict:

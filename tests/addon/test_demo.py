@@ -51,7 +51,7 @@ def test_the_committed_demo_is_what_build_demo_declares(extension, build_demo) -
     assert build_demo.describe_scene(scene) == expected
     # The glyph pairs are in it (the issue asks for them by name), and every declared
     # pair is a different morph.
-    assert {"Letter U → Letter V", "Letter C → Letter G"} <= set(expected["morphs"])
+    assert {"Letter U → Letter V", "Letter L → Letter T"} <= set(expected["morphs"])
     assert len(expected["morphs"]) == len(build_demo.PAIRS) == 6
     # Renders show the morphs, not their inputs; the camera is the scene's.
     assert bpy.data.collections[build_demo.INPUTS].hide_render

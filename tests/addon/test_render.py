@@ -326,3 +326,29 @@ def test_operator_exr_without_figure(extension, tmp_path) -> None:
     )  # fmt: skip
     assert result == {"FINISHED"}
     assert sorted(p.name for p in tmp_path.iterdir()) == ["A_to_B_0002.exr", "A_to_B_0003.exr"]
+
+
+@pytest.mark.parametrize("engine", ["CYCLES", "EEVEE"])
+def test_eevee_and_cycles_render_the_same_silhouettes_as_workbench(
+    extension, tmp_path, engine
+) -> None:
+    # Both run here on the CPU (Cycles) and on software OpenGL (Eevee). Each engine's
+    # frames must show the shape Workbench shows: the same flat ink on the same background.
+    render = _render_module(extension)
+    ob = _morph()
+    frames = {"frame_start": 1, "frame_end": 5, "width": SIZE, "height": SIZE}
+    common = {**frames, "contact_sheet": False, "path_figure": False}
+    reference = render.render_morph(
+        bpy.context, ob, render.RenderOptions(directory=tmp_path / "workbench", **common)
+    )
+    result = render.render_morph(
+        bpy.context,
+        ob,
+        render.RenderOptions(directory=tmp_path / engine, engine=engine, samples=8, **common),
+    )
+    assert len(result.frames) == len(reference.frames) == 5
+    for ours, theirs in zip(result.frames, reference.frames, strict=True):
+        # Each engine filters edges its own way (Cycles a 1.5-pixel Blackman-Harris, Eevee
+        # its own jitter): at 128² a star's rim is a few percent of its area (measured
+        # 0.96–0.99), while a wrong frame or framing would fall far below.
+        assert _iou(_silhouette(ours), _silhouette(theirs)) >= 0.94
