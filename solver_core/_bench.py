@@ -180,16 +180,21 @@ def _quality(solved: dict) -> dict:
     def move(x):
         return scale * rotate(x, angle) + shift
 
-    base = geodesic(source, target, **small)
-    moved = geodesic(move(source), move(target), **small)
-    deviation = max(
-        distance_to_polygon(m, b).max() for m, b in zip(moved.path, move(base.path), strict=True)
-    ) / (2.0 * scale)
-    report["rotation_shape_deviation"] = deviation
-    print(
-        f"largest distance of a moved in-between from the transformed one: "
-        f"{100 * deviation:.2f}% of the size; lengths {base.length:.4f} and {moved.length:.4f}"
-    )
+    print("| slide_scale | largest distance of a moved in-between (% of size) | lengths |")
+    print("|---|---|---|")
+    for slide_scale in (0.1, 1.0):  # the default, and the curve model's own scale
+        options = {**small, "slide_scale": slide_scale}
+        base = geodesic(source, target, **options)
+        moved = geodesic(move(source), move(target), **options)
+        deviation = max(
+            distance_to_polygon(m, b).max()
+            for m, b in zip(moved.path, move(base.path), strict=True)
+        ) / (2.0 * scale)
+        report.setdefault("rotation_shape_deviation", {})[str(slide_scale)] = deviation
+        print(
+            f"| {slide_scale:g} | {100 * deviation:.2f}% | {base.length:.4f} and "
+            f"{moved.length:.4f} |"
+        )
 
     print("\n## BV² against H² on the articulated arm (10 x 256, from the warm solves)\n")
     print(
