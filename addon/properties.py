@@ -142,8 +142,8 @@ def settings_properties(options: set[str]) -> dict[str, Any]:
         "tolerance_exponent": IntProperty(
             name="Tolerance 10^",
             description=(
-                "Stop a stage when the objective's relative decrease over one iteration "
-                "falls below 10 to this power"
+                "A stage has converged when the objective falls, on average over 10 "
+                "iterations, by less than 10 to this power (relative) per iteration"
             ),
             default=_DEFAULT_TOLERANCE_EXPONENT,
             min=-16,
