@@ -692,11 +692,11 @@ def _match_ends(start: np.ndarray, target: np.ndarray, opts: SolverOptions):
     """The target rolled to the start point that corresponds to ``start[0]``, and the angle.
 
     The FFT cross-correlation (METHOD.md §4) ranks every cyclic shift in ``O(n log n)``, but
-    the best-correlated shift is not always a good correspondence: on the articulated arm it
-    gives a linear path of 5.5 times the energy of the straight one-to-one match, and the
-    solve then keeps the twist. With ``match="energy"`` the best-ranked candidates are
-    compared by the energy of their linear paths, in the solve's own metric, and the
-    cheapest is kept.
+    the best-correlated shift is not always a good correspondence: on the articulated arm at
+    10 × 256 it gives a linear path of 2.6 times the BV² energy of the cheapest one, and the
+    solve then keeps the twist (docs/method.md, "Initialisation"). With ``match="energy"``
+    the best-ranked candidates are compared by the energy of their linear paths, in the
+    solve's own metric, and the cheapest is kept.
     """
     count = _CANDIDATE_SHIFTS if opts.match == "energy" else 1
     shifts, angles = _curves.cyclic_shift_candidates(start, target, opts.align_rotation, count)

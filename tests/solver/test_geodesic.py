@@ -160,7 +160,7 @@ def test_start_point_is_the_cheapest_linear_path_of_all_shifts(metric):
         for k in range(64)
     ]  # fmt: skip
     assert chosen == pytest.approx(min(energies), rel=1e-12)
-    # The best-correlated shift alone is far from it here (5.5x at 10 x 128 for BV²).
+    # The best-correlated shift alone is far from it here (2.6x at 10 x 256 for BV²).
     assert correlated.initial_energy > 1.5 * chosen
 
 
