@@ -273,6 +273,7 @@ def _record(
     record.iterations = int(result.iterations)
     record.seconds = float(result.seconds)
     record.converged = bool(result.converged)
+    record.status = str(result.status)
     record.message = str(result.message)
     record.self_intersections = ", ".join(str(i) for i in result.self_intersections)
     record.min_edge_ratio = float(result.min_edge_ratio)

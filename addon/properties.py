@@ -308,6 +308,10 @@ class CURVE_MORPH_PG_record(bpy.types.PropertyGroup):
     iterations: IntProperty(name="Iterations")
     seconds: FloatProperty(name="Seconds", description="Solve time, compilation included")
     converged: BoolProperty(name="Converged")
+    status: StringProperty(
+        name="Status",
+        description="How the solve ended: converged, iteration_limit (usable), cancelled, failed",
+    )
     message: StringProperty(name="Message", description="How the solve ended")
     self_intersections: StringProperty(
         name="Self-Intersections", description="Steps whose curve crosses itself"

@@ -145,15 +145,21 @@ class VIEW3D_PT_curve_morph(bpy.types.Panel):
         _value_row(col, "Fidelity", f"{record.fidelity:.3g}")
         _value_row(col, "Iterations", str(record.iterations))
         _value_row(col, "Time", f"{record.seconds:.2f} s")
-        _value_row(
-            col,
-            "Converged",
-            "Yes" if record.converged else "No",
-            "CHECKMARK" if record.converged else "ERROR",
-        )
+        # An iteration limit is not an error: the morph is exact at both ends and usable.
+        label, icon = _STATUS_LABELS.get(record.status, ("Yes", "CHECKMARK"))
+        if not record.status and not record.converged:  # baked before `status` existed
+            label, icon = "No", "ERROR"
+        _value_row(col, "Converged", label, icon)
         _value_row(col, "Crossings", record.self_intersections or "none")
         if record.message:
             body.label(text=record.message)
 
+
+_STATUS_LABELS = {
+    "converged": ("Yes", "CHECKMARK"),
+    "iteration_limit": ("Iteration limit", "INFO"),
+    "cancelled": ("Cancelled", "ERROR"),
+    "failed": ("Failed", "ERROR"),
+}
 
 classes = (VIEW3D_PT_curve_morph,)

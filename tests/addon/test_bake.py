@@ -101,6 +101,8 @@ def test_bake_keys_ends_and_look(extension) -> None:
     assert json.loads(record.settings_json)["max_iterations"] == FAST["max_iterations"]
     summary = json.loads(record.result_json)
     assert summary["length"] == pytest.approx(record.distance, rel=1e-6)  # float32 storage
+    # FAST stops at 15 iterations: a usable morph at its iteration limit, and said so.
+    assert record.status == summary["status"] == "iteration_limit" and not record.converged
 
 
 def test_source_and_target_are_unchanged(extension) -> None:
