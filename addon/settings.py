@@ -172,6 +172,14 @@ PRESETS: dict[str, Preset] = {
         ),
         values={"metric": "bv2", "output_type": "poly"},
     ),
+    "KEEP_SIZE": Preset(
+        label="Keep Size (BV²)",
+        description=(
+            "BV² with ten times the paper's order-0 weight, (10, 0, 1): the in-betweens keep "
+            "about the size of the ends instead of growing on the way; corners stay sharp"
+        ),
+        values={"metric": "bv2", "output_type": "poly", "weights": (10.0, 0.0, 1.0)},
+    ),
     "SMOOTH": Preset(
         label="Smooth (H²)",
         description=(

@@ -79,9 +79,10 @@ class VIEW3D_PT_curve_morph(bpy.types.Panel):
 
         pair = self._draw_pair(layout, context, settings)
 
-        row = layout.row(align=True)
+        # One button a line: three labels side by side do not fit a sidebar.
+        presets = layout.column(align=True)
         for key, preset in PRESETS.items():
-            row.operator("curve_morph.apply_preset", text=preset.label).preset = key
+            presets.operator("curve_morph.apply_preset", text=preset.label).preset = key
 
         draw_settings(layout, settings)
 

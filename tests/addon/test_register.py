@@ -107,8 +107,12 @@ def test_presets_set_metric_and_reset_solver_options(extension) -> None:
     )  # fmt: skip
     assert settings.output_name == "mine"
 
+    bpy.ops.curve_morph.apply_preset(preset="KEEP_SIZE")
+    assert (settings.metric, settings.output_type) == ("BV2", "POLY")
+    assert tuple(settings.weights) == pytest.approx((10.0, 0.0, 1.0))
     bpy.ops.curve_morph.apply_preset(preset="ARTICULATED")
     assert (settings.metric, settings.output_type) == ("BV2", "POLY")
+    assert tuple(settings.weights) == pytest.approx(defaults.weights)  # reset again
 
 
 def test_settings_from_mapping_rejects_bad_values(extension) -> None:

@@ -242,3 +242,18 @@ def test_defaults_are_the_papers_grid_and_weights():
     assert (options.steps, options.points, options.weights) == (10, 256, (1.0, 0.0, 1.0))
     assert options.eps_schedule() == (0.0,)
     assert SolverOptions.defaults("bv2").eps_schedule() == (1e-2, 1e-3)
+
+
+def test_a_larger_order_zero_weight_keeps_the_size_of_the_in_betweens():
+    # With the paper's (1, 0, 1), BV² in-betweens of a circle → star grow on the way (the
+    # scale-free second-order term dominates at the normalised size); ten times the
+    # order-0 weight, the "Keep Size" preset of the add-on, keeps them near the ends' size.
+    source, target = _shapes.circle(128), _shapes.star()
+
+    def growth(weights):
+        path = geodesic(source, target, "bv2", steps=7, points=64, weights=weights).path
+        sizes = [_curves.diameter(curve) for curve in path]
+        return max(sizes) / max(sizes[0], sizes[-1])
+
+    assert growth((1.0, 0.0, 1.0)) > 1.3
+    assert growth((10.0, 0.0, 1.0)) < 1.1
