@@ -16,7 +16,7 @@ What the file holds is declared here as data (:data:`PAIRS`, :func:`expected_sce
 ``tests/addon/test_demo.py`` checks the committed file against it with
 :func:`describe_scene`, so the numbers are written once.
 
-The add-on is enabled exactly as the tests do it (``tools/addon_env.py``: a scratch
+The add-on is enabled exactly as the tests do it (``tests/addon/addon_env.py``: a scratch
 ``BLENDER_USER_RESOURCES`` with the extension linked in), so no user configuration is
 touched.
 """
@@ -33,7 +33,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(REPO / "tools"))
+sys.path.insert(0, str(REPO / "tests" / "addon"))
 
 import addon_env  # noqa: E402  (must come before bpy)
 import bpy  # noqa: E402

@@ -301,11 +301,9 @@ class SolverState:
     data: _Data
     variables: jax.Array
     optimiser_state: object
-    value: float  # objective at the current iterate; inf at the start of a stage
     started: float
     stage_index: int = 0
     stage_iterations: int = 0
-    stage_met_tolerance: bool = False
     # The objective where the current convergence window began, and iterations since.
     window: tuple[float, int] = (math.inf, 0)
     iterations: int = 0
@@ -421,7 +419,6 @@ class GeodesicSolver:
             data=data,
             variables=variables,
             optimiser_state=self._init(variables, data),
-            value=math.inf,
             started=started,
         )
         return state
@@ -458,7 +455,7 @@ class GeodesicSolver:
                 " (a curve collapsed); try more points, a larger eps or init='linear'"
             )
             return state
-        state.variables, state.optimiser_state, state.value = variables, optimiser_state, value
+        state.variables, state.optimiser_state = variables, optimiser_state
         if done:
             state.last_value = value
         state.window = (float(window[0]), int(window[1]))
@@ -481,7 +478,6 @@ class GeodesicSolver:
         state.stage_index += 1
         state.stage_iterations = 0
         state.window = (math.inf, 0)
-        state.value = math.inf
         if state.stage_index >= len(state.stages):
             return
         stage = state.stages[state.stage_index]
@@ -539,8 +535,7 @@ class GeodesicSolver:
         """
         free, path = (np.array(x) for x in _free_and_path(state.variables, state.data))
         curves = path[1:]
-        h = np.linalg.norm(np.roll(curves, -1, axis=1) - curves, axis=-1).mean(axis=1)
-        drift = np.max(np.abs(np.log(h / np.asarray(state.data["edge_scale"]))))
+        drift = np.max(np.abs(np.log(_mean_edges(curves) / np.asarray(state.data["edge_scale"]))))
         if drift > math.log(1.25):
             self._reset_variables(state, free, curves)
 
@@ -620,6 +615,11 @@ def _energy(path: np.ndarray, data: _Data, opts: SolverOptions) -> float:
     return float(jnp.sum(speeds**2)) / (opts.steps - 1)
 
 
+def _mean_edges(curves: np.ndarray) -> np.ndarray:
+    """Mean edge length of each closed curve of ``shape=[k, n, 2]``."""
+    return np.linalg.norm(np.roll(curves, -1, axis=1) - curves, axis=-1).mean(axis=1)
+
+
 def _preconditioner(curves: np.ndarray, opts: SolverOptions, exact_ends: bool) -> _Data:
     """The linear change of variables of :func:`_precondition`, and its inverse.
 
@@ -639,7 +639,7 @@ def _preconditioner(curves: np.ndarray, opts: SolverOptions, exact_ends: bool) -
     end slot is then ignored by the objective, or holds positions, and is decoupled).
     """
     n, steps = opts.points, opts.steps
-    h = (np.linalg.norm(np.roll(curves, -1, axis=1) - curves, axis=-1).sum(axis=1) / n)[:, None]
+    h = _mean_edges(curves)[:, None]
     s = 4.0 * np.sin(np.pi * np.arange(n // 2 + 1) / n) ** 2
     w0, w1, w2 = opts.weights
     if opts.metric == "h2":

@@ -9,10 +9,9 @@ from pathlib import Path
 
 import pytest
 
-# The helper modules sit next to the tests and in tools/; importlib mode does not put them
-# on sys.path.
+# The helper modules (addon_env, curve_helpers) sit next to the tests; importlib mode does
+# not put them on sys.path.
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "tools"))
 
 import addon_env  # must come before anything imports bpy
 import bpy

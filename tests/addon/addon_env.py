@@ -2,7 +2,9 @@
 """An isolated ``bpy`` module with the add-on installed from this checkout.
 
 Imported first (before ``bpy``) by the add-on tests' ``conftest.py``, the add-on benchmark and
-``demo_blend/build_demo.py``.
+``demo_blend/build_demo.py`` (which builds its scene in the same isolated environment as the
+tests). Test support, so it lives with the tests: outside ``addon/``, only tests and the demo
+builder import ``bpy``.
 
 Before ``bpy`` is imported, ``BLENDER_USER_RESOURCES`` points at a scratch folder, so no
 real user configuration is read or written. In it, ``extensions/user_default/curve_morph``
@@ -20,7 +22,7 @@ import tempfile
 import tomllib
 from pathlib import Path
 
-REPO = Path(__file__).resolve().parents[1]
+REPO = Path(__file__).resolve().parents[2]
 MODULE = "bl_ext.user_default.curve_morph"
 
 USER_RESOURCES = Path(tempfile.mkdtemp(prefix="curve_morph_user_"))
