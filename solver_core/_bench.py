@@ -173,26 +173,44 @@ def _quality(solved: dict) -> dict:
         }
         print(f"| {slide} | {forward:.4f} | {backward:.4f} | {100 * gap:.1f}% |")
 
-    print("\n## Rotation, scale and translation of both inputs (H², square-ellipse, 8 x 128)\n")
-    source, target = _shapes.square(2.0), _shapes.ellipse(200, 1.4, 0.6)
+    print("\n## Rotation, scale and translation of both inputs (H², 8 x 128)\n")
     angle, scale, shift = 0.8, 3.5, np.array([10.0, -4.0])
 
     def move(x):
         return scale * rotate(x, angle) + shift
 
-    print("| slide_scale | largest distance of a moved in-between (% of size) | lengths |")
-    print("|---|---|---|")
-    for slide_scale in (0.1, 1.0):  # the default, and the curve model's own scale
-        options = {**small, "slide_scale": slide_scale}
-        base = geodesic(source, target, **options)
-        moved = geodesic(move(source), move(target), **options)
-        deviation = max(
-            distance_to_polygon(m, b).max()
-            for m, b in zip(moved.path, move(base.path), strict=True)
+    def deviation(path, reference):
+        return max(
+            distance_to_polygon(m, b).max() for m, b in zip(path, reference, strict=True)
         ) / (2.0 * scale)
-        report.setdefault("rotation_shape_deviation", {})[str(slide_scale)] = deviation
+
+    ellipse = _shapes.ellipse(200, 1.4, 0.6)
+    pairs = {
+        # Mirror-symmetric: two mirror-image geodesics of the same length exist.
+        "square-ellipse": (_shapes.square(2.0), ellipse),
+        # No symmetry (the test's pair): one geodesic.
+        "square-tilted-ellipse": (
+            _shapes.square(2.0),
+            rotate(ellipse, 0.3) + np.array([0.25, 0.1]),
+        ),
+    }
+    print(
+        "| pair | largest distance of a moved in-between (% of size) | from the mirror image "
+        "| lengths |"
+    )
+    print("|---|---|---|---|")
+    for name, (source, target) in pairs.items():
+        base = geodesic(source, target, **small)
+        moved = geodesic(move(source), move(target), **small)
+        plain = deviation(moved.path, move(base.path))
+        mirrored = deviation(moved.path, move(base.path * np.array([1.0, -1.0])))
+        report.setdefault("rotation_shape_deviation", {})[name] = {
+            "deviation": plain,
+            "from_mirror": mirrored,
+            "lengths": [base.length, moved.length],
+        }
         print(
-            f"| {slide_scale:g} | {100 * deviation:.2f}% | {base.length:.4f} and "
+            f"| {name} | {100 * plain:.2f}% | {100 * mirrored:.2f}% | {base.length:.4f} and "
             f"{moved.length:.4f} |"
         )
 
@@ -226,7 +244,7 @@ def _choices() -> dict:
     settings = {
         "defaults": {},
         'match="correlation"': {"match": "correlation"},
-        "slide_scale=1": {"slide_scale": 1.0},
+        "slide_end=False": {"slide_end": False},
         "max_iterations=3000": {"max_iterations": 3000},
     }
     rows = []

@@ -120,6 +120,19 @@ def evaluate_at_arclength(curve: np.ndarray, arclength: np.ndarray) -> np.ndarra
     return np.stack([np.interp(s, knots, closed[:, 0]), np.interp(s, knots, closed[:, 1])], -1)
 
 
+def tangents_at_arclength(curve: np.ndarray, arclength: np.ndarray) -> np.ndarray:
+    """Unit tangents of the closed polygon's segments at the given arc lengths.
+
+    A point exactly on a vertex gets the tangent of the segment that starts there.
+    """
+    knots = _cumulative_length(curve)
+    closed = np.concatenate([curve, curve[:1]])
+    s = np.mod(arclength, knots[-1])
+    segment = np.clip(np.searchsorted(knots, s, side="right") - 1, 0, len(curve) - 1)
+    direction = closed[segment + 1] - closed[segment]
+    return direction / np.linalg.norm(direction, axis=-1, keepdims=True)
+
+
 def _allocate(counts_wanted: np.ndarray, total: int) -> np.ndarray:
     """Integer counts, each at least 1, summing to ``total``, proportional to the input."""
     # Rounded so that ties (equal sides) break the same way whatever the curve's scale or

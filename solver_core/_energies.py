@@ -8,8 +8,11 @@ Indices are periodic along the point axis.
 
 from __future__ import annotations
 
+import functools
+
 import jax
 import jax.numpy as jnp
+from jax.custom_derivatives import SymbolicZero
 
 # Edge lengths are floored at this before dividing, so a collapsed edge gives a large but
 # finite energy (reported as poor quality) rather than a NaN gradient.
@@ -173,13 +176,152 @@ def kernel_inner(a: jax.Array, b: jax.Array, sigma, delta, kind: str = "currents
     return jnp.sum(jax.lax.map(block, (centres_a.reshape(shape), edges_a.reshape(shape))))
 
 
-def fidelity_jax(curve, target, target_self, sigma, delta, kind: str = "currents"):
-    r"""Squared RKHS distance :math:`H(γ, λ) = ⟨γ,γ⟩ + ⟨λ,λ⟩ − 2⟨γ,λ⟩`.
-
-    ``target_self`` is :math:`⟨λ, λ⟩`, a constant computed once per solve.
-    """
+def _reference_fidelity(curve, target, target_self, sigma, delta, kind):
+    """The fidelity by plain autodiff-able sums: its derivative in anything but the curve."""
     return (
         kernel_inner(curve, curve, sigma, delta, kind)
         + target_self
         - 2.0 * kernel_inner(curve, target, sigma, delta, kind)
     )
+
+
+def _rows(
+    centres,
+    edges,
+    others,
+    other_edges,
+    value_signs,
+    gradient_signs,
+    sigma,
+    delta,
+    kind,
+    gradient=True,
+):
+    r"""Value and gradient (in ``centres``, ``edges``) of :math:`\sum_{ij} s_j k_{ij} d_{ij}`.
+
+    ``d_ij`` is ``⟨e_i, f_j⟩`` (currents) or ``⟨e_i, f_j⟩²/(|e_i||f_j|)`` (varifolds); the
+    value and the gradient weigh column ``j`` by their own signs ``s_j``. Every term is an
+    elementwise product of ``[rows, m]`` matrices or a matrix product with ``[m, 2]``, which
+    XLA fuses into a few passes, where autodiff of the same sum keeps a dozen ``[rows, m]``
+    intermediates for its backward pass. With ``gradient=False`` only the value.
+    """
+    squared = _pairwise_squared_distance(centres, others)
+    coarse = jnp.exp(squared * (-0.5 / (sigma * sigma)))
+    fine = jnp.exp(squared * (-0.5 / (delta * delta)))
+    kernel = coarse + fine
+    # d k / d(squared distance)
+    slope = coarse * (-0.5 / (sigma * sigma)) + fine * (-0.5 / (delta * delta))
+    dots = edges @ other_edges.T
+    if not gradient:
+        if kind == "varifold":
+            dots = dots * dots / (_safe_norms(edges)[:, None] * _safe_norms(other_edges))
+        return jnp.sum(kernel * dots * value_signs), None, None
+    if kind == "varifold":
+        norms, other_norms = _safe_norms(edges), _safe_norms(other_edges)
+        terms = dots * dots / (norms[:, None] * other_norms)
+        # ∂ terms_ij / ∂e_i = 2 ⟨e_i,f_j⟩ f_j /(|e_i||f_j|) − terms_ij e_i / |e_i|²
+        scaled = kernel * gradient_signs * dots / other_norms
+        grad_edges = (
+            2.0 * (scaled @ other_edges) / norms[:, None]
+            - jnp.sum(kernel * gradient_signs * terms, 1)[:, None]
+            * edges
+            / (norms * norms)[:, None]
+        )
+    else:
+        terms = dots
+        grad_edges = (kernel * gradient_signs) @ other_edges
+    weighted = slope * gradient_signs * terms
+    # ∂ squared_ij / ∂c_i = 2 (c_i − d_j)
+    grad_centres = 2.0 * (centres * jnp.sum(weighted, 1)[:, None] - weighted @ others)
+    value = jnp.sum(kernel * terms * value_signs)
+    return value, grad_centres, grad_edges
+
+
+def _safe_norms(edges):
+    return jnp.maximum(jnp.linalg.norm(edges, axis=-1), 1e-300)
+
+
+def _fidelity_value_and_gradient(curve, target, sigma, delta, kind, gradient=True):
+    """``H(curve, target) − ⟨target, target⟩`` and its gradient in ``curve``'s vertices.
+
+    One pass of the curve's edges against the curve's and the target's together: the value
+    weighs them ``1`` and ``−2``; the gradient ``2`` (the self term is symmetric, so both of
+    its factors contribute) and ``−2``. With ``gradient=False`` the gradient is ``None``.
+    """
+    centres, edges = _edge_midpoints_and_vectors(curve)
+    target_centres, target_edges = _edge_midpoints_and_vectors(target)
+    n, m = curve.shape[0], target.shape[0]
+    others = jnp.concatenate([centres, target_centres])
+    other_edges = jnp.concatenate([edges, target_edges])
+    own = jnp.arange(n + m) < n
+    value_signs = jnp.where(own, 1.0, -2.0).astype(curve.dtype)
+    gradient_signs = jnp.where(own, 2.0, -2.0).astype(curve.dtype)
+
+    def rows(row_centres, row_edges):
+        return _rows(row_centres, row_edges, others, other_edges, value_signs, gradient_signs,
+                     sigma, delta, kind, gradient)  # fmt: skip
+
+    if n * (n + m) <= _DENSE_LIMIT or n % _BLOCK_ROWS != 0:
+        value, grad_c, grad_e = rows(centres, edges)
+    elif not gradient:
+        shape = (n // _BLOCK_ROWS, _BLOCK_ROWS, 2)
+        values = jax.lax.map(
+            lambda block: rows(*block)[0], (centres.reshape(shape), edges.reshape(shape))
+        )
+        return jnp.sum(values), None
+    else:
+        # Blocks of rows, one at a time: memory O(block · (n + m)) for long curves.
+        shape = (n // _BLOCK_ROWS, _BLOCK_ROWS, 2)
+        values, grad_c, grad_e = jax.lax.map(
+            lambda block: rows(*block), (centres.reshape(shape), edges.reshape(shape))
+        )
+        value, grad_c, grad_e = jnp.sum(values), grad_c.reshape(n, 2), grad_e.reshape(n, 2)
+    if not gradient:
+        return value, None
+    # Back to vertices: c_i = (γ_i + γ_{i+1})/2 and e_i = γ_{i+1} − γ_i, so vertex i
+    # meets edges i − 1 and i.
+    previous_c, previous_e = jnp.roll(grad_c, 1, axis=0), jnp.roll(grad_e, 1, axis=0)
+    return value, 0.5 * (grad_c + previous_c) + previous_e - grad_e
+
+
+@functools.partial(jax.custom_jvp, nondiff_argnums=(5,))
+def fidelity_jax(curve, target, target_self, sigma, delta, kind: str = "currents"):
+    r"""Squared RKHS distance :math:`H(γ, λ) = ⟨γ,γ⟩ + ⟨λ,λ⟩ − 2⟨γ,λ⟩`.
+
+    ``target_self`` is :math:`⟨λ, λ⟩`, a constant computed once per solve. Differentiable
+    in every argument but ``kind``; its derivative in ``curve`` (all the solver needs) is
+    computed with the value in one fused pass (:func:`_fidelity_value_and_gradient`), and
+    the value alone by the same sums, so that a line search compares like with like.
+    """
+    value, _ = _fidelity_value_and_gradient(curve, target, sigma, delta, kind, gradient=False)
+    return value + target_self
+
+
+@functools.partial(fidelity_jax.defjvp, symbolic_zeros=True)
+def _fidelity_jvp(kind, primals, tangents):
+    curve, target, target_self, sigma, delta = primals
+    d_curve, d_target, d_self, d_sigma, d_delta = tangents
+    value, gradient = _fidelity_value_and_gradient(curve, target, sigma, delta, kind)
+    value = value + target_self
+    tangent = jnp.zeros_like(value)
+    if not isinstance(d_curve, SymbolicZero):
+        tangent = tangent + jnp.sum(gradient * d_curve)
+    if not isinstance(d_self, SymbolicZero):
+        tangent = tangent + d_self
+    if not all(isinstance(t, SymbolicZero) for t in (d_target, d_sigma, d_delta)):
+        # Derivatives in the target or the kernel widths: rare, so by plain autodiff.
+        def others(target, sigma, delta):
+            return _reference_fidelity(curve, target, target_self, sigma, delta, kind)
+
+        def dense(t, like):
+            return jnp.zeros_like(like) if isinstance(t, SymbolicZero) else t
+
+        tangent = (
+            tangent
+            + jax.jvp(
+                others,
+                (target, sigma, delta),
+                (dense(d_target, target), dense(d_sigma, sigma), dense(d_delta, delta)),
+            )[1]
+        )
+    return value, tangent

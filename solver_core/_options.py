@@ -47,17 +47,13 @@ class SolverOptions:
         slide_end: in the exact-ends stage, let the end's points slide along the target
             (the end stays exactly on it; its parametrisation is optimised, corners stay
             pinned). ``False`` keeps the projected end fixed, as METHOD.md §5 reads.
-        slide_scale: how far the sliding end's points move per unit of the optimiser's
-            variables, relative to the curves' own scale (the curve model of
-            ``docs/method.md``): below 1, slides are more careful and, on the pairs
-            measured there, end at lower energies.
         method: ``"lbfgs"`` (Optax L-BFGS, default) or ``"gd"`` (the paper's gradient
             descent, with a backtracking line search).
         max_iterations: iteration limit of the last stage (the one whose convergence
             ``converged`` reports).
         relax_iterations: iteration limit of each earlier stage (warm starts).
-        tolerance: stop a stage once the objective's relative decrease has stayed below
-            this for 5 iterations in a row.
+        tolerance: stop a stage once ten iterations together have lowered the objective
+            by less than ten times this, relative to its value.
         rule: ``"midpoint"`` (symmetric) or ``"left"`` (the paper's) base curve of each step.
         kernel_sigma: coarse Gaussian width ``σ`` of the end-fidelity kernel.
         kernel_delta: fine Gaussian width ``δ``.
@@ -84,7 +80,6 @@ class SolverOptions:
     match: str = "energy"
     exact_ends: bool = True
     slide_end: bool = True
-    slide_scale: float = 0.1
     method: str = "lbfgs"
     max_iterations: int = 1000
     relax_iterations: int = 100
@@ -178,7 +173,6 @@ class SolverOptions:
         else:
             _non_negative("eps", self.eps)
         _positive("tolerance", self.tolerance)
-        _positive("slide_scale", self.slide_scale)
         _positive("kernel_sigma", self.kernel_sigma)
         _positive("kernel_delta", self.kernel_delta)
         _non_negative("fidelity_weight", self.fidelity_weight)

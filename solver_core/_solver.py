@@ -89,18 +89,33 @@ def _precondition(variables: jax.Array, data: _Data) -> jax.Array:
     length (see :func:`_preconditioner`). In these variables the Hessian is close to a
     multiple of the identity, so L-BFGS needs tens of iterations where it needed thousands:
     the raw problem's condition number grows like ``n⁴``.
+
+    While the end slides, its slot holds arc-length positions (first column) and has a
+    preconditioner of its own, ``P = B^{-1/2}`` from the band ``B`` of the energy's Hessian
+    in those positions (:func:`_position_curvature`).
     """
     n = variables.shape[-2]
     mixed = jnp.einsum("ij,jpc->ipc", data["time_scale"], variables)
     spectrum = jnp.fft.rfft(mixed, axis=-2) * data["space_scale"][:, :, None]
     free = jnp.fft.irfft(spectrum, n=n, axis=-2)
-    # Sliding along a target with corners, the end slot has its own diagonal scale.
-    jacobi = data["end_jacobi"]
-    end = jacobi * data["end_scale"][:, None] * mixed[-1] + (1.0 - jacobi) * free[-1]
+    positions = data["end_matrix"] @ mixed[-1][:, 0]
+    slid = jnp.stack([positions, jnp.zeros_like(positions)], axis=-1)
+    end = data["end_slide"] * slid + (1.0 - data["end_slide"]) * free[-1]
     return free.at[-1].set(end)
 
 
-@jax.jit
+def _host_jit(function):
+    """``jax.jit`` for functions run a few times per solve (set-up, stage changes, figures).
+
+    XLA's CPU fusion emitters make faster code that takes about twice as long to compile;
+    these functions run a handful of times, so the older emitters' shorter compilation is
+    the better trade (docs/benchmarks.md, first call). The iteration loop keeps the
+    default. The option is XLA's, checked with the pinned jaxlib.
+    """
+    return jax.jit(function, compiler_options={"xla_cpu_use_fusion_emitters": False})
+
+
+@_host_jit
 def _free_and_path(variables: jax.Array, data: _Data) -> tuple[jax.Array, jax.Array]:
     """The free curves and the full path of an iterate, for the host (one compiled call)."""
     free = _precondition(variables, data)
@@ -125,35 +140,76 @@ def _objective(variables: jax.Array, data: _Data, *, metric: str, rule: str, kin
 
 @functools.cache
 def _position_curvature(metric: str, rule: str):
-    """Jitted diagonal of the path energy's Hessian in the sliding end's positions.
+    """Jitted band of the path energy's Hessian in the sliding end's arc-length positions.
 
-    The H² energy couples positions at most two apart (second differences along the
-    curve), so perturbing every fifth position at once gives disjoint columns per product:
-    five Hessian-vector products (and one more per point left over when ``n`` is not a
-    multiple of five, so that no colour meets itself across the closing edge) give its
-    diagonal exactly. The BV² norm is squared, and its rank-one part adds a little of every
-    same-coloured point to each entry: close enough for a scale (``test_preconditioner``).
+    A point at arc length ``s`` on a segment with unit tangent ``t`` moves by ``t ds``, so
+    the Hessian in positions is ``tᵢᵀ H_ij t_j`` with ``H`` the Hessian in the end's
+    points. The H² energy couples points at most two apart (second differences along the
+    curve), so probing every fifth point at once gives disjoint columns per product: five
+    Hessian-vector products (one more per point left over when ``n`` is not a multiple of
+    five, so that no colour meets itself across the closing edge) give the band exactly.
+    The BV² norm is squared, and its rank-one part adds a little of every same-coloured
+    point to each entry: close enough for a preconditioner (``test_preconditioner``).
+
+    Returns ``products[c, i] = Σ_{j of colour c} tᵢᵀ H_ij t_j``; :func:`_banded_hessian`
+    reads the band from it.
     """
 
-    def curvature(free, data):
-        def energy(positions):
-            slot = jnp.stack([positions, jnp.zeros_like(positions)], -1)
-            path = _assemble_path(free.at[-1].set(slot), data)
-            return path_energy_jax(path, metric, data["weights"], data["eps"], rule)
+    def curvature(path, tangents, weights, eps):
+        def gradient(end):
+            energy = functools.partial(path_energy_jax, metric=metric, weights=weights, eps=eps,
+                                       rule=rule)  # fmt: skip
+            return jax.grad(lambda end: energy(path.at[-1].set(end)))(end)
 
-        positions = free[-1][:, 0]
-        n = positions.shape[0]
-        regular = n - n % 5
-        colours = np.where(np.arange(n) < regular, np.arange(n) % 5, 5 + np.arange(n) - regular)
-        diagonal = jnp.zeros_like(positions)
-        for colour in range(int(colours.max()) + 1):
-            probe = jnp.asarray(colours == colour, dtype=positions.dtype)
-            column = jax.jvp(jax.grad(energy), (positions,), (probe,))[1]
-            diagonal = diagonal + probe * column
-        return diagonal
+        colours = _colours(path.shape[1])
+        masks = colours[None, :] == np.arange(colours.max() + 1)[:, None]
+        probes = jnp.asarray(masks, path.dtype)[:, :, None] * tangents[None]
+        # Central differences of the gradient, batched: a reverse-mode graph compiles in a
+        # fraction of the time of forward-over-reverse products, and a preconditioner
+        # needs no more than their ~1e-8 relative accuracy.
+        step = 1e-5 * jnp.mean(jnp.linalg.norm(jnp.roll(path[-1], -1, 0) - path[-1], axis=-1))
+        ends = path[-1][None] + step * jnp.concatenate([probes, -probes])
+        gradients = jax.vmap(gradient)(ends)
+        count = probes.shape[0]
+        products = (gradients[:count] - gradients[count:]) / (2.0 * step)
+        return jnp.sum(products * tangents[None], axis=-1)
 
-    return jax.jit(curvature)
+    return _host_jit(curvature)
 
+
+def _colours(n: int) -> np.ndarray:
+    """Colour of each of ``n`` cyclic points: points of one colour are 5 or more apart."""
+    regular = n - n % 5
+    return np.where(np.arange(n) < regular, np.arange(n) % 5, 5 + np.arange(n) - regular)
+
+
+def _banded_hessian(products: np.ndarray) -> np.ndarray:
+    """The (cyclic, five-diagonal) band from :func:`_position_curvature`'s products."""
+    n = products.shape[1]
+    colours = _colours(n)
+    band = np.zeros((n, n))
+    rows = np.arange(n)
+    for offset in range(-2, 3):
+        columns = (rows + offset) % n
+        band[rows, columns] = products[colours[columns], rows]
+    return 0.5 * (band + band.T)
+
+
+def _inverse_square_root(matrix: np.ndarray) -> np.ndarray:
+    """``M^{-1/2}`` of a symmetric matrix, its eigenvalues floored at 1e-4 of their median.
+
+    Pinned points have zero rows and the energy is not convex everywhere: the floor keeps
+    the change of variables finite there (those directions are then merely not rescaled
+    well, which L-BFGS absorbs).
+    """
+    values, vectors = np.linalg.eigh(matrix)
+    floor = 1e-4 * np.median(np.abs(values))
+    return (vectors * np.maximum(values, floor) ** -0.5) @ vectors.T
+
+
+# The sliding end's step along the curve model, relative to the curves' own, for BV² on a
+# target without corners (see GeodesicSolver._fit_slide).
+_SMOOTH_BV2_SLIDE_STEP = 0.1
 
 # Convergence is judged over windows of this many iterations.
 _WINDOW = 10
@@ -255,7 +311,7 @@ def _evaluator(metric: str, rule: str, kind: str):
         )
         return speeds, fidelity
 
-    jitted = jax.jit(evaluate)
+    jitted = _host_jit(evaluate)
     return lambda path, data: jitted(path, {key: data[key] for key in _EVALUATOR_KEYS})
 
 
@@ -265,7 +321,7 @@ _EVALUATOR_KEYS = ("weights", "eps", "target", "target_self", "sigma", "delta")
 @functools.cache
 def _distance(kind: str):
     """Jitted kernel distance of a curve to the problem's target."""
-    return jax.jit(
+    return _host_jit(
         lambda curve, data: fidelity_jax(
             curve, data["target"], data["target_self"], data["sigma"], data["delta"], kind
         )
@@ -274,7 +330,7 @@ def _distance(kind: str):
 
 @functools.cache
 def _self_inner(kind: str):
-    return jax.jit(lambda curve, sigma, delta: kernel_inner(curve, curve, sigma, delta, kind))
+    return _host_jit(lambda curve, sigma, delta: kernel_inner(curve, curve, sigma, delta, kind))
 
 
 # --------------------------------------------------------------------------------------
@@ -389,8 +445,7 @@ class GeodesicSolver:
             sigma=_f64(sigma),
             delta=_f64(delta),
             fidelity_weight=_f64(0.0),
-            end_scale=_f64(np.ones(opts.points)),
-            end_jacobi=_f64(0.0),
+            end_matrix=_f64(np.eye(opts.points)),
         )
         # Figures of the initial path at the final ε, reported as `initial_energy`. The
         # end-fidelity weight is relative to the linear path's energy over the kernel
@@ -503,19 +558,43 @@ class GeodesicSolver:
             data["end_slide"] = _f64(1.0)
             positions = np.asarray(data["corner_positions"])
             free[-1] = np.stack([positions, np.zeros_like(positions)], axis=-1)
-            if np.any(np.asarray(data["corner_mask"]) > 0):
-                # Between pinned corners each stretch slides on its own, and the points next
-                # to a corner are far stiffer than the rest: scale each position by its own
-                # curvature (Jacobi) instead of the curve model. On smooth targets the points
-                # slide together and the curve model is the better one (method.md).
-                curvature = _position_curvature(self.options.metric, self.options.rule)
-                diagonal = np.asarray(curvature(_f64(free), data))
-                floor = 1e-4 * np.median(np.abs(diagonal))
-                data["end_scale"] = _f64(np.maximum(diagonal, floor) ** -0.5)
-                data["end_jacobi"] = _f64(1.0)
+            state.data = data
+            self._fit_slide(state, path)
+            data = state.data
         state.data = data
         # The objective changed: old curvature pairs would mislead L-BFGS.
         self._reset_variables(state, free, curves)
+
+    def _fit_slide(self, state: SolverState, path: np.ndarray) -> None:
+        """The sliding end's preconditioner ``P`` (``positions = P y``), at ``path``.
+
+        The energy's Hessian in the positions is a fourth-order difference along each
+        stretch between pinned corners, stiff near the corners: its band ``B``
+        (:func:`_position_curvature`), as ``P = B^{-1/2}``, scales every collective mode of
+        a stretch at once. For H² the band is the Hessian itself. The BV² norm is squared,
+        so its Hessian has a global rank-one part the band misses; on a target without
+        corners (nothing pinned) the curve model of the end, with steps a tenth of its
+        own, reaches lower energies there (method.md, "Sliding ends").
+        """
+        data = state.data
+        if not self.options.precondition:
+            return
+        pinned = np.asarray(data["corner_mask"])
+        if self.options.metric == "bv2" and not np.any(pinned > 0):
+            n = self.options.points
+            model = np.fft.irfft(
+                np.fft.rfft(np.eye(n), axis=0) * np.asarray(data["space_scale"])[-1][:, None],
+                n=n, axis=0,
+            )  # fmt: skip
+            state.data = _Data(data, end_matrix=_f64(_SMOOTH_BV2_SLIDE_STEP * model))
+            return
+        positions = np.asarray(data["corner_positions"])
+        tangents = _curves.tangents_at_arclength(state.target_polygon, positions)
+        tangents = tangents * (1.0 - pinned)[:, None]  # pinned points do not move
+        curvature = _position_curvature(self.options.metric, self.options.rule)
+        products = curvature(_f64(path), _f64(tangents), data["weights"], data["eps"])
+        band = _banded_hessian(np.asarray(products))
+        state.data = _Data(data, end_matrix=_f64(_inverse_square_root(band)))
 
     def _reset_variables(self, state: SolverState, free: np.ndarray, curves: np.ndarray):
         """New preconditioned variables for ``free`` (scaled for ``curves``), fresh L-BFGS."""
@@ -658,10 +737,6 @@ def _preconditioner(curves: np.ndarray, opts: SolverOptions, exact_ends: bool) -
     if not opts.precondition:
         # The plain problem (to measure what preconditioning buys): identity maps.
         symbol, coupling = np.ones_like(symbol), np.eye(steps - 1)
-    if exact_ends:
-        # The end slot holds positions along the target while sliding: smaller steps there
-        # reach lower energies (docs/method.md, "Sliding ends").
-        symbol[-1] = symbol[-1] / opts.slide_scale**2
     values, vectors = np.linalg.eigh(coupling)
     return {
         "space_scale": _f64(symbol**-0.5),
@@ -678,9 +753,10 @@ def _precondition_inverse(free: np.ndarray, data: _Data) -> np.ndarray:
     spectrum = np.fft.rfft(free, axis=-2) * np.asarray(data["space_scale_inverse"])[:, :, None]
     along_curve = np.fft.irfft(spectrum, n=n, axis=-2)
     variables = np.einsum("ij,jpc->ipc", np.asarray(data["time_scale_inverse"]), along_curve)
-    if float(data["end_jacobi"]) > 0:
-        # The end slot is decoupled in time, so its variables are its own.
-        variables[-1] = free[-1] / np.asarray(data["end_scale"])[:, None]
+    if float(data["end_slide"]) > 0:
+        # The end slot holds positions, decoupled in time: its variables are its own.
+        positions = np.linalg.solve(np.asarray(data["end_matrix"]), free[-1][:, 0])
+        variables[-1] = np.stack([positions, np.zeros_like(positions)], axis=-1)
     return variables
 
 
@@ -725,7 +801,7 @@ def _candidate_energies(metric: str, rule: str):
         # A few paths at a time: memory stays small for long curves and many steps.
         return jax.lax.map(one, paths, batch_size=8)
 
-    return jax.jit(energies)
+    return _host_jit(energies)
 
 
 def _initial_path(
@@ -850,7 +926,7 @@ def path_energy(
 
 @functools.cache
 def _path_energy_jit(metric: str, rule: str):
-    return jax.jit(lambda path, weights, eps: path_energy_jax(path, metric, weights, eps, rule))
+    return _host_jit(lambda path, weights, eps: path_energy_jax(path, metric, weights, eps, rule))
 
 
 def enable_compilation_cache(directory: str) -> None:

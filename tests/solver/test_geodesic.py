@@ -83,7 +83,11 @@ def _small(source, target, metric="h2", **options):
 
 
 def test_similarity_of_both_inputs_moves_the_path_the_same_way():
-    source, target = _shapes.square(2.0), _shapes.ellipse(200, 1.4, 0.6)
+    # A pair with no mirror symmetry: a square and an axis-aligned ellipse about the same
+    # centre have two mirror-image geodesics of equal length (the square turns either way),
+    # and rounding picks one.
+    source = _shapes.square(2.0)
+    target = _curves.rotate(_shapes.ellipse(200, 1.4, 0.6), 0.3) + np.array([0.25, 0.1])
     base = _small(source, target)
     angle, scale, shift = 0.8, 3.5, np.array([10.0, -4.0])
 
@@ -91,16 +95,14 @@ def test_similarity_of_both_inputs_moves_the_path_the_same_way():
         return scale * _curves.rotate(x, angle) + shift
 
     moved = _small(move(source), move(target))
-    # The normalised problems are the same up to rounding. The optimiser stops at a
-    # relative decrease of 1e-7 per iteration, and reparametrising the in-betweens costs
-    # little energy, so rounding can slide points along the curves by ~2% of the size.
-    # So compare shapes: every moved in-between lies within 5% of the size of the
-    # transformed one. Measured 0.6–2.3% (the relaxed stage stops at relax_iterations
-    # before it settles: see docs/method.md); a wrong transform, e.g. a missing rotation
-    # by 0.8 rad, would be off by ~70% of the size.
+    # The normalised problems are the same up to rounding, and the optimiser stops at a
+    # relative decrease of 1e-6 per iteration (over ten), so the in-betweens agree to what
+    # stopping leaves open: compare shapes, every moved in-between within 1% of the size of
+    # the transformed one (measured 0.3%). A wrong transform, e.g. a missing rotation by
+    # 0.8 rad, would be off by ~70% of the size.
     size = 2.0 * scale
     for moved_curve, base_curve in zip(moved.path, move(base.path), strict=True):
-        assert distance_to_polygon(moved_curve, base_curve).max() < 5e-2 * size
+        assert distance_to_polygon(moved_curve, base_curve).max() < 1e-2 * size
     assert moved.length == pytest.approx(base.length, rel=1e-2)
 
 

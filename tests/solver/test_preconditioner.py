@@ -58,32 +58,47 @@ def test_preconditioner_follows_curves_that_grow_during_a_stage():
 
 
 @pytest.mark.parametrize("metric", ["h2", "bv2"])
-def test_sliding_positions_curvature_is_the_hessian_diagonal(metric):
-    # Five coloured Hessian-vector products against jax.hessian itself, on the sliding
-    # stage of a square target (corners pinned), at a size where the full Hessian is cheap.
+def test_sliding_positions_band_is_the_hessian_band(metric):
+    # Five coloured Hessian-vector products in the end's points, projected on the target's
+    # tangents, against jax.hessian of the energy in the arc-length positions themselves
+    # (through the solver's own interpolation along the target), on the sliding stage of a
+    # square target (corners pinned), at a size where the full Hessian is cheap.
+    from solver_core import _curves
     from solver_core._energies import path_energy_jax
-    from solver_core._solver import _assemble_path, _position_curvature
+    from solver_core._solver import _assemble_path, _banded_hessian, _position_curvature
 
     solver = GeodesicSolver(SolverOptions.create(metric=metric, steps=4, points=32))
     state = solver.init(_shapes.circle(64), _shapes.square())
     while state.stages[state.stage_index].end != "slide":
         state = solver.step(state)
-    assert float(state.data["end_jacobi"]) == 1.0  # corners pinned: the per-point scale
-    free = _free_and_path(state.variables, state.data)[0]
+    free, path = _free_and_path(state.variables, state.data)
     data = state.data
+    pinned = np.asarray(data["corner_mask"])
+    assert pinned.sum() == 4  # the square's corners
 
     def energy(positions):
         slot = jax.numpy.stack([positions, jax.numpy.zeros_like(positions)], -1)
-        path = _assemble_path(free.at[-1].set(slot), data)
-        return path_energy_jax(path, metric, data["weights"], data["eps"], "midpoint")
+        return path_energy_jax(
+            _assemble_path(free.at[-1].set(slot), data), metric, data["weights"], data["eps"],
+            "midpoint",
+        )  # fmt: skip
 
-    exact = np.diag(np.asarray(jax.hessian(energy)(free[-1][:, 0])))
-    fast = np.asarray(_position_curvature(metric, "midpoint")(free, data))
+    exact = np.asarray(jax.hessian(energy)(free[-1][:, 0]))
+    positions = np.asarray(free[-1][:, 0])
+    tangents = _curves.tangents_at_arclength(state.target_polygon, positions)
+    tangents = tangents * (1.0 - pinned)[:, None]
+    products = _position_curvature(metric, "midpoint")(
+        path, jax.numpy.asarray(tangents), data["weights"], data["eps"]
+    )
+    band = _banded_hessian(np.asarray(products))
+    scale = np.abs(exact).max()
     if metric == "h2":
-        # A sum of terms coupling points at most two apart: the colouring is exact.
-        np.testing.assert_allclose(fast, exact, rtol=1e-9, atol=1e-12 * np.abs(exact).max())
+        # A sum of terms coupling points at most two apart: the Hessian is the band, and
+        # the colouring recovers all of it.
+        np.testing.assert_allclose(band, exact, rtol=1e-9, atol=1e-10 * scale)
     else:
         # The BV² norm is squared: its rank-one part couples every point of the last step
-        # and leaks into the coloured sums. A scale needs no more than its size (measured
-        # within 17% here); the pinned corners, which do not move, read zero in both.
-        np.testing.assert_allclose(fast, exact, rtol=0.25, atol=1e-12 * np.abs(exact).max())
+        # (outside the band) and leaks into the coloured sums. A preconditioner needs the
+        # band's size, not its digits: the diagonal is measured within 17% here; the
+        # pinned corners, which do not move, read zero in both.
+        np.testing.assert_allclose(np.diag(band), np.diag(exact), rtol=0.25, atol=1e-10 * scale)
