@@ -237,6 +237,17 @@ def _rows(
     return value, grad_centres, grad_edges
 
 
+def _row_block(rows: int, columns: int) -> int:
+    """Rows per block so that a block has at most ``_DENSE_LIMIT`` entries (all if it fits).
+
+    A power of two dividing ``rows``; a count with no such divisor stays in one block.
+    """
+    block = rows
+    while block * columns > _DENSE_LIMIT and block % 2 == 0 and block > 8:
+        block //= 2
+    return block
+
+
 def _safe_norms(edges):
     return jnp.maximum(jnp.linalg.norm(edges, axis=-1), 1e-300)
 
@@ -261,20 +272,16 @@ def _fidelity_value_and_gradient(curve, target, sigma, delta, kind, gradient=Tru
         return _rows(row_centres, row_edges, others, other_edges, value_signs, gradient_signs,
                      sigma, delta, kind, gradient)  # fmt: skip
 
-    if n * (n + m) <= _DENSE_LIMIT or n % _BLOCK_ROWS != 0:
+    block = _row_block(n, n + m)
+    if block == n:
         value, grad_c, grad_e = rows(centres, edges)
-    elif not gradient:
-        shape = (n // _BLOCK_ROWS, _BLOCK_ROWS, 2)
-        values = jax.lax.map(
-            lambda block: rows(*block)[0], (centres.reshape(shape), edges.reshape(shape))
-        )
-        return jnp.sum(values), None
     else:
         # Blocks of rows, one at a time: memory O(block · (n + m)) for long curves.
-        shape = (n // _BLOCK_ROWS, _BLOCK_ROWS, 2)
-        values, grad_c, grad_e = jax.lax.map(
-            lambda block: rows(*block), (centres.reshape(shape), edges.reshape(shape))
-        )
+        shape = (n // block, block, 2)
+        blocks = (centres.reshape(shape), edges.reshape(shape))
+        if not gradient:
+            return jnp.sum(jax.lax.map(lambda pair: rows(*pair)[0], blocks)), None
+        values, grad_c, grad_e = jax.lax.map(lambda pair: rows(*pair), blocks)
         value, grad_c, grad_e = jnp.sum(values), grad_c.reshape(n, 2), grad_e.reshape(n, 2)
     if not gradient:
         return value, None

@@ -98,7 +98,11 @@ def _precondition(variables: jax.Array, data: _Data) -> jax.Array:
     mixed = jnp.einsum("ij,jpc->ipc", data["time_scale"], variables)
     spectrum = jnp.fft.rfft(mixed, axis=-2) * data["space_scale"][:, :, None]
     free = jnp.fft.irfft(spectrum, n=n, axis=-2)
-    positions = data["end_matrix"] @ mixed[-1][:, 0]
+    end_scale = data["end_matrix"]  # a matrix, or its diagonal for long curves (static)
+    if end_scale.ndim == 2:
+        positions = end_scale @ mixed[-1][:, 0]
+    else:
+        positions = end_scale * mixed[-1][:, 0]
     slid = jnp.stack([positions, jnp.zeros_like(positions)], axis=-1)
     end = data["end_slide"] * slid + (1.0 - data["end_slide"]) * free[-1]
     return free.at[-1].set(end)
@@ -210,6 +214,16 @@ def _inverse_square_root(matrix: np.ndarray) -> np.ndarray:
 # The sliding end's step along the curve model, relative to the curves' own, for BV² on a
 # target without corners (see GeodesicSolver._fit_slide).
 _SMOOTH_BV2_SLIDE_STEP = 0.1
+
+# Up to this many points the sliding end's change of variables is a dense matrix; above, its
+# diagonal (see GeodesicSolver._fit_slide).
+_DENSE_SLIDE_POINTS = 1024
+
+
+def _end_identity(points: int) -> np.ndarray:
+    """The sliding end's change of variables before a slide: the identity."""
+    return np.eye(points) if points <= _DENSE_SLIDE_POINTS else np.ones(points)
+
 
 # Convergence is judged over windows of this many iterations.
 _WINDOW = 10
@@ -445,7 +459,7 @@ class GeodesicSolver:
             sigma=_f64(sigma),
             delta=_f64(delta),
             fidelity_weight=_f64(0.0),
-            end_matrix=_f64(np.eye(opts.points)),
+            end_matrix=_f64(_end_identity(opts.points)),
         )
         # Figures of the initial path at the final ε, reported as `initial_energy`. The
         # end-fidelity weight is relative to the linear path's energy over the kernel
@@ -574,13 +588,15 @@ class GeodesicSolver:
         a stretch at once. For H² the band is the Hessian itself. The BV² norm is squared,
         so its Hessian has a global rank-one part the band misses; on a target without
         corners (nothing pinned) the curve model of the end, with steps a tenth of its
-        own, reaches lower energies there (method.md, "Sliding ends").
+        own, reaches lower energies there (method.md, "Sliding ends"). Above
+        ``_DENSE_SLIDE_POINTS`` points only the band's diagonal is kept.
         """
         data = state.data
         if not self.options.precondition:
             return
         pinned = np.asarray(data["corner_mask"])
-        if self.options.metric == "bv2" and not np.any(pinned > 0):
+        dense = self.options.points <= _DENSE_SLIDE_POINTS
+        if dense and self.options.metric == "bv2" and not np.any(pinned > 0):
             n = self.options.points
             model = np.fft.irfft(
                 np.fft.rfft(np.eye(n), axis=0) * np.asarray(data["space_scale"])[-1][:, None],
@@ -594,7 +610,14 @@ class GeodesicSolver:
         curvature = _position_curvature(self.options.metric, self.options.rule)
         products = curvature(_f64(path), _f64(tangents), data["weights"], data["eps"])
         band = _banded_hessian(np.asarray(products))
-        state.data = _Data(data, end_matrix=_f64(_inverse_square_root(band)))
+        if dense:
+            scale = _inverse_square_root(band)
+        else:
+            # An n × n matrix would cost O(n²) memory and time per evaluation: keep the
+            # band's diagonal alone (a Jacobi scale).
+            diagonal = np.diag(band)
+            scale = np.maximum(diagonal, 1e-4 * np.median(np.abs(diagonal))) ** -0.5
+        state.data = _Data(data, end_matrix=_f64(scale))
 
     def _reset_variables(self, state: SolverState, free: np.ndarray, curves: np.ndarray):
         """New preconditioned variables for ``free`` (scaled for ``curves``), fresh L-BFGS."""
@@ -755,7 +778,11 @@ def _precondition_inverse(free: np.ndarray, data: _Data) -> np.ndarray:
     variables = np.einsum("ij,jpc->ipc", np.asarray(data["time_scale_inverse"]), along_curve)
     if float(data["end_slide"]) > 0:
         # The end slot holds positions, decoupled in time: its variables are its own.
-        positions = np.linalg.solve(np.asarray(data["end_matrix"]), free[-1][:, 0])
+        end_scale = np.asarray(data["end_matrix"])
+        if end_scale.ndim == 2:
+            positions = np.linalg.solve(end_scale, free[-1][:, 0])
+        else:
+            positions = free[-1][:, 0] / end_scale
         variables[-1] = np.stack([positions, np.zeros_like(positions)], axis=-1)
     return variables
 

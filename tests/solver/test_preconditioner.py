@@ -102,3 +102,25 @@ def test_sliding_positions_band_is_the_hessian_band(metric):
         # band's size, not its digits: the diagonal is measured within 17% here; the
         # pinned corners, which do not move, read zero in both.
         np.testing.assert_allclose(np.diag(band), np.diag(exact), rtol=0.25, atol=1e-10 * scale)
+
+
+def test_long_curves_slide_with_a_diagonal_scale_and_still_end_on_the_target(monkeypatch):
+    # Above _DENSE_SLIDE_POINTS the sliding end's change of variables is its band's diagonal
+    # (an n × n matrix would be O(n²) per evaluation). Lowered here so a small solve takes
+    # that path: the end must still lie on the target and the energy still fall.
+    from solver_core import _solver
+    from tests.solver.oracles import distance_to_polygon
+
+    monkeypatch.setattr(_solver, "_DENSE_SLIDE_POINTS", 16)
+    solver = GeodesicSolver(SolverOptions.create(metric="h2", steps=4, points=32))
+    state = solver.init(_shapes.circle(64), _shapes.square())
+    while state.stages[state.stage_index].end != "slide":
+        state = solver.step(state)
+    assert np.asarray(state.data["end_matrix"]).shape == (32,)
+    before = state.last_value
+    while not solver.terminate(state):
+        state = solver.step(state)
+    result = solver.postprocess(state)
+    assert result.energy < before
+    size = 2.0  # the square's side
+    assert distance_to_polygon(result.path[-1], _shapes.square()).max() < 1e-9 * size
