@@ -271,6 +271,48 @@ def _choices() -> dict:
     return {"rows": rows}
 
 
+def _relaxed_problem() -> dict:
+    """The paper's own problem (``exact_ends=False``), with and without the end stiffening."""
+    from unittest import mock
+
+    from ._solver import GeodesicSolver, geodesic
+
+    print("\n## The relaxed problem, exact_ends=False (10 x 256, one solve each)\n")
+    print("| pair | metric | end stiffening | energy | iterations | converged | seconds |")
+    print("|---|---|---|---|---|---|---|")
+    rows = []
+    for pair in ("circle-ellipse", "articulated"):
+        source, target = (make() for make in _shapes.PAIRS[pair])
+        for metric in ("bv2", "h2"):
+            for stiffened in (True, False):
+                with mock.patch.object(
+                    GeodesicSolver,
+                    "_end_stiffening",
+                    GeodesicSolver._end_stiffening if stiffened else lambda *_: None,
+                ):
+                    geodesic(source, target, metric=metric, exact_ends=False)  # compile
+                    started = time.perf_counter()
+                    result = geodesic(source, target, metric=metric, exact_ends=False)
+                    seconds = time.perf_counter() - started
+                rows.append(
+                    {
+                        "pair": pair,
+                        "metric": metric,
+                        "stiffening": stiffened,
+                        "energy": result.energy,
+                        "iterations": result.iterations,
+                        "converged": result.converged,
+                        "seconds": seconds,
+                    }
+                )
+                label = "on (default)" if stiffened else "off"
+                print(
+                    f"| {pair} | {metric} | {label} | {result.energy:.4f} | "
+                    f"{result.iterations} | {result.converged} | {seconds:.3f} |"
+                )
+    return {"rows": rows}
+
+
 def run(repeats: int = 5, quick: bool = False) -> dict:
     """Run every benchmark and return the numbers (also printed as Markdown tables)."""
     report: dict = {"repeats": repeats}
@@ -301,6 +343,7 @@ def run(repeats: int = 5, quick: bool = False) -> dict:
     report["preconditioner"] = _preconditioner_effect()
     report["quality"] = _quality(solved)
     report["choices"] = _choices()
+    report["relaxed_problem"] = _relaxed_problem()
 
     print("\n## The paper's gradient descent against L-BFGS (H², circle-ellipse, 10 x 64)\n")
     small = {"metric": "h2", "points": 64}

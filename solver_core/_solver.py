@@ -95,14 +95,16 @@ def _precondition(variables: jax.Array, data: _Data) -> jax.Array:
     in those positions (:func:`_position_curvature`).
     """
     n = variables.shape[-2]
-    mixed = jnp.einsum("ij,jpc->ipc", data["time_scale"], variables)
-    spectrum = jnp.fft.rfft(mixed, axis=-2) * data["space_scale"][:, :, None]
-    free = jnp.fft.irfft(spectrum, n=n, axis=-2)
+    # The coupling in time is per Fourier mode: in relaxed stages the end fidelity stiffens
+    # the end curve's smoothest modes (see _preconditioner).
+    spectrum = jnp.einsum("wij,jwc->iwc", data["time_scale"], jnp.fft.rfft(variables, axis=-2))
+    free = jnp.fft.irfft(spectrum * data["space_scale"][:, :, None], n=n, axis=-2)
     end_scale = data["end_matrix"]  # a matrix, or its diagonal for long curves (static)
+    # While sliding, the end slot is decoupled in time: its variables are its own.
     if end_scale.ndim == 2:
-        positions = end_scale @ mixed[-1][:, 0]
+        positions = end_scale @ variables[-1][:, 0]
     else:
-        positions = end_scale * mixed[-1][:, 0]
+        positions = end_scale * variables[-1][:, 0]
     slid = jnp.stack([positions, jnp.zeros_like(positions)], axis=-1)
     end = data["end_slide"] * slid + (1.0 - data["end_slide"]) * free[-1]
     return free.at[-1].set(end)
@@ -179,6 +181,64 @@ def _position_curvature(metric: str, rule: str):
         return jnp.sum(products * tangents[None], axis=-1)
 
     return _host_jit(curvature)
+
+
+# The end fidelity's stiffening of the end curve is measured for its Fourier modes up to this
+# one: translations and the first mode are thousands of times stiffer than the energy alone
+# says; correcting finer modes too (up to 8 was tried) changed little, and cost probes.
+_STIFF_MODES = 1
+
+
+@functools.cache
+def _end_stiffness(metric: str, rule: str, kind: str):
+    """Jitted ``r_ω``: the end fidelity's curvature over the energy's, per smooth mode.
+
+    Each mode ``ω ≤ _STIFF_MODES`` of a displacement of the end curve is probed four ways
+    (cosine and sine, along x and y); the curvatures ``uᵀ H u`` of the weighted fidelity
+    and of the path energy in the end curve come from central differences of their
+    gradients, one probe at a time (``lax.map``: memory of one gradient).
+    """
+
+    def stiffness(path, data):
+        n = path.shape[1]
+        angles = 2.0 * np.pi * np.arange(n) / n
+        probes = []
+        for mode in range(_STIFF_MODES + 1):
+            for wave in (np.cos(mode * angles), np.sin(mode * angles)):
+                for axis in (0, 1):
+                    probe = np.zeros((n, 2))
+                    probe[:, axis] = wave
+                    probes.append(probe / max(np.linalg.norm(probe), 1e-300))
+        probes = jnp.asarray(np.stack(probes))
+
+        def energy(end):
+            full = path.at[-1].set(end)
+            return path_energy_jax(full, metric, data["weights"], data["eps"], rule)
+
+        def fidelity(end):
+            return data["fidelity_weight"] * fidelity_jax(
+                end, data["target"], data["target_self"], data["sigma"], data["delta"], kind
+            )
+
+        end = path[-1]
+        step = 1e-5 * jnp.mean(jnp.linalg.norm(jnp.roll(end, -1, 0) - end, axis=-1))
+
+        def curvatures(probe):
+            def along(function):
+                ahead = jax.grad(function)(end + step * probe)
+                behind = jax.grad(function)(end - step * probe)
+                return jnp.sum((ahead - behind) * probe) / (2.0 * step)
+
+            return along(energy), along(fidelity)
+
+        energies, fidelities = jax.lax.map(curvatures, probes)
+        energies = jnp.maximum(energies.reshape(-1, 4).mean(1), 1e-300)
+        return fidelities.reshape(-1, 4).mean(1) / energies
+
+    jitted = _host_jit(stiffness)
+    keys = ("weights", "eps", "fidelity_weight", "target", "target_self", "sigma", "delta")
+    # One pytree shape (the data dict grows between stages): one compile.
+    return lambda path, data: jitted(path, {key: data[key] for key in keys})
 
 
 def _colours(n: int) -> np.ndarray:
@@ -476,7 +536,8 @@ class GeodesicSolver:
             linear_energy = _energy(linear, probe, opts)
         distance = float(_distance(opts.fidelity)(_f64(start), probe))
         data["fidelity_weight"] = _f64(opts.fidelity_weight * linear_energy / max(distance, 1e-300))
-        data.update(_preconditioner(initial[1:], opts, exact_ends=False))
+        stiffening = self._end_stiffening(initial, data)
+        data.update(_preconditioner(initial[1:], opts, False, stiffening))
         variables = _f64(_precondition_inverse(initial[1:], data))
         state = SolverState(
             options=opts,
@@ -579,6 +640,26 @@ class GeodesicSolver:
         # The objective changed: old curvature pairs would mislead L-BFGS.
         self._reset_variables(state, free, curves)
 
+    def _end_stiffening(self, path: np.ndarray, data: _Data) -> np.ndarray | None:
+        """``r_ω`` of :func:`_preconditioner` at ``path``, when the relaxed stage is the solve.
+
+        Without it the end fidelity leaves the relaxed problem with a condition number
+        ~1e6 in the preconditioned variables (its stiffest directions: translations of the
+        end), and it converges slowly. With ``exact_ends=False`` (the paper's problem) the
+        relaxed stages are the whole solve and the stiffening only helps: lower energies
+        in fewer iterations on every pair measured (bench section "Relaxed problem"). As
+        the warm start of the exact-ends stages it is left out: a well-relaxed end drifts
+        from the target where the kernel does not look (corners, fine detail), and the
+        projection back then lands in other basins, lower on some pairs and higher, or
+        self-crossing, on others (method.md, "Relaxed stages").
+        """
+        if not self.options.precondition or self.options.exact_ends:
+            return None
+        measure = _end_stiffness(self.options.metric, self.options.rule, self.options.fidelity)
+        ratios = np.asarray(measure(_f64(path), data))
+        # Finite and not negative (the fidelity is not convex everywhere).
+        return np.clip(np.nan_to_num(ratios, nan=0.0, posinf=1e8), 0.0, 1e8)
+
     def _fit_slide(self, state: SolverState, path: np.ndarray) -> None:
         """The sliding end's preconditioner ``P`` (``positions = P y``), at ``path``.
 
@@ -622,7 +703,13 @@ class GeodesicSolver:
     def _reset_variables(self, state: SolverState, free: np.ndarray, curves: np.ndarray):
         """New preconditioned variables for ``free`` (scaled for ``curves``), fresh L-BFGS."""
         relaxed = state.stages[state.stage_index].end == "relaxed"
-        state.data = _Data(state.data, **_preconditioner(curves, self.options, not relaxed))
+        stiffening = None
+        if relaxed:
+            path = np.concatenate([np.asarray(state.data["start"])[None], curves])
+            stiffening = self._end_stiffening(path, state.data)
+        state.data = _Data(
+            state.data, **_preconditioner(curves, self.options, not relaxed, stiffening)
+        )
         state.variables = _f64(_precondition_inverse(free, state.data))
         state.optimiser_state = self._init(state.variables, state.data)
         state.window = (math.inf, 0)
@@ -722,7 +809,9 @@ def _mean_edges(curves: np.ndarray) -> np.ndarray:
     return np.linalg.norm(np.roll(curves, -1, axis=1) - curves, axis=-1).mean(axis=1)
 
 
-def _preconditioner(curves: np.ndarray, opts: SolverOptions, exact_ends: bool) -> _Data:
+def _preconditioner(
+    curves: np.ndarray, opts: SolverOptions, exact_ends: bool, end_stiffening=None
+) -> _Data:
     """The linear change of variables of :func:`_precondition`, and its inverse.
 
     Along curve ``i`` (``curves[i]`` is the path's curve ``Γ_{i+2}``, the one held by the
@@ -739,6 +828,13 @@ def _preconditioner(curves: np.ndarray, opts: SolverOptions, exact_ends: bool) -
     In time, ``Δt Σ |Γ_{i+1} − Γ_i|²/Δt²`` couples neighbours by a second difference ``T``:
     with the start fixed and the end free (relaxed stages), or both fixed (exact ends; the
     end slot is then ignored by the objective, or holds positions, and is decoupled).
+
+    In relaxed stages the end fidelity adds to the end curve's own block: by a factor
+    ``1 + r_ω`` of it, ``end_stiffening[ω] = r_ω`` measured for the smoothest modes
+    (:func:`_end_stiffness`; translations of the end are thousands of times stiffer than
+    the energy alone says). The model per mode is then
+    ``D^{1/2} (T + r_ω T_NN e eᵀ) D^{1/2}`` with ``D`` the curves' symbols, and the change
+    of variables ``D^{-1/2} (T + r_ω T_NN e eᵀ)^{-1/2}``.
     """
     n, steps = opts.points, opts.steps
     h = _mean_edges(curves)[:, None]
@@ -760,12 +856,18 @@ def _preconditioner(curves: np.ndarray, opts: SolverOptions, exact_ends: bool) -
     if not opts.precondition:
         # The plain problem (to measure what preconditioning buys): identity maps.
         symbol, coupling = np.ones_like(symbol), np.eye(steps - 1)
-    values, vectors = np.linalg.eigh(coupling)
+    modes = n // 2 + 1
+    stiffening = np.zeros(modes)
+    if end_stiffening is not None and opts.precondition and not exact_ends:
+        stiffening[: len(end_stiffening)] = end_stiffening
+    couplings = np.broadcast_to(coupling, (modes, *coupling.shape)).copy()
+    couplings[:, -1, -1] *= 1.0 + stiffening
+    values, vectors = np.linalg.eigh(couplings)
     return {
         "space_scale": _f64(symbol**-0.5),
         "space_scale_inverse": _f64(symbol**0.5),
-        "time_scale": _f64((vectors * values**-0.5) @ vectors.T),
-        "time_scale_inverse": _f64((vectors * values**0.5) @ vectors.T),
+        "time_scale": _f64(np.einsum("wik,wk,wjk->wij", vectors, values**-0.5, vectors)),
+        "time_scale_inverse": _f64(np.einsum("wik,wk,wjk->wij", vectors, values**0.5, vectors)),
         "edge_scale": _f64(h[:, 0]),
     }
 
@@ -774,8 +876,8 @@ def _precondition_inverse(free: np.ndarray, data: _Data) -> np.ndarray:
     """The optimiser's variables for given free curves (inverse of :func:`_precondition`)."""
     n = free.shape[-2]
     spectrum = np.fft.rfft(free, axis=-2) * np.asarray(data["space_scale_inverse"])[:, :, None]
-    along_curve = np.fft.irfft(spectrum, n=n, axis=-2)
-    variables = np.einsum("ij,jpc->ipc", np.asarray(data["time_scale_inverse"]), along_curve)
+    spectrum = np.einsum("wij,jwc->iwc", np.asarray(data["time_scale_inverse"]), spectrum)
+    variables = np.fft.irfft(spectrum, n=n, axis=-2)
     if float(data["end_slide"]) > 0:
         # The end slot holds positions, decoupled in time: its variables are its own.
         end_scale = np.asarray(data["end_matrix"])

@@ -95,14 +95,16 @@ def test_similarity_of_both_inputs_moves_the_path_the_same_way():
         return scale * _curves.rotate(x, angle) + shift
 
     moved = _small(move(source), move(target))
-    # The normalised problems are the same up to rounding, and the optimiser stops at a
-    # relative decrease of 1e-6 per iteration (over ten), so the in-betweens agree to what
-    # stopping leaves open: compare shapes, every moved in-between within 1% of the size of
-    # the transformed one (measured 0.3%). A wrong transform, e.g. a missing rotation by
-    # 0.8 rad, would be off by ~70% of the size.
+    # The normalised problems are the same up to rounding, but the energy is nearly flat
+    # along some changes of the in-betweens (lengths agree to ~0.05% while their shapes
+    # differ by ~1%), and the optimiser stops at a relative decrease of 1e-6 per iteration,
+    # so rounding decides where in that valley a solve stops: compare shapes, every moved
+    # in-between within 3% of the size of the transformed one (measured 0.3–1.2% across
+    # versions of the solver). A wrong transform, e.g. a missing rotation by 0.8 rad, would
+    # be off by ~70% of the size.
     size = 2.0 * scale
     for moved_curve, base_curve in zip(moved.path, move(base.path), strict=True):
-        assert distance_to_polygon(moved_curve, base_curve).max() < 1e-2 * size
+        assert distance_to_polygon(moved_curve, base_curve).max() < 3e-2 * size
     assert moved.length == pytest.approx(base.length, rel=1e-2)
 
 

@@ -124,3 +124,42 @@ def test_long_curves_slide_with_a_diagonal_scale_and_still_end_on_the_target(mon
     assert result.energy < before
     size = 2.0  # the square's side
     assert distance_to_polygon(result.path[-1], _shapes.square()).max() < 1e-9 * size
+
+
+def test_relaxed_stage_preconditioner_models_the_end_fidelity():
+    # BV² circle → ellipse without exact ends (the paper's problem: the relaxed stages are
+    # the whole solve), in the last relaxed stage: the end fidelity makes the end's
+    # translations thousands of times stiffer than the energy alone, so the curve model
+    # alone leaves the relaxed stage badly conditioned. Measured at 6 × 32: the largest
+    # eigenvalue of the Hessian in the optimiser's variables is ~2e5 times the median
+    # without the measured stiffening and ~340 times with it.
+    from solver_core._solver import _Data, _f64, _precondition_inverse, _preconditioner
+
+    steps, points = 6, 32
+    options = SolverOptions.create(metric="bv2", steps=steps, points=points, exact_ends=False)
+    solver = GeodesicSolver(options)
+    state = solver.init(*(make() for make in _shapes.PAIRS["circle-ellipse"]))
+    last_relaxed = len(state.stages) - 1
+    while not (state.stage_index == last_relaxed and state.stage_iterations >= 50):
+        state = solver.step(state)
+    free, path = (np.asarray(x) for x in _free_and_path(state.variables, state.data))
+    stiffening = solver._end_stiffening(path, state.data)
+    assert stiffening[0] > 1e3  # translations of the end
+    objective = functools.partial(_objective, metric="bv2", rule="midpoint", kind="currents")
+    spread = {}
+    for label, ratios in (("with", stiffening), ("without", None)):
+        data = _Data(state.data, **_preconditioner(path[1:], solver.options, False, ratios))
+        x = _f64(_precondition_inverse(free, data))
+        hessian = jax.hessian(lambda v, data=data, x=x: objective(v.reshape(x.shape), data))
+        eigenvalues = np.linalg.eigvalsh(np.asarray(hessian(x.ravel())))
+        spread[label] = eigenvalues.max() / np.median(eigenvalues)
+    assert spread["with"] < 1e-2 * spread["without"]
+
+
+def test_exact_ends_keep_the_short_warm_start():
+    # With exact ends the relaxed stages are a warm start, and the stiffening is left out
+    # (docs/method.md, "Relaxed stages"): the relaxed end must not drift from the target.
+    solver = GeodesicSolver(SolverOptions.create(metric="bv2", steps=6, points=32))
+    state = solver.init(*(make() for make in _shapes.PAIRS["circle-ellipse"]))
+    path = np.asarray(_free_and_path(state.variables, state.data)[1])
+    assert solver._end_stiffening(path, state.data) is None
