@@ -275,40 +275,49 @@ def _relaxed_problem() -> dict:
     """The paper's own problem (``exact_ends=False``), with and without the end stiffening."""
     from unittest import mock
 
-    from ._solver import GeodesicSolver, geodesic
+    from ._solver import GeodesicSolver, _end_stiffness, _f64, geodesic
+
+    def stiffened(solver, path, data):
+        # The measured stiffening whatever the metric (the default keeps it to BV²).
+        opts = solver.options
+        ratios = np.asarray(_end_stiffness(opts.metric, opts.rule, opts.fidelity)(_f64(path), data))
+        return np.clip(np.nan_to_num(ratios, nan=0.0, posinf=1e8), 0.0, 1e8)
 
     print("\n## The relaxed problem, exact_ends=False (10 x 256, one solve each)\n")
-    print("| pair | metric | end stiffening | energy | iterations | converged | seconds |")
-    print("|---|---|---|---|---|---|---|")
+    print("| pair | init | metric | end stiffening | distance | energy | iterations | crossings |")
+    print("|---|---|---|---|---|---|---|---|")
     rows = []
-    for pair in ("circle-ellipse", "articulated"):
+    cases = [
+        ("circle-ellipse", "linear"),
+        ("circle-ellipse", "constant"),
+        ("articulated", "linear"),
+    ]
+    for pair, init in cases:
         source, target = (make() for make in _shapes.PAIRS[pair])
         for metric in ("bv2", "h2"):
-            for stiffened in (True, False):
-                with mock.patch.object(
-                    GeodesicSolver,
-                    "_end_stiffening",
-                    GeodesicSolver._end_stiffening if stiffened else lambda *_: None,
-                ):
-                    geodesic(source, target, metric=metric, exact_ends=False)  # compile
-                    started = time.perf_counter()
-                    result = geodesic(source, target, metric=metric, exact_ends=False)
-                    seconds = time.perf_counter() - started
+            for on in (True, False):
+                rule = stiffened if on else (lambda *_: None)
+                with mock.patch.object(GeodesicSolver, "_end_stiffening", rule):
+                    result = geodesic(source, target, metric=metric, init=init, exact_ends=False)
+                default = on == (metric == "bv2")
+                label = ("on" if on else "off") + (" (default)" if default else "")
+                crossings = int(np.sum(result.crossings))
                 rows.append(
                     {
                         "pair": pair,
+                        "init": init,
                         "metric": metric,
-                        "stiffening": stiffened,
+                        "stiffening": on,
+                        "default": default,
+                        "length": result.length,
                         "energy": result.energy,
                         "iterations": result.iterations,
-                        "converged": result.converged,
-                        "seconds": seconds,
+                        "crossings": crossings,
                     }
                 )
-                label = "on (default)" if stiffened else "off"
                 print(
-                    f"| {pair} | {metric} | {label} | {result.energy:.4f} | "
-                    f"{result.iterations} | {result.converged} | {seconds:.3f} |"
+                    f"| {pair} | {init} | {metric} | {label} | {result.length:.4f} | "
+                    f"{result.energy:.4f} | {result.iterations} | {crossings} |"
                 )
     return {"rows": rows}
 

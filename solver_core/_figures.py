@@ -47,7 +47,10 @@ def figure_geodesics(out: Path) -> list[dict]:
     records = []
     for row, (pair, init) in enumerate(rows):
         for column, metric in enumerate(("bv2", "h2")):
-            source, target, result = _solve(pair, metric, init=init)
+            # The paper's own problem (METHOD.md §4): the relaxed end, without this
+            # project's exact ends (§5). On the arm, BV²'s relaxed solve is the articulated
+            # motion (docs/method.md, "Relaxed stages").
+            source, target, result = _solve(pair, metric, init=init, exact_ends=False)
             title = (
                 f"{metric.upper()}, {pair}, init={init}\n"
                 f"d={result.length:.3f}, crossings={len(result.self_intersections)}"
@@ -67,6 +70,8 @@ def figure_mu2_sweep(out: Path) -> list[dict]:
     figure, grid = plt.subplots(1, 3, figsize=(10, 3.8))
     records = []
     for axes, mu2 in zip(grid, (1e-5, 1e-3, 1e-2), strict=True):
+        # With exact ends: the relaxed end makes small loops at the star's tips, which the
+        # kernel fidelity does not see and which would hide what μ2 does.
         source, target, result = _solve("star-blob", "bv2", weights=(1.0, 1.0, mu2))
         draw_path(axes, result.path, source, target, f"(1, 1, {mu2:g})\nd={result.length:.3f}")
         records.append(_record("star-blob", "bv2", result, weights=(1.0, 1.0, mu2)))

@@ -641,19 +641,21 @@ class GeodesicSolver:
         self._reset_variables(state, free, curves)
 
     def _end_stiffening(self, path: np.ndarray, data: _Data) -> np.ndarray | None:
-        """``r_ω`` of :func:`_preconditioner` at ``path``, when the relaxed stage is the solve.
+        """``r_ω`` of :func:`_preconditioner` at ``path``: BV², ``exact_ends=False`` only.
 
         Without it the end fidelity leaves the relaxed problem with a condition number
         ~1e6 in the preconditioned variables (its stiffest directions: translations of the
         end), and it converges slowly. With ``exact_ends=False`` (the paper's problem) the
-        relaxed stages are the whole solve and the stiffening only helps: lower energies
-        in fewer iterations on every pair measured (bench section "Relaxed problem"). As
-        the warm start of the exact-ends stages it is left out: a well-relaxed end drifts
-        from the target where the kernel does not look (corners, fine detail), and the
-        projection back then lands in other basins, lower on some pairs and higher, or
-        self-crossing, on others (method.md, "Relaxed stages").
+        relaxed stages are the whole solve: for BV² the stiffening gives lower energies in
+        fewer iterations on every pair measured, the articulated arm's at less than half
+        (bench section "The relaxed problem"). For H² it helped on the arm but, from the
+        constant start, ran circle → ellipse into a self-crossing path. As the warm start
+        of the exact-ends stages it is left out: a well-relaxed end drifts from the target
+        where the kernel does not look (corners, fine detail), and the projection back
+        lands in other basins, lower on some pairs and higher, or self-crossing, on others
+        (method.md, "Relaxed stages").
         """
-        if not self.options.precondition or self.options.exact_ends:
+        if not self.options.precondition or self.options.exact_ends or self.options.metric != "bv2":
             return None
         measure = _end_stiffness(self.options.metric, self.options.rule, self.options.fidelity)
         ratios = np.asarray(measure(_f64(path), data))

@@ -67,7 +67,7 @@ def test_bv2_keeps_the_articulated_arm_straight_where_h2_bends_it(solve):
     h2_share = np.array([_curves.turning_concentration(c, corners=6) for c in h2.path[1:-1]])
     # The L has 6 corners. BV² in-betweens keep most of their turning at ~6 vertices
     # (straight arms, sharp joints); H² spreads it along the arms.
-    # Measured at 10 x 256: BV² 84–100% (mean 0.92), H² 46–86% (mean 0.63). The closer H²
+    # Measured at 10 x 256: BV² 83–100%, H² 51–86% (bench section "BV² against H²"). The closer H²
     # gets to its geodesic the more it too gathers turning near the corners it must reach,
     # so the margin asked is a clear gap, not the first version's 0.3.
     assert np.all(bv2_share > h2_share)
@@ -261,3 +261,20 @@ def test_a_larger_order_zero_weight_keeps_the_size_of_the_in_betweens():
 
     assert growth((1.0, 0.0, 1.0)) > 1.3
     assert growth((10.0, 0.0, 1.0)) < 1.1
+
+
+def test_bv2_relaxed_solve_turns_the_arm_about_the_elbow_and_keeps_the_bar_still():
+    # The paper's problem (no exact ends) on its articulated pair: a straight rod whose
+    # right half turns up by 90° about the elbow. BV²'s geodesic is the articulated motion:
+    # the left bar stays put while the arm turns. Measured at 10 × 128: the far half of the
+    # bar moves by at most 0.13 (2% of the rod's length 6); a path that tilts the whole rod,
+    # as the solve did before the relaxed stage modelled the end fidelity's stiffness,
+    # moves it by ~0.65.
+    source, target = (make() for make in _shapes.PAIRS["articulated"])
+    result = geodesic(source, target, metric="bv2", steps=10, points=128, exact_ends=False)
+    far_bar = result.path[0][:, 0] < -1.0
+    moved = np.linalg.norm(result.path[:, far_bar] - result.path[0][far_bar], axis=-1)
+    assert moved.max() < 0.05 * 6.0
+    # ...while the arm's tip travels a quarter circle of radius ~3.
+    tip = np.argmax(result.path[0][:, 0])
+    assert np.linalg.norm(result.path[-1][tip] - result.path[0][tip]) > 3.0
