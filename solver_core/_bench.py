@@ -271,7 +271,7 @@ def _choices() -> dict:
     return {"rows": rows}
 
 
-def _relaxed_problem() -> dict:
+def _relaxed_problem(quick: bool = False) -> dict:
     """The paper's own problem (``exact_ends=False``), with and without the end stiffening."""
     from unittest import mock
 
@@ -292,6 +292,8 @@ def _relaxed_problem() -> dict:
         ("circle-ellipse", "constant"),
         ("articulated", "linear"),
     ]
+    if quick:
+        cases = cases[:1]
     for pair, init in cases:
         source, target = (make() for make in _shapes.PAIRS[pair])
         for metric in ("bv2", "h2"):
@@ -352,7 +354,7 @@ def run(repeats: int = 5, quick: bool = False) -> dict:
     report["preconditioner"] = _preconditioner_effect()
     report["quality"] = _quality(solved)
     report["choices"] = _choices()
-    report["relaxed_problem"] = _relaxed_problem()
+    report["relaxed_problem"] = _relaxed_problem(quick)
 
     print("\n## The paper's gradient descent against L-BFGS (H², circle-ellipse, 10 x 64)\n")
     small = {"metric": "h2", "points": 64}

@@ -43,7 +43,9 @@ class SolverOptions:
             cross-correlation's best candidates compared by the energy of their linear paths)
             or ``"correlation"`` (the best-correlated shift alone, METHOD.md §4).
         exact_ends: after the relaxed solve, put the end exactly on the target and
-            re-minimise the energy with both ends fixed.
+            re-minimise the energy with both ends fixed. ``False`` solves the paper's own
+            problem (the relaxed one) to ``max_iterations``; for BV² its preconditioner
+            then also models the end fidelity's stiffness (docs/method.md).
         slide_end: in the exact-ends stage, let the end's points slide along the target
             (the end stays exactly on it; its parametrisation is optimised, corners stay
             pinned). ``False`` keeps the projected end fixed, as METHOD.md §5 reads.

@@ -82,24 +82,25 @@ def _assemble_path(free: jax.Array, data: _Data) -> jax.Array:
 
 
 def _precondition(variables: jax.Array, data: _Data) -> jax.Array:
-    """The free curves from the optimiser's variables: ``free = A^{-1/2} (T^{-1/2} ⊗ I) y``.
+    """The free curves from the optimiser's variables: ``free = A^{-1/2} (T_ω^{-1/2} ⊗ I) y``.
 
-    ``T`` is the energy's coupling in time (a second difference) and ``A`` block-diagonal,
-    one circulant model per curve of its coupling along the curve, at that curve's edge
-    length (see :func:`_preconditioner`). In these variables the Hessian is close to a
-    multiple of the identity, so L-BFGS needs tens of iterations where it needed thousands:
-    the raw problem's condition number grows like ``n⁴``.
+    ``T_ω`` is the energy's coupling in time (a second difference), per Fourier mode ``ω``
+    along the curves (the relaxed problem's end fidelity stiffens the end's smoothest
+    modes), and ``A`` block-diagonal, one circulant model per curve of its coupling along
+    the curve, at that curve's edge length (see :func:`_preconditioner`). In these
+    variables the Hessian is close to a multiple of the identity, so L-BFGS needs tens of
+    iterations where it needed thousands: the raw problem's condition number grows like
+    ``n⁴``.
 
     While the end slides, its slot holds arc-length positions (first column) and has a
-    preconditioner of its own, ``P = B^{-1/2}`` from the band ``B`` of the energy's Hessian
-    in those positions (:func:`_position_curvature`).
+    change of variables of its own, ``end_matrix`` (see ``GeodesicSolver._fit_slide``).
     """
     n = variables.shape[-2]
     # The coupling in time is per Fourier mode: in relaxed stages the end fidelity stiffens
     # the end curve's smoothest modes (see _preconditioner).
     spectrum = jnp.einsum("wij,jwc->iwc", data["time_scale"], jnp.fft.rfft(variables, axis=-2))
     free = jnp.fft.irfft(spectrum * data["space_scale"][:, :, None], n=n, axis=-2)
-    end_scale = data["end_matrix"]  # a matrix, or its diagonal for long curves (static)
+    end_scale = data["end_matrix"]  # a matrix, or a vector (diagonal) for long curves (static)
     # While sliding, the end slot is decoupled in time: its variables are its own.
     if end_scale.ndim == 2:
         positions = end_scale @ variables[-1][:, 0]
@@ -193,23 +194,30 @@ _STIFF_MODES = 1
 def _end_stiffness(metric: str, rule: str, kind: str):
     """Jitted ``r_ω``: the end fidelity's curvature over the energy's, per smooth mode.
 
-    Each mode ``ω ≤ _STIFF_MODES`` of a displacement of the end curve is probed four ways
-    (cosine and sine, along x and y); the curvatures ``uᵀ H u`` of the weighted fidelity
-    and of the path energy in the end curve come from central differences of their
-    gradients, one probe at a time (``lax.map``: memory of one gradient).
+    Each mode ``ω ≤ _STIFF_MODES`` of a displacement of the end curve is probed along x
+    and y, as a cosine and (for ``ω > 0``) a sine; the curvatures ``uᵀ H u`` of the
+    weighted fidelity and of the path energy in the end curve come from central differences
+    of their gradients, one probe at a time (``lax.map``: memory of one gradient). A metric
+    without an order-0 weight does not see translations: like the curve model's symbol,
+    the energy's curvature of mode 0 is floored at 1e-2 of mode 1's.
     """
 
     def stiffness(path, data):
         n = path.shape[1]
         angles = 2.0 * np.pi * np.arange(n) / n
-        probes = []
+        probes, modes = [], []
         for mode in range(_STIFF_MODES + 1):
-            for wave in (np.cos(mode * angles), np.sin(mode * angles)):
+            waves = [np.cos(mode * angles)] + ([np.sin(mode * angles)] if mode else [])
+            for wave in waves:
                 for axis in (0, 1):
                     probe = np.zeros((n, 2))
                     probe[:, axis] = wave
-                    probes.append(probe / max(np.linalg.norm(probe), 1e-300))
+                    probes.append(probe / np.linalg.norm(probe))
+                    modes.append(mode)
         probes = jnp.asarray(np.stack(probes))
+        # Averages over each mode's probes.
+        average = np.asarray(np.arange(_STIFF_MODES + 1)[:, None] == np.asarray(modes)[None])
+        average = jnp.asarray(average / average.sum(axis=1, keepdims=True))
 
         def energy(end):
             full = path.at[-1].set(end)
@@ -232,8 +240,10 @@ def _end_stiffness(metric: str, rule: str, kind: str):
             return along(energy), along(fidelity)
 
         energies, fidelities = jax.lax.map(curvatures, probes)
-        energies = jnp.maximum(energies.reshape(-1, 4).mean(1), 1e-300)
-        return fidelities.reshape(-1, 4).mean(1) / energies
+        energies, fidelities = average @ energies, average @ fidelities
+        floor = 1e-2 * energies[1] if _STIFF_MODES >= 1 else 1e-300
+        energies = jnp.maximum(energies, jnp.maximum(floor, 1e-300))
+        return fidelities / energies
 
     jitted = _host_jit(stiffness)
     keys = ("weights", "eps", "fidelity_weight", "target", "target_self", "sigma", "delta")
@@ -643,11 +653,12 @@ class GeodesicSolver:
     def _end_stiffening(self, path: np.ndarray, data: _Data) -> np.ndarray | None:
         """``r_ω`` of :func:`_preconditioner` at ``path``: BV², ``exact_ends=False`` only.
 
-        Without it the end fidelity leaves the relaxed problem with a condition number
-        ~1e6 in the preconditioned variables (its stiffest directions: translations of the
-        end), and it converges slowly. With ``exact_ends=False`` (the paper's problem) the
-        relaxed stages are the whole solve: for BV² the stiffening gives lower energies in
-        fewer iterations on every pair measured, the articulated arm's at less than half
+        Without it the end fidelity puts the largest eigenvalue of the relaxed problem's
+        Hessian, in the preconditioned variables, at ~2e5 times the median (those directions
+        translate the end), and it converges slowly. With ``exact_ends=False`` (the paper's
+        problem) the relaxed stages are the whole solve: for BV² the stiffening gives lower
+        energies in fewer iterations on every pair measured, the articulated arm's at less
+        than half
         (bench section "The relaxed problem"). For H² it helped on the arm but, from the
         constant start, ran circle → ellipse into a self-crossing path. As the warm start
         of the exact-ends stages it is left out: a well-relaxed end drifts from the target
@@ -671,7 +682,7 @@ class GeodesicSolver:
         a stretch at once. For H² the band is the Hessian itself. The BV² norm is squared,
         so its Hessian has a global rank-one part the band misses; on a target without
         corners (nothing pinned) the curve model of the end, with steps a tenth of its
-        own, reaches lower energies there (method.md, "Sliding ends"). Above
+        own, reaches lower energies there (method.md, "The slide's preconditioner"). Above
         ``_DENSE_SLIDE_POINTS`` points only the band's diagonal is kept.
         """
         data = state.data
@@ -692,13 +703,14 @@ class GeodesicSolver:
         tangents = tangents * (1.0 - pinned)[:, None]  # pinned points do not move
         curvature = _position_curvature(self.options.metric, self.options.rule)
         products = curvature(_f64(path), _f64(tangents), data["weights"], data["eps"])
-        band = _banded_hessian(np.asarray(products))
+        products = np.asarray(products)
         if dense:
-            scale = _inverse_square_root(band)
+            scale = _inverse_square_root(_banded_hessian(products))
         else:
             # An n × n matrix would cost O(n²) memory and time per evaluation: keep the
-            # band's diagonal alone (a Jacobi scale).
-            diagonal = np.diag(band)
+            # band's diagonal alone (a Jacobi scale), read straight off the products.
+            n = products.shape[1]
+            diagonal = products[_colours(n), np.arange(n)]
             scale = np.maximum(diagonal, 1e-4 * np.median(np.abs(diagonal))) ** -0.5
         state.data = _Data(data, end_matrix=_f64(scale))
 

@@ -116,6 +116,37 @@ def test_fidelity_gradient_matches_finite_differences(kind):
     assert analytic == pytest.approx(numeric, rel=1e-6)
 
 
+@pytest.mark.parametrize("kind", ["currents", "varifold"])
+@pytest.mark.parametrize("dense_limit", [None, 1000])
+def test_fused_fidelity_matches_autodiff_of_the_plain_sums(kind, dense_limit, monkeypatch):
+    # The fused value-and-gradient (custom JVP) against jax.grad of the plain kernel sums,
+    # in one pass and, with the dense limit lowered, in blocks of rows (64 rows against
+    # 64 + 48 columns: blocks of 8). Both are float64 sums of the same terms in another
+    # order: they agree to rounding (measured ≤ 1e-14 relative).
+    from solver_core import _energies
+
+    if dense_limit is not None:
+        monkeypatch.setattr(_energies, "_DENSE_LIMIT", dense_limit)
+        assert _energies._row_block(64, 64 + 48) == 8
+    target = jnp.asarray(_shapes.ellipse(48, 0.5, 0.3))
+    curve = jnp.asarray(_shapes.circle(64, 0.4)) + 0.05
+    curve = curve + 0.01 * jnp.sin(0.7 * jnp.arange(64))[:, None]
+    target_self = kernel_inner(target, target, 0.25, 0.05, kind)
+    arguments = (target, target_self, 0.25, 0.05, kind)
+    value, gradient = jax.value_and_grad(fidelity_jax)(curve, *arguments)
+    plain_value, plain_gradient = jax.value_and_grad(_energies._reference_fidelity)(
+        curve, *arguments
+    )
+    assert float(value) == pytest.approx(float(plain_value), rel=1e-12)
+    scale = float(jnp.abs(plain_gradient).max())
+    np.testing.assert_allclose(gradient, plain_gradient, rtol=0, atol=1e-12 * scale)
+    # Derivatives in the target and a kernel width take the autodiff path of the rule.
+    in_target = jax.grad(fidelity_jax, argnums=(1, 3))(curve, *arguments)
+    plain_in_target = jax.grad(_energies._reference_fidelity, argnums=(1, 3))(curve, *arguments)
+    np.testing.assert_allclose(in_target[0], plain_in_target[0], rtol=1e-12, atol=1e-14)
+    assert float(in_target[1]) == pytest.approx(float(plain_in_target[1]), rel=1e-12)
+
+
 def _square_sampled(per_side, shift=0.0):
     corners = _shapes.square(1.0)
     sides = [

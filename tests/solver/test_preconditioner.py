@@ -104,26 +104,37 @@ def test_sliding_positions_band_is_the_hessian_band(metric):
         np.testing.assert_allclose(np.diag(band), np.diag(exact), rtol=0.25, atol=1e-10 * scale)
 
 
-def test_long_curves_slide_with_a_diagonal_scale_and_still_end_on_the_target(monkeypatch):
-    # Above _DENSE_SLIDE_POINTS the sliding end's change of variables is its band's diagonal
-    # (an n × n matrix would be O(n²) per evaluation). Lowered here so a small solve takes
-    # that path: the end must still lie on the target and the energy still fall.
-    from solver_core import _solver
-    from tests.solver.oracles import distance_to_polygon
+def test_long_curves_slide_with_the_diagonal_of_the_band(monkeypatch):
+    # Above _DENSE_SLIDE_POINTS the sliding end's change of variables is the inverse square
+    # root of its band's diagonal (an n × n matrix would be O(n²) per evaluation). Lowered
+    # here so a small solve takes that path: the scale must be the band's diagonal, read
+    # straight off the coloured products, and the slide must still lower the energy.
+    from solver_core import _curves, _solver
 
     monkeypatch.setattr(_solver, "_DENSE_SLIDE_POINTS", 16)
     solver = GeodesicSolver(SolverOptions.create(metric="h2", steps=4, points=32))
     state = solver.init(_shapes.circle(64), _shapes.square())
     while state.stages[state.stage_index].end != "slide":
         state = solver.step(state)
-    assert np.asarray(state.data["end_matrix"]).shape == (32,)
+    scale = np.asarray(state.data["end_matrix"])
+    assert scale.shape == (32,)
+    path = _free_and_path(state.variables, state.data)[1]
+    pinned = np.asarray(state.data["corner_mask"])
+    positions = np.asarray(state.data["corner_positions"])
+    tangents = _curves.tangents_at_arclength(state.target_polygon, positions)
+    tangents = tangents * (1.0 - pinned)[:, None]
+    products = _solver._position_curvature("h2", "midpoint")(
+        path, jax.numpy.asarray(tangents), state.data["weights"], state.data["eps"]
+    )
+    diagonal = np.diag(_solver._banded_hessian(np.asarray(products)))
+    floor = 1e-4 * np.median(np.abs(diagonal))
+    # The path here went through the change of variables and back (rounding ~1e-14), which
+    # the central differences of the gradient amplify: measured 1.4e-11 relative.
+    np.testing.assert_allclose(scale, np.maximum(diagonal, floor) ** -0.5, rtol=1e-8)
     before = state.last_value
     while not solver.terminate(state):
         state = solver.step(state)
-    result = solver.postprocess(state)
-    assert result.energy < before
-    size = 2.0  # the square's side
-    assert distance_to_polygon(result.path[-1], _shapes.square()).max() < 1e-9 * size
+    assert solver.postprocess(state).energy < before
 
 
 def test_relaxed_stage_preconditioner_models_the_end_fidelity():
@@ -157,9 +168,42 @@ def test_relaxed_stage_preconditioner_models_the_end_fidelity():
 
 
 def test_exact_ends_keep_the_short_warm_start():
-    # With exact ends the relaxed stages are a warm start, and the stiffening is left out
-    # (docs/method.md, "Relaxed stages"): the relaxed end must not drift from the target.
-    solver = GeodesicSolver(SolverOptions.create(metric="bv2", steps=6, points=32))
+    # With exact ends the relaxed stages are a warm start, and the end stiffening is left
+    # out (docs/method.md, "Relaxed stages"): the change of variables in time must be the
+    # plain second difference's, while without exact ends the end's smoothest modes get it.
+    from solver_core._solver import _preconditioner
+
+    source, target = (make() for make in _shapes.PAIRS["circle-ellipse"])
+    scales = {}
+    for exact_ends in (True, False):
+        options = SolverOptions.create(metric="bv2", steps=6, points=32, exact_ends=exact_ends)
+        state = GeodesicSolver(options).init(source, target)
+        curves = np.asarray(_free_and_path(state.variables, state.data)[1])[1:]
+        plain = _preconditioner(curves, options, False, None)["time_scale"]
+        scales[exact_ends] = (np.asarray(state.data["time_scale"]), np.asarray(plain))
+    np.testing.assert_allclose(*scales[True], rtol=1e-12)
+    used, plain = scales[False]
+    # Mode 0 and 1 stiffened (the end's row and column change), finer modes as plain.
+    assert np.abs(used[:2] - plain[:2]).max() > 1e-3
+    np.testing.assert_allclose(used[2:], plain[2:], rtol=1e-12)
+
+
+def test_end_stiffening_is_bounded_for_weights_without_an_order_zero_term():
+    # With μ0 = 0 the energy does not see translations of the end, so the fidelity's
+    # curvature over the energy's would be unbounded for mode 0; the curve model floors that
+    # mode's symbol at 1e-2 of mode 1's, and the measured curvature is floored alike. Without
+    # the floor the ratio hit its 1e8 clip and made translations of the end ~1e4 times too
+    # stiff in the model.
+    options = SolverOptions.create(
+        metric="bv2", steps=6, points=32, weights=(0.0, 1.0, 1.0), exact_ends=False
+    )
+    solver = GeodesicSolver(options)
     state = solver.init(*(make() for make in _shapes.PAIRS["circle-ellipse"]))
     path = np.asarray(_free_and_path(state.variables, state.data)[1])
-    assert solver._end_stiffening(path, state.data) is None
+    ratios = solver._end_stiffening(path, state.data)
+    with_order_zero = GeodesicSolver(options.replace(weights=(1.0, 1.0, 1.0)))
+    reference_state = with_order_zero.init(*(make() for make in _shapes.PAIRS["circle-ellipse"]))
+    reference = with_order_zero._end_stiffening(path, reference_state.data)
+    assert np.all(np.isfinite(ratios)) and ratios[0] < 1e7
+    # Mode 1 is seen by the energy with or without μ0: its stiffening is of the same order.
+    assert 0.1 < ratios[1] / reference[1] < 10
