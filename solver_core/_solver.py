@@ -98,7 +98,9 @@ def _precondition(variables: jax.Array, data: _Data) -> jax.Array:
     n = variables.shape[-2]
     # The coupling in time is per Fourier mode: in relaxed stages the end fidelity stiffens
     # the end curve's smoothest modes (see _preconditioner).
-    spectrum = jnp.einsum("wij,jwc->iwc", data["time_scale"], jnp.fft.rfft(variables, axis=-2))
+    spectrum = _mix_in_time(
+        jnp.fft.rfft(variables, axis=-2), data["time_scale_low"], data["time_scale"], jnp
+    )
     free = jnp.fft.irfft(spectrum * data["space_scale"][:, :, None], n=n, axis=-2)
     end_scale = data["end_matrix"]  # a matrix, or a vector (diagonal) for long curves (static)
     # While sliding, the end slot is decoupled in time: its variables are its own.
@@ -120,6 +122,18 @@ def _host_jit(function):
     default. The option is XLA's, checked with the pinned jaxlib.
     """
     return jax.jit(function, compiler_options={"xla_cpu_use_fusion_emitters": False})
+
+
+def _mix_in_time(spectrum, low, shared, xp):
+    """``T_ω^{-1/2}`` (or its inverse) applied to each Fourier mode of ``shape=[N-1, W, 2]``.
+
+    Only the smoothest modes (``low``, one matrix each) can differ; the rest share one.
+    ``xp`` is ``jax.numpy`` or ``numpy``.
+    """
+    count = low.shape[0]
+    smooth = xp.einsum("wij,jwc->iwc", low, spectrum[:, :count])
+    fine = xp.einsum("ij,jwc->iwc", shared, spectrum[:, count:])
+    return xp.concatenate([smooth, fine], axis=1)
 
 
 @_host_jit
@@ -870,18 +884,23 @@ def _preconditioner(
     if not opts.precondition:
         # The plain problem (to measure what preconditioning buys): identity maps.
         symbol, coupling = np.ones_like(symbol), np.eye(steps - 1)
-    modes = n // 2 + 1
-    stiffening = np.zeros(modes)
+    # Modes 0 … _STIFF_MODES get a coupling each (stiffened in the relaxed problem), the
+    # finer modes share the plain one.
+    stiffening = np.zeros(_STIFF_MODES + 1)
     if end_stiffening is not None and opts.precondition and not exact_ends:
         stiffening[: len(end_stiffening)] = end_stiffening
-    couplings = np.broadcast_to(coupling, (modes, *coupling.shape)).copy()
-    couplings[:, -1, -1] *= 1.0 + stiffening
+    couplings = np.concatenate([coupling[None], np.repeat(coupling[None], len(stiffening), 0)])
+    couplings[1:, -1, -1] *= 1.0 + stiffening
     values, vectors = np.linalg.eigh(couplings)
+    scales = np.einsum("wik,wk,wjk->wij", vectors, values**-0.5, vectors)
+    inverses = np.einsum("wik,wk,wjk->wij", vectors, values**0.5, vectors)
     return {
         "space_scale": _f64(symbol**-0.5),
         "space_scale_inverse": _f64(symbol**0.5),
-        "time_scale": _f64(np.einsum("wik,wk,wjk->wij", vectors, values**-0.5, vectors)),
-        "time_scale_inverse": _f64(np.einsum("wik,wk,wjk->wij", vectors, values**0.5, vectors)),
+        "time_scale": _f64(scales[0]),
+        "time_scale_inverse": _f64(inverses[0]),
+        "time_scale_low": _f64(scales[1:]),
+        "time_scale_low_inverse": _f64(inverses[1:]),
         "edge_scale": _f64(h[:, 0]),
     }
 
@@ -890,7 +909,12 @@ def _precondition_inverse(free: np.ndarray, data: _Data) -> np.ndarray:
     """The optimiser's variables for given free curves (inverse of :func:`_precondition`)."""
     n = free.shape[-2]
     spectrum = np.fft.rfft(free, axis=-2) * np.asarray(data["space_scale_inverse"])[:, :, None]
-    spectrum = np.einsum("wij,jwc->iwc", np.asarray(data["time_scale_inverse"]), spectrum)
+    spectrum = _mix_in_time(
+        spectrum,
+        np.asarray(data["time_scale_low_inverse"]),
+        np.asarray(data["time_scale_inverse"]),
+        np,
+    )
     variables = np.fft.irfft(spectrum, n=n, axis=-2)
     if float(data["end_slide"]) > 0:
         # The end slot holds positions, decoupled in time: its variables are its own.

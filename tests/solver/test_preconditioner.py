@@ -179,13 +179,16 @@ def test_exact_ends_keep_the_short_warm_start():
         options = SolverOptions.create(metric="bv2", steps=6, points=32, exact_ends=exact_ends)
         state = GeodesicSolver(options).init(source, target)
         curves = np.asarray(_free_and_path(state.variables, state.data)[1])[1:]
-        plain = _preconditioner(curves, options, False, None)["time_scale"]
-        scales[exact_ends] = (np.asarray(state.data["time_scale"]), np.asarray(plain))
-    np.testing.assert_allclose(*scales[True], rtol=1e-12)
+        plain = _preconditioner(curves, options, False, None)
+        scales[exact_ends] = (state.data, plain)
+    used, plain = scales[True]
+    for key in ("time_scale", "time_scale_low"):
+        np.testing.assert_allclose(np.asarray(used[key]), np.asarray(plain[key]), rtol=1e-12)
     used, plain = scales[False]
-    # Mode 0 and 1 stiffened (the end's row and column change), finer modes as plain.
-    assert np.abs(used[:2] - plain[:2]).max() > 1e-3
-    np.testing.assert_allclose(used[2:], plain[2:], rtol=1e-12)
+    # Modes 0 and 1 stiffened (the end's row and column change); finer modes as plain.
+    low, plain_low = np.asarray(used["time_scale_low"]), np.asarray(plain["time_scale_low"])
+    assert low.shape[0] == 2 and np.abs(low - plain_low).max() > 1e-3
+    np.testing.assert_allclose(np.asarray(used["time_scale"]), np.asarray(plain["time_scale"]))
 
 
 def test_end_stiffening_is_bounded_for_weights_without_an_order_zero_term():
