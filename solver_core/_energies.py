@@ -238,9 +238,10 @@ def _rows(
 
 
 def _row_block(rows: int, columns: int) -> int:
-    """Rows per block so that a block has at most ``_DENSE_LIMIT`` entries (all if it fits).
+    """Rows per block: ``rows`` halved while a block has more than ``_DENSE_LIMIT`` entries.
 
-    A power of two dividing ``rows``; a count with no such divisor stays in one block.
+    Halving stops at an odd count (or 8 rows), so a power-of-two ``rows`` gets blocks within
+    the limit, and an odd one stays in a single block (the dense sums).
     """
     block = rows
     while block * columns > _DENSE_LIMIT and block % 2 == 0 and block > 8:
