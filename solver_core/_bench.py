@@ -275,13 +275,7 @@ def _relaxed_problem(quick: bool = False) -> dict:
     """The paper's own problem (``exact_ends=False``), with and without the end stiffening."""
     from unittest import mock
 
-    from ._solver import GeodesicSolver, _end_stiffness, _f64, geodesic
-
-    def stiffened(solver, path, data):
-        # The measured stiffening whatever the metric (the default keeps it to BV²).
-        opts = solver.options
-        ratios = np.asarray(_end_stiffness(opts.metric, opts.rule, opts.fidelity)(_f64(path), data))
-        return np.clip(np.nan_to_num(ratios, nan=0.0, posinf=1e8), 0.0, 1e8)
+    from ._solver import GeodesicSolver, geodesic
 
     print("\n## The relaxed problem, exact_ends=False (10 x 256, one solve each)\n")
     print("| pair | init | metric | end stiffening | distance | energy | iterations | crossings |")
@@ -298,7 +292,8 @@ def _relaxed_problem(quick: bool = False) -> dict:
         source, target = (make() for make in _shapes.PAIRS[pair])
         for metric in ("bv2", "h2"):
             for on in (True, False):
-                rule = stiffened if on else (lambda *_: None)
+                # The measured stiffening whatever the metric, or none.
+                rule = GeodesicSolver._measure_end_stiffening if on else (lambda *_: None)
                 with mock.patch.object(GeodesicSolver, "_end_stiffening", rule):
                     result = geodesic(source, target, metric=metric, init=init, exact_ends=False)
                 default = on == (metric == "bv2")

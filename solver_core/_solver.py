@@ -682,6 +682,10 @@ class GeodesicSolver:
         """
         if not self.options.precondition or self.options.exact_ends or self.options.metric != "bv2":
             return None
+        return self._measure_end_stiffening(path, data)
+
+    def _measure_end_stiffening(self, path: np.ndarray, data: _Data) -> np.ndarray:
+        """The measured ``r_ω`` whatever the rule above says (the bench compares both)."""
         measure = _end_stiffness(self.options.metric, self.options.rule, self.options.fidelity)
         ratios = np.asarray(measure(_f64(path), data))
         # Finite and not negative (the fidelity is not convex everywhere).
