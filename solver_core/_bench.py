@@ -8,6 +8,7 @@ fresh child processes, one per configuration.
 
 from __future__ import annotations
 
+import functools
 import json
 import statistics
 import subprocess
@@ -236,28 +237,46 @@ def _quality(solved: dict) -> dict:
 
 def _choices() -> dict:
     """The solver's own decisions beyond METHOD.md, each against its alternative."""
-    from ._solver import geodesic
+    import contextlib
+    from unittest import mock
 
-    print("\n## Decisions, each against its alternative (10 x 256, one solve each)\n")
-    print("| pair | metric | setting | energy | initial energy | iterations | converged |")
-    print("|---|---|---|---|---|---|---|")
+    from . import _solver
+
+    print("\n## Decisions, each against its alternative (10 x 256, one warm solve each)\n")
+    print(
+        "| pair | metric | setting | seconds | energy | initial energy | iterations | converged |"
+    )
+    print("|---|---|---|---|---|---|---|---|")
+    # The relaxed BV² continuation run down to the last ε before the exact ends (the
+    # alternative to _solver._stages's default): only BV² has more than one ε.
+    to_final_eps = functools.partial(_solver._stages, relax_to_final_eps=True)
     settings = {
-        "defaults": {},
-        'match="correlation"': {"match": "correlation"},
-        "slide_end=False": {"slide_end": False},
-        "max_iterations=3000": {"max_iterations": 3000},
+        "defaults": ({}, None),
+        'match="correlation"': ({"match": "correlation"}, None),
+        "slide_end=False": ({"slide_end": False}, None),
+        "relaxed down to the last ε": ({}, to_final_eps),
+        "max_iterations=3000": ({"max_iterations": 3000}, None),
     }
     rows = []
     for pair in ("circle-ellipse", "articulated"):
         source, target = (make() for make in _shapes.PAIRS[pair])
         for metric in ("bv2", "h2"):
-            for label, options in settings.items():
-                result = geodesic(source, target, metric=metric, **options)
+            for label, (options, stages) in settings.items():
+                if stages is not None and metric != "bv2":
+                    continue
+                patch = (
+                    mock.patch.object(_solver, "_stages", stages)
+                    if stages is not None
+                    else contextlib.nullcontext()
+                )
+                with patch:
+                    result = _solver.geodesic(source, target, metric=metric, **options)
                 rows.append(
                     {
                         "pair": pair,
                         "metric": metric,
                         "setting": label,
+                        "seconds": result.seconds,
                         "energy": result.energy,
                         "initial_energy": result.initial_energy,
                         "iterations": result.iterations,
@@ -265,7 +284,7 @@ def _choices() -> dict:
                     }
                 )
                 print(
-                    f"| {pair} | {metric} | {label} | {result.energy:.4f} | "
+                    f"| {pair} | {metric} | {label} | {result.seconds:.3f} | {result.energy:.4f} | "
                     f"{result.initial_energy:.4f} | {result.iterations} | {result.converged} |"
                 )
     return {"rows": rows}

@@ -8,7 +8,8 @@ The problem is
 
 solved in *stages*: for BV² a continuation in ε (each stage warm-starts the next), for H²
 one stage; then, with ``exact_ends``, the end is moved onto the target and the energy
-re-minimised with both ends fixed. Each stage runs Optax's L-BFGS (or the paper's gradient
+re-minimised with both ends fixed (for BV² at the continuation's last ε, see
+:func:`_stages`). Each stage runs Optax's L-BFGS (or the paper's gradient
 descent) inside a jitted ``while_loop`` of at most ``chunk`` iterations, so the host can
 report progress and cancel between chunks without paying Python overhead per iteration.
 """
@@ -16,13 +17,18 @@ report progress and cancel between chunks without paying Python overhead per ite
 from __future__ import annotations
 
 import functools
+import hashlib
 import math
+import os
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import jax
+import jax.export
 import jax.numpy as jnp
+import jaxlib.version
 import numpy as np
 import optax
 import optax.tree_utils as otu
@@ -394,7 +400,95 @@ def _runners(metric: str, rule: str, kind: str, method: str, memory: int, chunk:
         )
         return variables, state, value, history, k, window, done & jnp.isfinite(value)
 
-    return jax.jit(init), jax.jit(run_chunk)
+    def outputs(args):
+        # run_chunk's results: variables and state shaped as given, then scalars.
+        variables, state = args[0], args[1]
+        return variables, state, 0, 0, 0, (0, 0), 0
+
+    config = (metric, rule, kind, method, memory, chunk)
+    return jax.jit(init), _PersistentRunner(run_chunk, config, outputs)
+
+
+class _PersistentRunner:
+    """``jax.jit(function)`` that keeps its traced program on disk beside JAX's cache.
+
+    JAX's persistent compilation cache keys compiled code by the lowered program, so a
+    fresh process still traces and lowers the iteration loop to look it up: ~0.7 s of the
+    first solve's ~1.8 s with a warm cache (docs/benchmarks.md, first call). While a cache
+    directory is set (:func:`enable_compilation_cache`, or JAX's own option), the loop is
+    exported once with ``jax.export`` (its lowered StableHLO, serialised) into
+    ``curve_morph/`` in that directory, under a key of everything the trace depends on:
+    the configuration, the arguments' structure, shapes and dtypes, the versions of JAX,
+    jaxlib and Optax, and this package's source. A later process deserialises it and goes
+    straight to the cached compilation. Without a cache directory it is plain ``jax.jit``.
+
+    ``outputs(args)`` gives a pytree with the structure of ``function(*args)``'s result,
+    which the exported (flat) program does not carry.
+    """
+
+    def __init__(self, function, config: tuple, outputs) -> None:
+        self._function = function
+        self._jitted = jax.jit(function)
+        self._config = config
+        self._outputs = outputs
+        self._calls: dict[str, Callable] = {}
+
+    def __call__(self, *args):
+        directory = jax.config.jax_compilation_cache_dir
+        if not directory:
+            return self._jitted(*args)
+        leaves, tree = jax.tree.flatten(args)
+        key = _export_key(self._function.__name__, self._config, tree, leaves)
+        call = self._calls.get(key)
+        if call is None:
+            exported = self._exported(Path(directory) / "curve_morph", key, tree, leaves)
+            call = self._calls[key] = jax.jit(exported.call)
+        results = call(*leaves)
+        return jax.tree.unflatten(jax.tree.structure(self._outputs(args)), results)
+
+    def _exported(self, directory: Path, key: str, tree, leaves):
+        path = directory / f"{self._function.__name__}-{key}.jaxexport"
+        if path.is_file():
+            try:
+                return jax.export.deserialize(bytearray(path.read_bytes()))
+            except Exception:  # a damaged or foreign cache file is rebuilt, never fatal
+                pass
+        structure = jax.tree.structure(self._outputs(jax.tree.unflatten(tree, leaves)))
+
+        def flat(*leaves):
+            results = self._function(*jax.tree.unflatten(tree, leaves))
+            if jax.tree.structure(results) != structure:
+                raise AssertionError(f"{self._function.__name__}: outputs() is out of date")
+            return jax.tree.leaves(results)
+
+        exported = jax.export.export(jax.jit(flat))(*leaves)
+        # Written whole, then renamed: a process reading it never sees half a file. A
+        # cache that cannot be written costs the next process time, not this solve.
+        partial = directory / f".{path.name}.{os.getpid()}.tmp"
+        try:
+            directory.mkdir(parents=True, exist_ok=True)
+            partial.write_bytes(exported.serialize())
+            os.replace(partial, path)
+        except (OSError, ImportError):  # ImportError: jax.export's flatbuffers is missing
+            partial.unlink(missing_ok=True)
+        return exported
+
+
+def _export_key(name: str, config: tuple, tree, leaves) -> str:
+    """What a traced program depends on, hashed (see :class:`_PersistentRunner`)."""
+    parts = [name, repr(config), str(tree), *(str(jax.typeof(leaf)) for leaf in leaves)]
+    parts += [jax.__version__, jaxlib.version.__version__, optax.__version__, _source_digest()]
+    parts.append(jax.default_backend())
+    return hashlib.sha256("\n".join(parts).encode()).hexdigest()[:32]
+
+
+@functools.cache
+def _source_digest() -> str:
+    """A hash of this package's Python source: any edit invalidates exported programs."""
+    digest = hashlib.sha256()
+    for source in sorted(Path(__file__).parent.glob("*.py")):
+        digest.update(source.name.encode() + b"\0" + source.read_bytes())
+    return digest.hexdigest()
 
 
 @functools.cache
@@ -508,16 +602,7 @@ class GeodesicSolver:
         target, angle = _match_ends(start, target, opts)
         initial = _initial_path(start, target, opts.steps, opts.init, angle)
 
-        stages = [
-            _Stage(f"relax ε={eps:g}" if opts.metric == "bv2" else "relax", eps, "relaxed")
-            for eps in opts.eps_schedule()
-        ]
-        if opts.exact_ends:
-            stages.append(_Stage("exact ends", stages[-1].eps, "fixed"))
-            if opts.slide_end:
-                # From a smooth interior (after the fixed stage), sliding converges; straight
-                # after the projection the end's roughness stalls the line search.
-                stages.append(_Stage("slide ends", stages[-1].eps, "slide"))
+        stages = _stages(opts)
 
         sigma, delta = opts.kernel_sigma, opts.kernel_delta
         target_self = _self_inner(opts.fidelity)(_f64(target), _f64(sigma), _f64(delta))
@@ -565,7 +650,7 @@ class GeodesicSolver:
         variables = _f64(_precondition_inverse(initial[1:], data))
         state = SolverState(
             options=opts,
-            stages=tuple(stages),
+            stages=stages,
             offset=offset,
             scale=scale,
             target_polygon=target_polygon,
@@ -828,6 +913,31 @@ class GeodesicSolver:
             min_edge_ratio=min(_curves.min_edge_ratio(curve) for curve in path),
             options=opts,
         )
+
+
+def _stages(opts: SolverOptions, relax_to_final_eps: bool = False) -> tuple[_Stage, ...]:
+    """The stages of a solve: relaxed (a continuation in ε for BV²), then the exact ends.
+
+    With exact ends the relaxed stages are only a warm start: the continuation's last ε is
+    reached in the exact-ends stages instead, whose iterations skip the O(n²) kernel and
+    cost less than half as much; for the same time the cornered pairs end lower
+    (``relax_to_final_eps=True`` is the alternative, docs/benchmarks.md "Decisions").
+    """
+    schedule = opts.eps_schedule()
+    relaxed = schedule
+    if opts.exact_ends and len(schedule) > 1 and not relax_to_final_eps:
+        relaxed = schedule[:-1]
+    stages = [
+        _Stage(f"relax ε={eps:g}" if opts.metric == "bv2" else "relax", eps, "relaxed")
+        for eps in relaxed
+    ]
+    if opts.exact_ends:
+        stages.append(_Stage("exact ends", schedule[-1], "fixed"))
+        if opts.slide_end:
+            # From a smooth interior (after the fixed stage), sliding converges; straight
+            # after the projection the end's roughness stalls the line search.
+            stages.append(_Stage("slide ends", schedule[-1], "slide"))
+    return tuple(stages)
 
 
 def _energy(path: np.ndarray, data: _Data, opts: SolverOptions) -> float:

@@ -21,8 +21,10 @@ SUITE=trixie
 # the 0.7.1 that the extension bundles for official Blender, and to the rest of its wheels.
 # numpy is Debian's (python3-numpy), so it is not among these.
 PIP_PINS=(jax==0.7.2 jaxlib==0.7.2 optax==0.2.9 ml_dtypes==0.5.4 opt_einsum==3.4.0
-  scipy==1.17.1 absl-py==2.5.1)
+  scipy==1.17.1 absl-py==2.5.1 flatbuffers==26.12.11)
 APT_PACKAGES=(blender python3-numpy xvfb xauth x11-apps)
+# Done once per set of pins: a changed pin downloads and installs the wheels again.
+WHEELS_STAMP="$BASE/done-wheels-$(printf '%s\n' "${PIP_PINS[@]}" | sha1sum | cut -c1-12)"
 SITE=/usr/local/lib/python3.13/dist-packages
 
 # The stamp names everything that decides the result, so editing a pin sets up again.
@@ -128,7 +130,7 @@ if [[ ! -f "$BASE/done-apt" ]]; then
   done_step
 fi
 
-if [[ ! -f "$BASE/done-wheels" ]]; then
+if [[ ! -f "$WHEELS_STAMP" ]]; then
   step "downloading cp313 wheels with the host's pip: ${PIP_PINS[*]}"
   host_python="$(command -v python3.11 || command -v python3)"
   mkdir -p "$WHEELS"
@@ -150,7 +152,7 @@ if [[ ! -f "$BASE/done-wheels" ]]; then
     --platform manylinux_2_28_x86_64 --platform manylinux_2_27_x86_64 \
     --platform manylinux_2_17_x86_64 --platform manylinux2014_x86_64 \
     --target "$ROOT$SITE" "${PIP_PINS[@]}"
-  touch "$BASE/done-wheels"
+  touch "$WHEELS_STAMP"
   done_step
 fi
 

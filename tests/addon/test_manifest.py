@@ -88,10 +88,10 @@ def test_wheels_match_the_tested_environment(manifest: dict, build_extension) ->
         ]
         names = sorted(build_extension.wheel_tags(w)[0] for w in ours)
         assert names == sorted(
-            ["absl_py", "jax", "jaxlib", "ml_dtypes", "opt_einsum", "optax", "scipy"]
+            ["absl_py", "flatbuffers", "jax", "jaxlib", "ml_dtypes", "opt_einsum", "optax", "scipy"]
         ), (platform, names)
     versions = {build_extension.wheel_tags(w)[0]: build_extension.wheel_tags(w)[1] for w in wheels}
-    for dist in ("jax", "jaxlib", "optax", "ml_dtypes", "scipy"):
+    for dist in ("jax", "jaxlib", "optax", "ml_dtypes", "scipy", "flatbuffers"):
         assert versions[dist] == importlib.metadata.version(dist), dist
 
 

@@ -1,0 +1,101 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
+"""The persistent compilation cache: a fresh process with a warm cache traces no loop."""
+
+import json
+import subprocess
+import sys
+import textwrap
+from pathlib import Path
+
+import jax.numpy as jnp
+import numpy as np
+
+from solver_core import _solver
+
+REPO = Path(__file__).resolve().parents[2]
+
+# One small BV² solve of a cornered pair (every stage, the sliding end's band included),
+# in a fresh process; prints how often the objective was traced and the path it found.
+_CHILD = textwrap.dedent(
+    """
+    import functools, json, sys
+    from solver_core import _shapes, _solver, enable_compilation_cache, geodesic
+
+    if sys.argv[1] != "-":
+        enable_compilation_cache(sys.argv[1])
+    traced = []
+    objective = _solver._objective
+
+    @functools.wraps(objective)  # Optax reads its signature
+    def counting(*args, **kwargs):
+        traced.append(1)  # Python runs the objective only while JAX traces it
+        return objective(*args, **kwargs)
+
+    _solver._objective = counting
+    result = geodesic(_shapes.circle(40), _shapes.square(), metric="bv2", steps=5,
+                      points=32, max_iterations=60, relax_iterations=20)
+    print(json.dumps({"traced": len(traced), "path": result.path.tolist(),
+                      "iterations": result.iterations}))
+    """
+)
+
+
+def _solve_in_a_fresh_process(cache: str) -> dict:
+    completed = subprocess.run(
+        [sys.executable, "-c", _CHILD, cache],
+        capture_output=True,
+        text=True,
+        cwd=REPO,
+        timeout=300,
+        check=True,
+    )
+    return json.loads(completed.stdout.strip().splitlines()[-1])
+
+
+def test_a_fresh_process_with_a_warm_cache_traces_no_iteration_loop(tmp_path):
+    cache = tmp_path / "cache"
+    first = _solve_in_a_fresh_process(str(cache))
+    exported = list((cache / "curve_morph").glob("run_chunk-*.jaxexport"))
+    assert first["traced"] > 0 and len(exported) == 1
+    second = _solve_in_a_fresh_process(str(cache))
+    assert second["traced"] == 0
+    # The same program, loaded instead of traced: the same iterates to the last bit.
+    assert second["iterations"] == first["iterations"]
+    np.testing.assert_array_equal(second["path"], first["path"])
+    # And the program it saved is the one plain jax.jit compiles, wrapped in a call that
+    # XLA inlines: bit for bit the same iterates as without a cache.
+    plain = _solve_in_a_fresh_process("-")
+    assert plain["iterations"] == first["iterations"]
+    np.testing.assert_array_equal(plain["path"], first["path"])
+
+
+def test_a_damaged_saved_program_is_rebuilt(tmp_path):
+    cache = tmp_path / "cache"
+    first = _solve_in_a_fresh_process(str(cache))
+    (saved,) = (cache / "curve_morph").glob("run_chunk-*.jaxexport")
+    saved.write_bytes(b"not a program")
+    again = _solve_in_a_fresh_process(str(cache))
+    assert again["traced"] > 0  # traced anew ...
+    np.testing.assert_array_equal(again["path"], first["path"])
+    assert saved.stat().st_size > 1000  # ... and saved whole again
+
+
+def test_the_saved_programs_key_sees_every_shape_and_setting():
+    config = ("bv2", "midpoint", "currents", "lbfgs", 30, 25)
+    leaves = [jnp.zeros((4, 8, 2)), np.int32(3)]
+    tree = jnp.zeros(0)  # any structure will do for the key's own test
+    structure = _solver.jax.tree.structure((tree, tree))
+    key = _solver._export_key("run_chunk", config, structure, leaves)
+    assert key == _solver._export_key("run_chunk", config, structure, list(leaves))
+    other_shape = [jnp.zeros((4, 9, 2)), np.int32(3)]
+    other_dtype = [jnp.zeros((4, 8, 2), jnp.float32), np.int32(3)]
+    other_config = ("h2", *config[1:])
+    other_tree = _solver.jax.tree.structure((tree, (tree,)))
+    keys = {
+        _solver._export_key("run_chunk", config, structure, other_shape),
+        _solver._export_key("run_chunk", config, structure, other_dtype),
+        _solver._export_key("run_chunk", other_config, structure, leaves),
+        _solver._export_key("run_chunk", config, other_tree, leaves),
+        _solver._export_key("init", config, structure, leaves),
+    }
+    assert key not in keys and len(keys) == 5
