@@ -20,6 +20,7 @@ import functools
 import hashlib
 import math
 import os
+import re
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -119,15 +120,133 @@ def _precondition(variables: jax.Array, data: _Data) -> jax.Array:
     return free.at[-1].set(end)
 
 
+class _PersistentJit:
+    """``jax.jit(function)`` that keeps its traced program on disk beside JAX's cache.
+
+    JAX's persistent compilation cache keys compiled code by the lowered program, so a
+    fresh process still traces and lowers every function to look it up: ~0.9 s of the first
+    solve's ~1.8 s with a warm cache, most of it the iteration loop (docs/benchmarks.md,
+    first call). While a cache directory is set (:func:`enable_compilation_cache`, or JAX's
+    own option), each program is exported once with ``jax.export`` (its lowered StableHLO,
+    serialised) into ``curve_morph/`` in that directory, under a key of everything the trace
+    depends on: the function's name and ``config``, the arguments' structure, shapes and
+    dtypes, the compiler options, the versions of JAX, jaxlib and Optax, and this package's
+    source. A later process deserialises it and goes straight to the cached compilation.
+    Without a cache directory it is plain ``jax.jit``.
+
+    ``config`` is what the function closes over; by default its closure's values, when they
+    are all plain settings (strings, numbers, tuples of them), else the function is never
+    kept on disk. Module constants changed at run time are not seen: keep them constant.
+    ``outputs(args)``, for a function whose arguments or results hold pytree nodes that
+    ``jax.export`` cannot serialise (Optax's states), gives a pytree with the structure of
+    ``function(*args)``'s result; the program is then exported on flat lists of arrays.
+    """
+
+    def __init__(self, function, config=None, outputs=None, compiler_options=None) -> None:
+        self._function = function
+        self._options = compiler_options
+        self._jitted = self._jit(function)
+        self._config = _closure_settings(function) if config is None else config
+        self._outputs = outputs
+        # A file name: "_runners.<locals>.run_chunk" -> "runners_run_chunk".
+        qualname = function.__qualname__.replace(".<locals>", "")
+        self._name = re.sub(r"\W+", "_", qualname).strip("_")
+        self._calls: dict[str, Callable] = {}
+
+    def _jit(self, function):
+        return jax.jit(function, compiler_options=self._options)
+
+    def __call__(self, *args):
+        directory = jax.config.jax_compilation_cache_dir
+        if not directory or self._config is None:
+            return self._jitted(*args)
+        leaves, tree = jax.tree.flatten(args)
+        config = (self._function.__qualname__, self._config, self._options)
+        key = _export_key(self._name, config, tree, leaves)
+        call = self._calls.get(key)
+        if call is None:
+            exported = self._exported(Path(directory) / "curve_morph", key, args)
+            call = self._calls[key] = self._jit(exported.call)
+        if self._outputs is None:
+            return call(*args)
+        results = call(*leaves)
+        return jax.tree.unflatten(jax.tree.structure(self._outputs(args)), results)
+
+    def _exported(self, directory: Path, key: str, args):
+        path = directory / f"{self._name}-{key}.jaxexport"
+        if path.is_file():
+            try:
+                return jax.export.deserialize(bytearray(path.read_bytes()))
+            except Exception:  # a damaged or foreign cache file is rebuilt, never fatal
+                pass
+        if self._outputs is None:
+            exported = jax.export.export(self._jitted)(*args)
+        else:
+            leaves, tree = jax.tree.flatten(args)
+            structure = jax.tree.structure(self._outputs(args))
+
+            def flat(*leaves):
+                results = self._function(*jax.tree.unflatten(tree, leaves))
+                if jax.tree.structure(results) != structure:
+                    raise AssertionError(f"{self._name}: outputs() is out of date")
+                return jax.tree.leaves(results)
+
+            exported = jax.export.export(self._jit(flat))(*leaves)
+        # Written whole, then renamed: a process reading it never sees half a file. A
+        # cache that cannot be written costs the next process time, not this solve.
+        partial = directory / f".{path.name}.{os.getpid()}.tmp"
+        try:
+            directory.mkdir(parents=True, exist_ok=True)
+            partial.write_bytes(exported.serialize())
+            os.replace(partial, path)
+        except (OSError, ImportError):  # ImportError: jax.export's flatbuffers is missing
+            partial.unlink(missing_ok=True)
+        return exported
+
+
+def _closure_settings(function) -> tuple | None:
+    """The values ``function`` closes over, by name, if all are plain settings; else None."""
+    cells = function.__closure__ or ()
+    settings = tuple(
+        (name, cell.cell_contents)
+        for name, cell in zip(function.__code__.co_freevars, cells, strict=True)
+    )
+    return settings if all(_is_setting(value) for _, value in settings) else None
+
+
+def _is_setting(value) -> bool:
+    if isinstance(value, tuple):
+        return all(_is_setting(item) for item in value)
+    return value is None or isinstance(value, str | int | float | bool)
+
+
+def _export_key(name: str, config: tuple, tree, leaves) -> str:
+    """What a traced program depends on, hashed (see :class:`_PersistentJit`)."""
+    parts = [name, repr(config), str(tree), *(str(jax.typeof(leaf)) for leaf in leaves)]
+    parts += [jax.__version__, jaxlib.version.__version__, optax.__version__, _source_digest()]
+    parts.append(jax.default_backend())
+    return hashlib.sha256("\n".join(parts).encode()).hexdigest()[:32]
+
+
+@functools.cache
+def _source_digest() -> str:
+    """A hash of this package's Python source: any edit invalidates exported programs."""
+    digest = hashlib.sha256()
+    for source in sorted(Path(__file__).parent.glob("*.py")):
+        digest.update(source.name.encode() + b"\0" + source.read_bytes())
+    return digest.hexdigest()
+
+
 def _host_jit(function):
     """``jax.jit`` for functions run a few times per solve (set-up, stage changes, figures).
 
     XLA's CPU fusion emitters make faster code that takes about twice as long to compile;
     these functions run a handful of times, so the older emitters' shorter compilation is
     the better trade (docs/benchmarks.md, first call). The iteration loop keeps the
-    default. The option is XLA's, checked with the pinned jaxlib.
+    default. The option is XLA's, checked with the pinned jaxlib. Kept on disk with the
+    compilation cache, as the loop is (:class:`_PersistentJit`).
     """
-    return jax.jit(function, compiler_options={"xla_cpu_use_fusion_emitters": False})
+    return _PersistentJit(function, compiler_options={"xla_cpu_use_fusion_emitters": False})
 
 
 def _mix_in_time(spectrum, low, shared, xp):
@@ -406,89 +525,7 @@ def _runners(metric: str, rule: str, kind: str, method: str, memory: int, chunk:
         return variables, state, 0, 0, 0, (0, 0), 0
 
     config = (metric, rule, kind, method, memory, chunk)
-    return jax.jit(init), _PersistentRunner(run_chunk, config, outputs)
-
-
-class _PersistentRunner:
-    """``jax.jit(function)`` that keeps its traced program on disk beside JAX's cache.
-
-    JAX's persistent compilation cache keys compiled code by the lowered program, so a
-    fresh process still traces and lowers the iteration loop to look it up: ~0.7 s of the
-    first solve's ~1.8 s with a warm cache (docs/benchmarks.md, first call). While a cache
-    directory is set (:func:`enable_compilation_cache`, or JAX's own option), the loop is
-    exported once with ``jax.export`` (its lowered StableHLO, serialised) into
-    ``curve_morph/`` in that directory, under a key of everything the trace depends on:
-    the configuration, the arguments' structure, shapes and dtypes, the versions of JAX,
-    jaxlib and Optax, and this package's source. A later process deserialises it and goes
-    straight to the cached compilation. Without a cache directory it is plain ``jax.jit``.
-
-    ``outputs(args)`` gives a pytree with the structure of ``function(*args)``'s result,
-    which the exported (flat) program does not carry.
-    """
-
-    def __init__(self, function, config: tuple, outputs) -> None:
-        self._function = function
-        self._jitted = jax.jit(function)
-        self._config = config
-        self._outputs = outputs
-        self._calls: dict[str, Callable] = {}
-
-    def __call__(self, *args):
-        directory = jax.config.jax_compilation_cache_dir
-        if not directory:
-            return self._jitted(*args)
-        leaves, tree = jax.tree.flatten(args)
-        key = _export_key(self._function.__name__, self._config, tree, leaves)
-        call = self._calls.get(key)
-        if call is None:
-            exported = self._exported(Path(directory) / "curve_morph", key, tree, leaves)
-            call = self._calls[key] = jax.jit(exported.call)
-        results = call(*leaves)
-        return jax.tree.unflatten(jax.tree.structure(self._outputs(args)), results)
-
-    def _exported(self, directory: Path, key: str, tree, leaves):
-        path = directory / f"{self._function.__name__}-{key}.jaxexport"
-        if path.is_file():
-            try:
-                return jax.export.deserialize(bytearray(path.read_bytes()))
-            except Exception:  # a damaged or foreign cache file is rebuilt, never fatal
-                pass
-        structure = jax.tree.structure(self._outputs(jax.tree.unflatten(tree, leaves)))
-
-        def flat(*leaves):
-            results = self._function(*jax.tree.unflatten(tree, leaves))
-            if jax.tree.structure(results) != structure:
-                raise AssertionError(f"{self._function.__name__}: outputs() is out of date")
-            return jax.tree.leaves(results)
-
-        exported = jax.export.export(jax.jit(flat))(*leaves)
-        # Written whole, then renamed: a process reading it never sees half a file. A
-        # cache that cannot be written costs the next process time, not this solve.
-        partial = directory / f".{path.name}.{os.getpid()}.tmp"
-        try:
-            directory.mkdir(parents=True, exist_ok=True)
-            partial.write_bytes(exported.serialize())
-            os.replace(partial, path)
-        except (OSError, ImportError):  # ImportError: jax.export's flatbuffers is missing
-            partial.unlink(missing_ok=True)
-        return exported
-
-
-def _export_key(name: str, config: tuple, tree, leaves) -> str:
-    """What a traced program depends on, hashed (see :class:`_PersistentRunner`)."""
-    parts = [name, repr(config), str(tree), *(str(jax.typeof(leaf)) for leaf in leaves)]
-    parts += [jax.__version__, jaxlib.version.__version__, optax.__version__, _source_digest()]
-    parts.append(jax.default_backend())
-    return hashlib.sha256("\n".join(parts).encode()).hexdigest()[:32]
-
-
-@functools.cache
-def _source_digest() -> str:
-    """A hash of this package's Python source: any edit invalidates exported programs."""
-    digest = hashlib.sha256()
-    for source in sorted(Path(__file__).parent.glob("*.py")):
-        digest.update(source.name.encode() + b"\0" + source.read_bytes())
-    return digest.hexdigest()
+    return jax.jit(init), _PersistentJit(run_chunk, config, outputs)
 
 
 @functools.cache
@@ -918,14 +955,16 @@ class GeodesicSolver:
 def _stages(opts: SolverOptions, relax_to_final_eps: bool = False) -> tuple[_Stage, ...]:
     """The stages of a solve: relaxed (a continuation in ε for BV²), then the exact ends.
 
-    With exact ends the relaxed stages are only a warm start: the continuation's last ε is
-    reached in the exact-ends stages instead, whose iterations skip the O(n²) kernel and
-    cost less than half as much; for the same time the cornered pairs end lower
-    (``relax_to_final_eps=True`` is the alternative, docs/benchmarks.md "Decisions").
+    With exact ends and a sliding end the relaxed stages are only a warm start (the slide
+    re-finds the end's parametrisation): the continuation's last ε is reached in the
+    exact-ends stages instead, whose iterations skip the O(n²) kernel and cost less than
+    half as much; for the same time the cornered pairs end lower (``relax_to_final_eps=True``
+    is the alternative, docs/benchmarks.md "Decisions"). Without the slide the end keeps
+    the parametrisation the relaxed stages reach, so they run down to the last ε.
     """
     schedule = opts.eps_schedule()
     relaxed = schedule
-    if opts.exact_ends and len(schedule) > 1 and not relax_to_final_eps:
+    if opts.exact_ends and opts.slide_end and len(schedule) > 1 and not relax_to_final_eps:
         relaxed = schedule[:-1]
     stages = [
         _Stage(f"relax ε={eps:g}" if opts.metric == "bv2" else "relax", eps, "relaxed")

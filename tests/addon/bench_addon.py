@@ -7,6 +7,7 @@ test).
 
 Prints, as JSON: enabling the add-on (median over repeats, in this process after a first
 enable, and in a fresh process), the first solve (JAX import and compilation included), the
+first solve of a later session (a fresh process whose compilation cache the first filled), the
 warm operator call from call to baked object, its solve time as the solver reports it, and
 the bake alone (``bake_plan`` on the solved result: median).
 
@@ -63,6 +64,36 @@ def _fresh_process_enable_seconds() -> float:
         seconds.append(float(output.strip().splitlines()[-1]))
     # The first run also writes the .pyc files; report the later ones, as a user's restart.
     return statistics.median(seconds[1:])
+
+
+def _later_session_first_call_seconds(options: dict) -> float:
+    """The first click of a new session whose compilation cache an earlier one filled.
+
+    A fresh process with the same user folder (so the same ``jax_cache``), as a user's next
+    Blender session or the next render-farm job: median of three.
+    """
+    script = textwrap.dedent(
+        f"""
+        import sys, time, bpy
+        sys.path.insert(0, {str(Path(__file__).resolve().parent)!r})
+        from curve_helpers import make_bezier_circle, make_poly, star
+        bpy.ops.wm.read_factory_settings(use_empty=True)
+        bpy.ops.preferences.addon_enable(module={addon_env.MODULE!r})
+        make_bezier_circle("Circle")
+        make_poly("Star", star(), location=(3.0, 0.0, 0.0))
+        start = time.perf_counter()
+        bpy.ops.curve_morph.geodesic_morph(**{options!r})
+        print(time.perf_counter() - start)
+        """
+    )
+    env = {**os.environ, "BLENDER_USER_RESOURCES": str(addon_env.USER_RESOURCES)}
+    seconds = []
+    for _ in range(3):
+        output = subprocess.run(
+            [sys.executable, "-c", script], env=env, capture_output=True, text=True, check=True
+        ).stdout
+        seconds.append(float(output.strip().splitlines()[-1]))
+    return statistics.median(seconds)
 
 
 def _render_benchmark(repeat: int) -> None:
@@ -143,6 +174,7 @@ def main() -> None:
     record = bpy.data.objects["Circle → Star"].curve_morph
     report["warm_solve_seconds"] = record.seconds
     report["warm_iterations"] = record.iterations
+    report["later_session_first_call_seconds"] = _later_session_first_call_seconds(options)
 
     morph, settings = package.addon.morph, package.addon.settings
     plan = morph.plan_morph(

@@ -55,7 +55,7 @@ def _solve_in_a_fresh_process(cache: str) -> dict:
 def test_a_fresh_process_with_a_warm_cache_traces_no_iteration_loop(tmp_path):
     cache = tmp_path / "cache"
     first = _solve_in_a_fresh_process(str(cache))
-    exported = list((cache / "curve_morph").glob("run_chunk-*.jaxexport"))
+    exported = list((cache / "curve_morph").glob("runners_run_chunk-*.jaxexport"))
     assert first["traced"] > 0 and len(exported) == 1
     second = _solve_in_a_fresh_process(str(cache))
     assert second["traced"] == 0
@@ -72,7 +72,7 @@ def test_a_fresh_process_with_a_warm_cache_traces_no_iteration_loop(tmp_path):
 def test_a_damaged_saved_program_is_rebuilt(tmp_path):
     cache = tmp_path / "cache"
     first = _solve_in_a_fresh_process(str(cache))
-    (saved,) = (cache / "curve_morph").glob("run_chunk-*.jaxexport")
+    (saved,) = (cache / "curve_morph").glob("runners_run_chunk-*.jaxexport")
     saved.write_bytes(b"not a program")
     again = _solve_in_a_fresh_process(str(cache))
     assert again["traced"] > 0  # traced anew ...
@@ -99,3 +99,25 @@ def test_the_saved_programs_key_sees_every_shape_and_setting():
         _solver._export_key("init", config, structure, leaves),
     }
     assert key not in keys and len(keys) == 5
+
+
+def test_only_functions_of_plain_settings_are_kept_on_disk(tmp_path):
+    # A closure over an array cannot be keyed by its values: it stays in memory only. (In a
+    # child process: turning the cache on here would turn it on for the whole session.)
+    script = textwrap.dedent(
+        """
+        import sys
+        import jax.numpy as jnp
+        from solver_core import _solver, enable_compilation_cache
+
+        def jitted(value):
+            return _solver._PersistentJit(lambda x: x * value)
+
+        enable_compilation_cache(sys.argv[1])
+        by_array, by_setting = jitted(jnp.ones(3)), jitted(2.0)
+        assert by_array._config is None and by_setting._config == (("value", 2.0),)
+        assert (by_array(jnp.ones(3)) == 1.0).all() and (by_setting(jnp.ones(3)) == 2.0).all()
+        """
+    )
+    subprocess.run([sys.executable, "-c", script, str(tmp_path)], cwd=REPO, timeout=120, check=True)
+    assert [p.name.split("-")[0] for p in (tmp_path / "curve_morph").iterdir()] == ["jitted_lambda"]
