@@ -51,6 +51,7 @@ _SETTING_OPTIONS: tuple[tuple[str, str, dict[str, Any]], ...] = (
     ("--eps", "eps", {"type": float}),
     ("--init", "init", {"choices": ["linear", "constant"], "type": str.lower}),
     ("--align-rotation", "align_rotation", {"action": argparse.BooleanOptionalAction}),
+    ("--second-start", "second_start", {"action": argparse.BooleanOptionalAction}),
     ("--method", "method", {"choices": ["lbfgs", "gd"], "type": str.lower}),
     ("--max-iterations", "max_iterations", {"type": int}),
     ("--tolerance", "tolerance", {"type": float}),

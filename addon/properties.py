@@ -124,6 +124,16 @@ def settings_properties(options: set[str]) -> dict[str, Any]:
             default=_DEFAULT.align_rotation,
             options=options,
         ),
+        "second_start": BoolProperty(
+            name="Second Start",
+            description=(
+                "Also solve from the paper's relaxed problem and keep the lower-energy path: "
+                "about three times the time; finds articulated motions (an arm turning about "
+                "its joint) that the default start can miss"
+            ),
+            default=_DEFAULT.second_start,
+            options=options,
+        ),
         "method": EnumProperty(
             name="Method",
             description="Optimiser",
@@ -238,6 +248,7 @@ def read_settings(properties: Any) -> MorphSettings:
         eps=properties.eps,
         init=properties.init.lower(),
         align_rotation=properties.align_rotation,
+        second_start=properties.second_start,
         method=properties.method.lower(),
         max_iterations=properties.max_iterations,
         tolerance=10.0**properties.tolerance_exponent,
@@ -262,6 +273,7 @@ def write_settings(properties: Any, settings: MorphSettings) -> None:
         "points",
         "eps",
         "align_rotation",
+        "second_start",
         "max_iterations",
         "kernel_sigma",
         "kernel_delta",

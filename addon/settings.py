@@ -37,6 +37,7 @@ SOLVER_FIELDS = (
     "eps",
     "init",
     "align_rotation",
+    "second_start",
     "method",
     "max_iterations",
     "tolerance",
@@ -56,8 +57,8 @@ class MorphSettings:
     """Everything one morph needs besides the two curves.
 
     Attributes:
-        metric, steps, points, weights, eps, init, align_rotation, method, max_iterations,
-            tolerance, rule, kernel_sigma, kernel_delta, fidelity_weight: as in
+        metric, steps, points, weights, eps, init, align_rotation, second_start, method,
+            max_iterations, tolerance, rule, kernel_sigma, kernel_delta, fidelity_weight: as in
             :class:`solver_core.SolverOptions`, with its defaults.
         frame_start, frame_end: the frames where the morph is exactly the source and exactly
             the target; ``None`` takes the scene's frame range.
@@ -75,6 +76,7 @@ class MorphSettings:
     eps: float = SOLVER_DEFAULTS.eps
     init: str = SOLVER_DEFAULTS.init
     align_rotation: bool = SOLVER_DEFAULTS.align_rotation
+    second_start: bool = SOLVER_DEFAULTS.second_start
     method: str = SOLVER_DEFAULTS.method
     max_iterations: int = SOLVER_DEFAULTS.max_iterations
     tolerance: float = SOLVER_DEFAULTS.tolerance
@@ -237,7 +239,7 @@ def _coerce(name: str, value: object, where: str) -> object:
         if not isinstance(value, str):
             raise wrong("text")
         return value.lower()
-    if name == "align_rotation":
+    if name in ("align_rotation", "second_start"):
         if not isinstance(value, bool):
             raise wrong("true or false")
         return value

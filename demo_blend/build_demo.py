@@ -176,6 +176,7 @@ class DemoPair:
     source: Shape
     target: Shape
     points: int = 96
+    second_start: bool = False
 
     @property
     def morph_name(self) -> str:
@@ -189,10 +190,13 @@ def _row(index: int, x: float) -> tuple[float, float, float]:
 
 PAIRS: tuple[DemoPair, ...] = (
     DemoPair("bv2", Shape("Circle", _circle, _row(0, 0.0)), Shape("Star", _star, _row(0, 3.5))),
+    # The arm with Second Start: the default start swells and tilts it, the paper's relaxed
+    # problem turns it about the elbow (docs/gallery.md).
     DemoPair(
         "bv2",
         Shape("Arm bent (BV²)", functools.partial(_arm, elbow_degrees=90), _row(1, 0.0)),
         Shape("Arm straight (BV²)", functools.partial(_arm, elbow_degrees=0), _row(1, 3.5)),
+        second_start=True,
     ),
     DemoPair(
         "h2",
@@ -305,7 +309,7 @@ def bake_pair(
     result = bpy.ops.curve_morph.geodesic_morph(
         source=source.name, target=target.name, metric=pair.metric.upper(),
         use_scene_frame_range=False, frame_start=FRAMES[0], frame_end=FRAMES[1],
-        steps=STEPS, points=pair.points,
+        steps=STEPS, points=pair.points, second_start=pair.second_start,
     )  # fmt: skip
     if result != {"FINISHED"}:
         raise SystemExit(f"morph {pair.morph_name} failed")

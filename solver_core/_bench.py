@@ -255,6 +255,7 @@ def _choices() -> dict:
         'match="correlation"': ({"match": "correlation"}, None),
         "slide_end=False": ({"slide_end": False}, None),
         "relaxed down to the last ε": ({}, to_final_eps),
+        "second_start=True": ({"second_start": True}, None),
         "max_iterations=3000": ({"max_iterations": 3000}, None),
     }
     rows = []
@@ -312,7 +313,9 @@ def _relaxed_problem(quick: bool = False) -> dict:
         for metric in ("bv2", "h2"):
             for on in (True, False):
                 # The measured stiffening whatever the metric, or none.
-                rule = GeodesicSolver._measure_end_stiffening if on else (lambda *_: None)
+                def rule(solver, path, data, stage=None, on=on):
+                    return solver._measure_end_stiffening(path, data) if on else None
+
                 with mock.patch.object(GeodesicSolver, "_end_stiffening", rule):
                     result = geodesic(source, target, metric=metric, init=init, exact_ends=False)
                 default = on == (metric == "bv2")

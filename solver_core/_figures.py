@@ -81,6 +81,28 @@ def figure_mu2_sweep(out: Path) -> list[dict]:
     return records
 
 
+def figure_second_start(out: Path) -> list[dict]:
+    """BV² on the articulated arm with exact ends: the default start against
+    ``second_start=True`` (not a figure of the paper: this project's exact ends)."""
+    import matplotlib.pyplot as plt
+
+    figure, grid = plt.subplots(1, 2, figsize=(7, 3.9))
+    records = []
+    for axes, second in zip(grid, (False, True), strict=True):
+        source, target, result = _solve("articulated", "bv2", second_start=second)
+        title = (
+            f"BV², exact ends, second_start={second}\n"
+            f"d={result.length:.3f}, E={result.energy:.1f}, "
+            f"crossings={len(result.self_intersections)}"
+        )
+        draw_path(axes, result.path, source, target, title)
+        records.append(_record("articulated", "bv2", result, second_start=second))
+    figure.tight_layout()
+    figure.savefig(out, dpi=130)
+    plt.close(figure)
+    return records
+
+
 def _record(pair: str, metric: str, result, **settings) -> dict:
     return {
         "pair": pair,
@@ -96,7 +118,8 @@ def _record(pair: str, metric: str, result, **settings) -> dict:
 
 
 def draw_all(directory: Path) -> dict[str, list[dict]]:
-    """Write ``geodesics.png`` and ``lastone.png`` into ``directory``; return their figures."""
+    """Write ``geodesics.png``, ``lastone.png`` (the paper's) and ``second_start.png``
+    into ``directory``; return their figures."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -104,4 +127,5 @@ def draw_all(directory: Path) -> dict[str, list[dict]]:
     return {
         "geodesics.png": figure_geodesics(directory / "geodesics.png"),
         "lastone.png": figure_mu2_sweep(directory / "lastone.png"),
+        "second_start.png": figure_second_start(directory / "second_start.png"),
     }

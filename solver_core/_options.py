@@ -49,6 +49,11 @@ class SolverOptions:
         slide_end: in the exact-ends stage, let the end's points slide along the target
             (the end stays exactly on it; its parametrisation is optimised, corners stay
             pinned). ``False`` keeps the projected end fixed, as METHOD.md §5 reads.
+        second_start: with ``exact_ends``, also solve from a second warm start, the paper's
+            own (relaxed) problem solved to ``max_iterations``, and keep whichever of the
+            two exact-ends paths has the lower energy (one that does not cross itself before
+            one that does). About three times the time; on the articulated arm at 10 × 256
+            it finds the arm turning about its elbow at half the energy (docs/method.md).
         method: ``"lbfgs"`` (Optax L-BFGS, default) or ``"gd"`` (the paper's gradient
             descent, with a backtracking line search).
         max_iterations: iteration limit of the last stage (the one whose convergence
@@ -82,6 +87,7 @@ class SolverOptions:
     match: str = "energy"
     exact_ends: bool = True
     slide_end: bool = True
+    second_start: bool = False
     method: str = "lbfgs"
     max_iterations: int = 1000
     relax_iterations: int = 100
@@ -180,7 +186,7 @@ class SolverOptions:
         _non_negative("fidelity_weight", self.fidelity_weight)
         if not 0 < float(self.corner_angle) < 180:
             raise InputError(f"corner_angle must be in (0, 180) degrees, got {self.corner_angle}")
-        for name in ("align_rotation", "exact_ends", "slide_end", "precondition"):
+        for name in ("align_rotation", "exact_ends", "slide_end", "second_start", "precondition"):
             if not isinstance(getattr(self, name), bool):
                 raise InputError(f"{name} must be True or False, got {getattr(self, name)!r}")
 

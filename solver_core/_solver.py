@@ -571,6 +571,9 @@ class _Stage:
     name: str
     eps: float
     end: str  # "relaxed", "fixed" or "slide": see _assemble_path
+    long: bool = False  # limited by max_iterations (else relax_iterations): a branch's last
+    stiffen: bool = False  # relaxed: model the end fidelity's stiffening (_end_stiffening)
+    branch: int = 0  # warm starts: a new branch restarts from the initial path
 
 
 @dataclass
@@ -597,6 +600,11 @@ class SolverState:
     final_stage_met_tolerance: bool = False
     cancelled: bool = False
     failure: str | None = None
+    # For a second warm start: where a branch starts, and each finished branch's
+    # (variables, data, met tolerance).
+    initial_path: np.ndarray | None = None
+    initial_data: _Data = field(default_factory=dict)
+    finished: list[tuple[jax.Array, _Data, bool]] = field(default_factory=list)
 
 
 class GeodesicSolver:
@@ -682,7 +690,7 @@ class GeodesicSolver:
             linear_energy = _energy(linear, probe, opts)
         distance = float(_distance(opts.fidelity)(_f64(start), probe))
         data["fidelity_weight"] = _f64(opts.fidelity_weight * linear_energy / max(distance, 1e-300))
-        stiffening = self._end_stiffening(initial, data)
+        stiffening = self._end_stiffening(initial, data, stages[0])
         data.update(_preconditioner(initial[1:], opts, False, stiffening))
         variables = _f64(_precondition_inverse(initial[1:], data))
         state = SolverState(
@@ -696,6 +704,8 @@ class GeodesicSolver:
             variables=variables,
             optimiser_state=self._init(variables, data),
             started=started,
+            initial_path=initial,
+            initial_data=_Data(data),
         )
         return state
 
@@ -737,7 +747,7 @@ class GeodesicSolver:
         state.window = (float(window[0]), int(window[1]))
         met = bool(met)
         if met or state.stage_iterations >= limit:
-            if state.stage_index == len(state.stages) - 1:
+            if state.stages[state.stage_index].long:
                 state.final_stage_met_tolerance = met
             self._next_stage(state)
         elif self.options.precondition:
@@ -745,18 +755,22 @@ class GeodesicSolver:
         return state
 
     def _stage_limit(self, state: SolverState) -> int:
-        # Relaxed stages before the last are warm starts: a short budget is enough.
-        last = state.stage_index == len(state.stages) - 1
+        # Relaxed stages before a branch's last are warm starts: a short budget is enough.
         limit = self.options.max_iterations
-        return limit if last else min(self.options.relax_iterations, limit)
+        long = state.stages[min(state.stage_index, len(state.stages) - 1)].long
+        return limit if long else min(self.options.relax_iterations, limit)
 
     def _next_stage(self, state: SolverState) -> None:
+        branch = state.stages[state.stage_index].branch
         state.stage_index += 1
         state.stage_iterations = 0
         state.window = (math.inf, 0)
         if state.stage_index >= len(state.stages):
             return
         stage = state.stages[state.stage_index]
+        if stage.branch != branch:
+            self._start_branch(state, stage)
+            return
         data = _Data(state.data)
         data["eps"] = _f64(stage.eps)
         free, path = (np.array(x) for x in _free_and_path(state.variables, state.data))
@@ -786,23 +800,39 @@ class GeodesicSolver:
         # The objective changed: old curvature pairs would mislead L-BFGS.
         self._reset_variables(state, free, curves)
 
-    def _end_stiffening(self, path: np.ndarray, data: _Data) -> np.ndarray | None:
-        """``r_ω`` of :func:`_preconditioner` at ``path``: BV², ``exact_ends=False`` only.
+    def _start_branch(self, state: SolverState, stage: _Stage) -> None:
+        """Keep the finished branch's solution and restart from the initial path."""
+        state.finished.append((state.variables, state.data, state.final_stage_met_tolerance))
+        state.final_stage_met_tolerance = False
+        state.data = _Data(state.initial_data, eps=_f64(stage.eps))
+        curves = state.initial_path[1:]
+        self._reset_variables(state, curves.copy(), curves)
 
-        Without it the end fidelity puts the largest eigenvalue of the relaxed problem's
-        Hessian, in the preconditioned variables, at ~2e5 times the median (those directions
-        translate the end), and it converges slowly. With ``exact_ends=False`` (the paper's
-        problem) the relaxed stages are the whole solve: for BV² the stiffening gives lower
-        energies in fewer iterations on every pair measured, the articulated arm's at less
-        than half
-        (bench section "The relaxed problem"). For H² it helped on the arm but, from the
-        constant start, ran circle → ellipse into a self-crossing path. As the warm start
-        of the exact-ends stages it is left out: a well-relaxed end drifts from the target
-        where the kernel does not look (corners, fine detail), and the projection back
-        lands in other basins, lower on some pairs and higher, or self-crossing, on others
-        (method.md, "Relaxed stages").
+    def _end_stiffening(
+        self, path: np.ndarray, data: _Data, stage: _Stage | None = None
+    ) -> np.ndarray | None:
+        """``r_ω`` of :func:`_preconditioner` at ``path``, in the stages that model it.
+
+        Those are the relaxed stages of the paper's problem, for BV² (``stage.stiffen``;
+        without a stage: whether ``exact_ends=False`` has them). Without it the end fidelity
+        puts the largest eigenvalue of the relaxed problem's Hessian, in the preconditioned
+        variables, at ~2e5 times the median (those directions translate the end), and it
+        converges slowly. With ``exact_ends=False`` the relaxed stages are the whole solve:
+        for BV² the stiffening gives lower energies in fewer iterations on every pair
+        measured, the articulated arm's at less than half (bench section "The relaxed
+        problem"). For H² it helped on the arm but, from the constant start, ran circle →
+        ellipse into a self-crossing path. In the short relaxed stages that warm-start the
+        exact ends it is left out: a well-relaxed end drifts from the target where the
+        kernel does not look (corners, fine detail), and the projection back lands in other
+        basins, lower on some pairs and higher, or self-crossing, on others (method.md,
+        "Relaxed stages"); ``second_start`` tries the paper's problem as a warm start and
+        keeps the better path.
         """
-        if not self.options.precondition or self.options.exact_ends or self.options.metric != "bv2":
+        if stage is None:
+            stiffen = not self.options.exact_ends and self.options.metric == "bv2"
+        else:
+            stiffen = stage.stiffen
+        if not self.options.precondition or not stiffen:
             return None
         return self._measure_end_stiffening(path, data)
 
@@ -856,11 +886,12 @@ class GeodesicSolver:
 
     def _reset_variables(self, state: SolverState, free: np.ndarray, curves: np.ndarray):
         """New preconditioned variables for ``free`` (scaled for ``curves``), fresh L-BFGS."""
-        relaxed = state.stages[state.stage_index].end == "relaxed"
+        stage = state.stages[state.stage_index]
+        relaxed = stage.end == "relaxed"
         stiffening = None
         if relaxed:
             path = np.concatenate([np.asarray(state.data["start"])[None], curves])
-            stiffening = self._end_stiffening(path, state.data)
+            stiffening = self._end_stiffening(path, state.data, stage)
         state.data = _Data(
             state.data, **_preconditioner(curves, self.options, not relaxed, stiffening)
         )
@@ -900,24 +931,36 @@ class GeodesicSolver:
         return Progress(state.iterations, state.last_value, fraction, state.stages[index].name)
 
     def postprocess(self, state: SolverState) -> GeodesicResult:
-        """The result: the path in the caller's coordinates and its quality figures."""
+        """The result: the path in the caller's coordinates and its quality figures.
+
+        With ``second_start``, of the branches' paths the one without self-crossings and of
+        lowest energy (the current one counts only if it ended well, or is all there is).
+        """
         opts = self.options
-        path = np.asarray(_free_and_path(state.variables, state.data)[1])
-        data = _Data(state.data)
-        data["eps"] = _f64(state.stages[-1].eps)
-        evaluate = _evaluator(opts.metric, opts.rule, opts.fidelity)
-        speeds, fidelity = (np.asarray(x) for x in evaluate(_f64(path), data))
-        dt = 1.0 / (opts.steps - 1)
-        crossings = np.array([_curves.segment_crossings(curve) for curve in path])
-        finite = bool(np.all(np.isfinite(path)) and np.all(np.isfinite(speeds)))
+        branch = state.stages[min(state.stage_index, len(state.stages) - 1)].branch
+        ended_well = not state.finished or (
+            state.failure is None and state.stage_index >= len(state.stages)
+        )
+        current = (state.variables, state.data, state.final_stage_met_tolerance)
+        candidates = [(index, *done) for index, done in enumerate(state.finished)]
+        if ended_well:
+            candidates.append((branch, *current))
+        figures = [self._figures(state, variables, data) for _, variables, data, _ in candidates]
+        ranks = [
+            (not figure["finite"], bool(np.any(figure["crossings"])), figure["energy"])
+            for figure in figures
+        ]
+        best = min(range(len(candidates)), key=ranks.__getitem__)
+        chosen, (_, _, _, met) = figures[best], candidates[best]
+        path, speeds, finite = chosen["path"], chosen["speeds"], chosen["finite"]
         status = "iteration_limit"
         if state.cancelled:
             message, status = "cancelled", "cancelled"
-        elif state.failure is not None:
+        elif state.failure is not None and not state.finished:
             message, status = state.failure, "failed"
         elif not finite:
             message, status = "the path contains non-finite values", "failed"
-        elif not state.final_stage_met_tolerance:
+        elif not met:
             message = (
                 f"stopped at max_iterations={opts.max_iterations} while the energy was still "
                 f"falling by more than tolerance={opts.tolerance:g} per iteration; the path is "
@@ -925,19 +968,23 @@ class GeodesicSolver:
             )
         else:
             message, status = f"converged in {state.iterations} iterations", "converged"
-        converged = (
-            finite
-            and state.final_stage_met_tolerance
-            and not state.cancelled
-            and state.failure is None
-        )
+        if len(candidates) > 1 or state.finished:
+            starts = ("the short relaxed warm start", "the paper's relaxed problem")
+            energies = ", ".join(f"{figure['energy']:.6g}" for figure in figures)
+            message += (
+                f"; of the warm starts, {starts[candidates[best][0]]} gave the path kept "
+                f"(energies {energies})"
+            )
+            if state.failure is not None:
+                message += f"; the other failed: {state.failure}"
+        converged = finite and met and not state.cancelled and status != "failed"
         history = np.concatenate(state.history) if state.history else np.zeros(0)
         return GeodesicResult(
             path=path / state.scale + state.offset,
-            energy=float(dt * np.sum(speeds**2)),
-            length=float(dt * np.sum(speeds)),
+            energy=chosen["energy"],
+            length=float(np.sum(speeds) / (opts.steps - 1)),
             speeds=speeds,
-            fidelity=float(fidelity),
+            fidelity=chosen["fidelity"],
             initial_energy=state.initial_energy,
             iterations=state.iterations,
             converged=converged,
@@ -946,10 +993,26 @@ class GeodesicSolver:
             message=message,
             seconds=time.perf_counter() - state.started,
             history=history,
-            crossings=crossings,
+            crossings=chosen["crossings"],
             min_edge_ratio=min(_curves.min_edge_ratio(curve) for curve in path),
             options=opts,
         )
+
+    def _figures(self, state: SolverState, variables, data: _Data) -> dict:
+        """A branch's path (normalised) and its figures, at the final ε."""
+        opts = self.options
+        path = np.asarray(_free_and_path(variables, data)[1])
+        data = _Data(data, eps=_f64(state.stages[-1].eps))
+        evaluate = _evaluator(opts.metric, opts.rule, opts.fidelity)
+        speeds, fidelity = (np.asarray(x) for x in evaluate(_f64(path), data))
+        return {
+            "path": path,
+            "speeds": speeds,
+            "fidelity": float(fidelity),
+            "energy": float(np.sum(speeds**2) / (opts.steps - 1)),
+            "crossings": np.array([_curves.segment_crossings(curve) for curve in path]),
+            "finite": bool(np.all(np.isfinite(path)) and np.all(np.isfinite(speeds))),
+        }
 
 
 def _stages(opts: SolverOptions, relax_to_final_eps: bool = False) -> tuple[_Stage, ...]:
@@ -961,21 +1024,50 @@ def _stages(opts: SolverOptions, relax_to_final_eps: bool = False) -> tuple[_Sta
     half as much; for the same time the cornered pairs end lower (``relax_to_final_eps=True``
     is the alternative, docs/benchmarks.md "Decisions"). Without the slide the end keeps
     the parametrisation the relaxed stages reach, so they run down to the last ε.
+
+    With ``second_start`` a second branch follows: the paper's relaxed problem solved in
+    full (as with ``exact_ends=False``), then the same exact-ends stages from there.
     """
     schedule = opts.eps_schedule()
+    if not opts.exact_ends:
+        return _branch(opts, schedule, paper=True, branch=0)
     relaxed = schedule
-    if opts.exact_ends and opts.slide_end and len(schedule) > 1 and not relax_to_final_eps:
+    if opts.slide_end and len(schedule) > 1 and not relax_to_final_eps:
         relaxed = schedule[:-1]
+    stages = _branch(opts, relaxed, paper=False, branch=0)
+    if opts.second_start:
+        stages += _branch(opts, schedule, paper=True, branch=1)
+    return stages
+
+
+def _branch(opts: SolverOptions, relaxed_eps, paper: bool, branch: int) -> tuple[_Stage, ...]:
+    """One warm start's stages. ``paper``: its relaxed stages solve the paper's problem.
+
+    The paper's problem runs its last relaxed stage to ``max_iterations`` and, for BV²,
+    models the end fidelity's stiffening in the preconditioner (``_end_stiffening``).
+    """
+    final = opts.eps_schedule()[-1]
+    label = " (2nd start)" if branch else ""
+    stiffen = paper and opts.metric == "bv2"
     stages = [
-        _Stage(f"relax ε={eps:g}" if opts.metric == "bv2" else "relax", eps, "relaxed")
-        for eps in relaxed
+        _Stage(
+            (f"relax ε={eps:g}" if opts.metric == "bv2" else "relax") + label,
+            eps,
+            "relaxed",
+            long=paper and index == len(relaxed_eps) - 1,
+            stiffen=stiffen,
+            branch=branch,
+        )
+        for index, eps in enumerate(relaxed_eps)
     ]
     if opts.exact_ends:
-        stages.append(_Stage("exact ends", schedule[-1], "fixed"))
+        stages.append(
+            _Stage("exact ends" + label, final, "fixed", long=not opts.slide_end, branch=branch)
+        )
         if opts.slide_end:
             # From a smooth interior (after the fixed stage), sliding converges; straight
             # after the projection the end's roughness stalls the line search.
-            stages.append(_Stage("slide ends", schedule[-1], "slide"))
+            stages.append(_Stage("slide ends" + label, final, "slide", long=True, branch=branch))
     return tuple(stages)
 
 

@@ -67,6 +67,21 @@ def test_one_pair(extension, scene_blend: Path, tmp_path: Path, capsys) -> None:
     assert sorted(p.name for p in tmp_path.iterdir()) == ["out.blend", "scene.blend"]
 
 
+def test_second_start_flag_reaches_the_solver(extension, scene_blend, tmp_path, capsys) -> None:
+    # The morph records the solver's message, which names the warm start it kept, and the
+    # settings it was made with.
+    out = tmp_path / "out.blend"
+    code = _main(
+        extension, "--blend", scene_blend, "--source", "A", "--target", "B", *FAST_FLAGS,
+        "--second-start", "--out", out,
+    )  # fmt: skip
+    assert code == 0, capsys.readouterr().err
+    bpy.ops.wm.open_mainfile(filepath=str(out))
+    record = bpy.data.objects["A → B"].curve_morph
+    assert "of the warm starts" in record.message
+    assert json.loads(record.settings_json)["second_start"] is True
+
+
 def test_jobs_file_with_a_failing_pair(extension, scene_blend, tmp_path, capsys) -> None:
     """The bad pair is reported, the others are baked and saved, the exit status is 1."""
     out = tmp_path / "many.blend"

@@ -129,6 +129,7 @@ def test_settings_from_mapping_rejects_bad_values(extension) -> None:
         ({"weights": [0, 0, 0]}, "weights are all zero"),
         ({"eps": -1.0}, "eps must be a finite number > 0"),
         ({"align_rotation": "yes"}, "align_rotation must be true or false"),
+        ({"second_start": 1}, "second_start must be true or false"),
         ({"timing": "bouncy"}, "unknown timing"),
     ):
         with pytest.raises(MorphError, match=message):

@@ -263,6 +263,42 @@ def test_a_larger_order_zero_weight_keeps_the_size_of_the_in_betweens():
     assert growth((10.0, 0.0, 1.0)) < 1.1
 
 
+def test_a_second_start_finds_the_articulated_motion_with_exact_ends(solve):
+    # At 10 × 256 the default exact-ends solve of the articulated pair thickens the rod
+    # (energy ~96); the paper's relaxed problem finds the arm turning about the elbow, and
+    # `second_start` carries it to exact ends. Measured: 48.4 against 95.8, the far half of
+    # the bar moving by at most ~0.1 (the default's: ~1).
+    source, target = (make() for make in _shapes.PAIRS["articulated"])
+    default = solve("articulated", "bv2")
+    result = geodesic(source, target, metric="bv2", second_start=True)
+    assert result.energy < 0.6 * default.energy
+    assert "the paper's relaxed problem gave the path kept" in result.message
+    size = np.ptp(target, axis=0).max()
+    assert distance_to_polygon(result.path[-1], target).max() <= 1e-9 * size
+    np.testing.assert_array_equal(result.crossings, 0)
+    far_bar = result.path[0][:, 0] < -1.0
+    moved = np.linalg.norm(result.path[:, far_bar] - result.path[0][far_bar], axis=-1)
+    assert moved.max() < 0.05 * 6.0
+    # Its figures are the kept path's own: energy from its speeds, as for any result.
+    assert result.energy == pytest.approx(np.sum(result.speeds**2) / 9, rel=1e-12)
+
+
+def test_a_second_start_keeps_the_first_when_it_is_lower():
+    # Star → blob at 8 × 64: the relaxed problem's warm start ends higher (measured 292.2
+    # against 291.2), so the first branch's path is returned, bit for bit the path of a
+    # solve without the second start.
+    source, target = (make() for make in _shapes.PAIRS["star-blob"])
+    options = {"metric": "bv2", "steps": 8, "points": 64}
+    alone = geodesic(source, target, **options)
+    both = geodesic(source, target, second_start=True, **options)
+    assert both.iterations > alone.iterations
+    assert "the short relaxed warm start gave the path kept" in both.message
+    np.testing.assert_array_equal(both.path, alone.path)
+    assert both.energy == alone.energy and both.status == alone.status
+    listed = [float(x) for x in both.message.rsplit("(energies ", 1)[1].rstrip(")").split(", ")]
+    assert listed[0] == pytest.approx(alone.energy, rel=1e-5) and listed[1] > listed[0]
+
+
 def test_bv2_relaxed_solve_turns_the_arm_about_the_elbow_and_keeps_the_bar_still():
     # The paper's problem (no exact ends) on its articulated pair: a straight rod whose
     # right half turns up by 90° about the elbow. BV²'s geodesic is the articulated motion:
