@@ -169,10 +169,10 @@ PRESETS: dict[str, Preset] = {
     "ARTICULATED": Preset(
         label="Articulated (BV²)",
         description=(
-            "BV² metric: bends at corners like a jointed limb and keeps corners sharp; "
-            "poly output so corners stay corners"
+            "BV² metric with Second Start: turns jointed parts about their joints and keeps "
+            "corners sharp, at about three times the time; poly output so corners stay corners"
         ),
-        values={"metric": "bv2", "output_type": "poly"},
+        values={"metric": "bv2", "output_type": "poly", "second_start": True},
     ),
     "KEEP_SIZE": Preset(
         label="Keep Size (BV²)",

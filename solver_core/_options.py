@@ -54,10 +54,11 @@ class SolverOptions:
             two exact-ends paths has the lower energy (one that does not cross itself before
             one that does). About three times the time; on the articulated arm at 10 × 256
             it finds the arm turning about its elbow at half the energy (docs/method.md).
+            Ignored without ``exact_ends`` (the paper's problem is then the whole solve).
         method: ``"lbfgs"`` (Optax L-BFGS, default) or ``"gd"`` (the paper's gradient
             descent, with a backtracking line search).
         max_iterations: iteration limit of the last stage (the one whose convergence
-            ``converged`` reports).
+            ``converged`` reports), and with ``second_start`` of the paper's problem too.
         relax_iterations: iteration limit of each earlier stage (warm starts).
         tolerance: stop a stage once ten iterations together have lowered the objective
             by less than ten times this, relative to its value.

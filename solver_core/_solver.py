@@ -16,11 +16,13 @@ report progress and cancel between chunks without paying Python overhead per ite
 
 from __future__ import annotations
 
+import contextlib
 import functools
 import hashlib
 import math
 import os
 import re
+import tempfile
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -124,22 +126,23 @@ class _PersistentJit:
     """``jax.jit(function)`` that keeps its traced program on disk beside JAX's cache.
 
     JAX's persistent compilation cache keys compiled code by the lowered program, so a
-    fresh process still traces and lowers every function to look it up: ~0.9 s of the first
-    solve's ~1.8 s with a warm cache, most of it the iteration loop (docs/benchmarks.md,
-    first call). While a cache directory is set (:func:`enable_compilation_cache`, or JAX's
-    own option), each program is exported once with ``jax.export`` (its lowered StableHLO,
-    serialised) into ``curve_morph/`` in that directory, under a key of everything the trace
-    depends on: the function's name and ``config``, the arguments' structure, shapes and
-    dtypes, the compiler options, the versions of JAX, jaxlib and Optax, and this package's
-    source. A later process deserialises it and goes straight to the cached compilation.
-    Without a cache directory it is plain ``jax.jit``.
+    fresh process still traces and lowers every function to look it up: about 0.8 s of the
+    first solve's 1.8 s with a warm cache, most of it the iteration loop (docs/method.md,
+    "Compilation"). While a cache directory is set (:func:`enable_compilation_cache`, or
+    JAX's own option), each program is exported once with ``jax.export`` (its lowered
+    StableHLO, serialised) into ``curve_morph/`` in that directory, under a key of
+    everything the trace depends on (:func:`_export_key`). A later process deserialises it
+    and goes straight to the cached compilation. Without a cache directory it is plain
+    ``jax.jit``; so it is for a program that cannot be loaded, saved or run from disk
+    (its file is removed, and the plain function runs for the rest of the process).
 
-    ``config`` is what the function closes over; by default its closure's values, when they
-    are all plain settings (strings, numbers, tuples of them), else the function is never
-    kept on disk. Module constants changed at run time are not seen: keep them constant.
-    ``outputs(args)``, for a function whose arguments or results hold pytree nodes that
-    ``jax.export`` cannot serialise (Optax's states), gives a pytree with the structure of
-    ``function(*args)``'s result; the program is then exported on flat lists of arrays.
+    ``config`` is what the function closes over; by default its closure's values and its
+    defaults, when they are all plain settings (strings, numbers, tuples of them), else the
+    function is never kept on disk. Module constants changed at run time are not seen: keep
+    them constant. ``outputs(args)``, for a function whose arguments or results hold pytree
+    nodes that ``jax.export`` cannot serialise (Optax's states), gives a pytree with the
+    structure of ``function(*args)``'s result; the program is then exported on flat lists
+    of arrays.
     """
 
     def __init__(self, function, config=None, outputs=None, compiler_options=None) -> None:
@@ -151,34 +154,43 @@ class _PersistentJit:
         # A file name: "_runners.<locals>.run_chunk" -> "runners_run_chunk".
         qualname = function.__qualname__.replace(".<locals>", "")
         self._name = re.sub(r"\W+", "_", qualname).strip("_")
-        self._calls: dict[str, Callable] = {}
+        self._calls: dict[str, Callable | None] = {}  # None: run the plain function
 
     def _jit(self, function):
         return jax.jit(function, compiler_options=self._options)
 
     def __call__(self, *args):
         directory = jax.config.jax_compilation_cache_dir
-        if not directory or self._config is None:
+        if not directory or self._config is None or _source_digest() is None:
             return self._jitted(*args)
         leaves, tree = jax.tree.flatten(args)
-        config = (self._function.__qualname__, self._config, self._options)
+        config = (_code_digest(self._function.__code__), self._config, self._options)
         key = _export_key(self._name, config, tree, leaves)
-        call = self._calls.get(key)
-        if call is None:
-            exported = self._exported(Path(directory) / "curve_morph", key, args)
-            call = self._calls[key] = self._jit(exported.call)
+        if key in self._calls:
+            call = self._calls[key]
+            return self._jitted(*args) if call is None else self._run(call, args, leaves)
+        path = Path(directory) / "curve_morph" / f"{self._name}-{key}.jaxexport"
+        try:
+            call = self._jit(self._exported(path, args).call)
+            results = self._run(call, args, leaves)
+        except Exception:  # a program from disk must never cost a solve: run the plain one
+            with contextlib.suppress(OSError):
+                path.unlink(missing_ok=True)
+            self._calls[key] = None
+            return self._jitted(*args)
+        self._calls[key] = call
+        return results
+
+    def _run(self, call, args, leaves):
         if self._outputs is None:
             return call(*args)
-        results = call(*leaves)
-        return jax.tree.unflatten(jax.tree.structure(self._outputs(args)), results)
+        return jax.tree.unflatten(jax.tree.structure(self._outputs(args)), call(*leaves))
 
-    def _exported(self, directory: Path, key: str, args):
-        path = directory / f"{self._name}-{key}.jaxexport"
-        if path.is_file():
-            try:
-                return jax.export.deserialize(bytearray(path.read_bytes()))
-            except Exception:  # a damaged or foreign cache file is rebuilt, never fatal
-                pass
+    def _exported(self, path: Path, args):
+        try:
+            return jax.export.deserialize(bytearray(path.read_bytes()))
+        except Exception:  # missing, unreadable, damaged or foreign: export it anew
+            pass
         if self._outputs is None:
             exported = jax.export.export(self._jitted)(*args)
         else:
@@ -192,25 +204,36 @@ class _PersistentJit:
                 return jax.tree.leaves(results)
 
             exported = jax.export.export(self._jit(flat))(*leaves)
-        # Written whole, then renamed: a process reading it never sees half a file. A
-        # cache that cannot be written costs the next process time, not this solve.
-        partial = directory / f".{path.name}.{os.getpid()}.tmp"
-        try:
-            directory.mkdir(parents=True, exist_ok=True)
-            partial.write_bytes(exported.serialize())
-            os.replace(partial, path)
-        except (OSError, ImportError):  # ImportError: jax.export's flatbuffers is missing
-            partial.unlink(missing_ok=True)
+        _write_whole(path, exported)
         return exported
 
 
+def _write_whole(path: Path, exported) -> None:
+    """Save ``exported`` at ``path``: written to a file of its own, then renamed, so a
+    process reading it never sees half a file. A cache that cannot be written costs the
+    next process time, not this solve."""
+    partial = None
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        descriptor, partial = tempfile.mkstemp(dir=path.parent, prefix=".", suffix=".tmp")
+        with os.fdopen(descriptor, "wb") as file:
+            file.write(exported.serialize())
+        os.replace(partial, path)
+    except (OSError, ImportError):  # ImportError: jax.export's flatbuffers is missing
+        if partial is not None:
+            with contextlib.suppress(OSError):
+                os.unlink(partial)
+
+
 def _closure_settings(function) -> tuple | None:
-    """The values ``function`` closes over, by name, if all are plain settings; else None."""
+    """The values ``function`` closes over, by name, and its defaults, if all are plain
+    settings; else None."""
     cells = function.__closure__ or ()
     settings = tuple(
         (name, cell.cell_contents)
         for name, cell in zip(function.__code__.co_freevars, cells, strict=True)
     )
+    settings += (("defaults", function.__defaults__ or ()),)
     return settings if all(_is_setting(value) for _, value in settings) else None
 
 
@@ -220,19 +243,43 @@ def _is_setting(value) -> bool:
     return value is None or isinstance(value, str | int | float | bool)
 
 
+def _code_digest(code) -> str:
+    """A function's own code, nested functions included (two lambdas of one scope differ)."""
+    digest = hashlib.sha256(code.co_code + str(code.co_firstlineno).encode())
+    for constant in code.co_consts:
+        text = _code_digest(constant) if hasattr(constant, "co_code") else repr(constant)
+        digest.update(text.encode())
+    return digest.hexdigest()
+
+
 def _export_key(name: str, config: tuple, tree, leaves) -> str:
-    """What a traced program depends on, hashed (see :class:`_PersistentJit`)."""
+    """What a traced program depends on, hashed (see :class:`_PersistentJit`): the name,
+    ``config``, the arguments' structure, shapes and dtypes, JAX's flags that change a
+    trace, the versions of JAX, jaxlib, Optax and numpy, this package's source and the
+    backend."""
     parts = [name, repr(config), str(tree), *(str(jax.typeof(leaf)) for leaf in leaves)]
-    parts += [jax.__version__, jaxlib.version.__version__, optax.__version__, _source_digest()]
-    parts.append(jax.default_backend())
+    parts += [
+        f"x64={jax.config.jax_enable_x64}",
+        f"matmul={jax.config.jax_default_matmul_precision}",
+        jax.__version__,
+        jaxlib.version.__version__,
+        optax.__version__,
+        np.__version__,
+        str(_source_digest()),
+        jax.default_backend(),
+    ]
     return hashlib.sha256("\n".join(parts).encode()).hexdigest()[:32]
 
 
 @functools.cache
-def _source_digest() -> str:
-    """A hash of this package's Python source: any edit invalidates exported programs."""
+def _source_digest() -> str | None:
+    """A hash of this package's Python source: any edit invalidates exported programs.
+    ``None`` (nothing kept on disk) where the source is not there to read."""
+    sources = sorted(Path(__file__).parent.glob("*.py"))
+    if not sources:
+        return None
     digest = hashlib.sha256()
-    for source in sorted(Path(__file__).parent.glob("*.py")):
+    for source in sources:
         digest.update(source.name.encode() + b"\0" + source.read_bytes())
     return digest.hexdigest()
 
@@ -600,11 +647,12 @@ class SolverState:
     final_stage_met_tolerance: bool = False
     cancelled: bool = False
     failure: str | None = None
-    # For a second warm start: where a branch starts, and each finished branch's
-    # (variables, data, met tolerance).
+    # For a second warm start: where a branch starts, each finished branch's (branch,
+    # variables, data, met tolerance), and why earlier branches failed.
     initial_path: np.ndarray | None = None
     initial_data: _Data = field(default_factory=dict)
-    finished: list[tuple[jax.Array, _Data, bool]] = field(default_factory=list)
+    finished: list[tuple[int, jax.Array, _Data, bool]] = field(default_factory=list)
+    branch_failures: list[str] = field(default_factory=list)
 
 
 class GeodesicSolver:
@@ -736,10 +784,19 @@ class GeodesicSolver:
         state.iterations += done
         state.stage_iterations += done
         if not math.isfinite(value):
-            state.failure = (
+            failure = (
                 f"the objective became {value} in stage '{state.stages[state.stage_index].name}'"
                 " (a curve collapsed); try more points, a larger eps or init='linear'"
             )
+            branch = state.stages[state.stage_index].branch
+            later = [i for i, s in enumerate(state.stages) if s.branch > branch]
+            if not later:
+                state.failure = failure
+                return state
+            # A warm start that failed is dropped; the next one may still succeed.
+            state.branch_failures.append(failure)
+            state.stage_index, state.stage_iterations = later[0], 0
+            self._start_branch(state, state.stages[later[0]], keep=False)
             return state
         state.variables, state.optimiser_state = variables, optimiser_state
         if done:
@@ -800,9 +857,12 @@ class GeodesicSolver:
         # The objective changed: old curvature pairs would mislead L-BFGS.
         self._reset_variables(state, free, curves)
 
-    def _start_branch(self, state: SolverState, stage: _Stage) -> None:
+    def _start_branch(self, state: SolverState, stage: _Stage, keep: bool = True) -> None:
         """Keep the finished branch's solution and restart from the initial path."""
-        state.finished.append((state.variables, state.data, state.final_stage_met_tolerance))
+        if keep:
+            branch = state.stages[state.stage_index - 1].branch
+            done = (branch, state.variables, state.data, state.final_stage_met_tolerance)
+            state.finished.append(done)
         state.final_stage_met_tolerance = False
         state.data = _Data(state.initial_data, eps=_f64(stage.eps))
         curves = state.initial_path[1:]
@@ -941,10 +1001,10 @@ class GeodesicSolver:
         ended_well = not state.finished or (
             state.failure is None and state.stage_index >= len(state.stages)
         )
-        current = (state.variables, state.data, state.final_stage_met_tolerance)
-        candidates = [(index, *done) for index, done in enumerate(state.finished)]
+        candidates = list(state.finished)
         if ended_well:
-            candidates.append((branch, *current))
+            met = state.final_stage_met_tolerance
+            candidates.append((branch, state.variables, state.data, met))
         figures = [self._figures(state, variables, data) for _, variables, data, _ in candidates]
         ranks = [
             (not figure["finite"], bool(np.any(figure["crossings"])), figure["energy"])
@@ -968,15 +1028,20 @@ class GeodesicSolver:
             )
         else:
             message, status = f"converged in {state.iterations} iterations", "converged"
-        if len(candidates) > 1 or state.finished:
-            starts = ("the short relaxed warm start", "the paper's relaxed problem")
-            energies = ", ".join(f"{figure['energy']:.6g}" for figure in figures)
+        if opts.second_start and opts.exact_ends:
+            starts = ("the default start", "the paper's relaxed problem")
+            energies = ", ".join(
+                f"{starts[candidate[0]]} {figure['energy']:.6g}"
+                for candidate, figure in zip(candidates, figures, strict=True)
+            )
             message += (
                 f"; of the warm starts, {starts[candidates[best][0]]} gave the path kept "
-                f"(energies {energies})"
+                f"(energies: {energies})"
             )
-            if state.failure is not None:
-                message += f"; the other failed: {state.failure}"
+            failures = state.branch_failures + ([state.failure] if state.failure else [])
+            message += "".join(
+                f"; a warm start failed: {failure}" for failure in failures if failure != message
+            )
         converged = finite and met and not state.cancelled and status != "failed"
         history = np.concatenate(state.history) if state.history else np.zeros(0)
         return GeodesicResult(

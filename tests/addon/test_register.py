@@ -110,8 +110,9 @@ def test_presets_set_metric_and_reset_solver_options(extension) -> None:
     bpy.ops.curve_morph.apply_preset(preset="KEEP_SIZE")
     assert (settings.metric, settings.output_type) == ("BV2", "POLY")
     assert tuple(settings.weights) == pytest.approx((10.0, 0.0, 1.0))
+    assert not settings.second_start
     bpy.ops.curve_morph.apply_preset(preset="ARTICULATED")
-    assert (settings.metric, settings.output_type) == ("BV2", "POLY")
+    assert (settings.metric, settings.output_type, settings.second_start) == ("BV2", "POLY", True)
     assert tuple(settings.weights) == pytest.approx(defaults.weights)  # reset again
 
 

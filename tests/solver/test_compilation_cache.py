@@ -115,7 +115,7 @@ def test_only_functions_of_plain_settings_are_kept_on_disk(tmp_path):
 
         enable_compilation_cache(sys.argv[1])
         by_array, by_setting = jitted(jnp.ones(3)), jitted(2.0)
-        assert by_array._config is None and by_setting._config == (("value", 2.0),)
+        assert by_array._config is None and by_setting._config == (("value", 2.0), ("defaults", ()))
         assert (by_array(jnp.ones(3)) == 1.0).all() and (by_setting(jnp.ones(3)) == 2.0).all()
         """
     )

@@ -5,7 +5,7 @@ import jax
 import numpy as np
 import pytest
 
-from solver_core import SolverOptions, _curves, _shapes, geodesic
+from solver_core import SolverOptions, _curves, _shapes, _solver, geodesic
 from tests.solver.oracles import distance_to_polygon
 
 PAPER_PAIRS = ["circle-ellipse", "square-circle", "star-blob", "articulated"]
@@ -292,11 +292,78 @@ def test_a_second_start_keeps_the_first_when_it_is_lower():
     alone = geodesic(source, target, **options)
     both = geodesic(source, target, second_start=True, **options)
     assert both.iterations > alone.iterations
-    assert "the short relaxed warm start gave the path kept" in both.message
+    assert "the default start gave the path kept" in both.message
     np.testing.assert_array_equal(both.path, alone.path)
     assert both.energy == alone.energy and both.status == alone.status
-    listed = [float(x) for x in both.message.rsplit("(energies ", 1)[1].rstrip(")").split(", ")]
-    assert listed[0] == pytest.approx(alone.energy, rel=1e-5) and listed[1] > listed[0]
+    energies = both.message.rsplit("(energies: ", 1)[1].rstrip(")").split(", ")
+    first, second = (float(entry.rsplit(" ", 1)[1]) for entry in energies)
+    assert energies[0].startswith("the default start")
+    assert first == pytest.approx(alone.energy, rel=1e-5) and second > first
+
+
+def test_the_stages_of_each_setting():
+    def table(**options):
+        stages = _solver._stages(SolverOptions.create(**options))
+        return [(s.end, s.eps, s.long, s.stiffen, s.branch) for s in stages]
+
+    # BV² with a sliding end: one relaxed stage, the last ε after the projection.
+    assert table(metric="bv2") == [
+        ("relaxed", 1e-2, False, False, 0),
+        ("fixed", 1e-3, False, False, 0),
+        ("slide", 1e-3, True, False, 0),
+    ]
+    # Without the slide the relaxed stages run to the last ε, the fixed end is last.
+    assert table(metric="bv2", slide_end=False) == [
+        ("relaxed", 1e-2, False, False, 0),
+        ("relaxed", 1e-3, False, False, 0),
+        ("fixed", 1e-3, True, False, 0),
+    ]
+    # The paper's problem: the whole continuation, the last stage long, stiffened for BV².
+    assert table(metric="bv2", exact_ends=False) == [
+        ("relaxed", 1e-2, False, True, 0),
+        ("relaxed", 1e-3, True, True, 0),
+    ]
+    assert table(metric="h2", exact_ends=False) == [("relaxed", 0.0, True, False, 0)]
+    # A second start appends the paper's problem and its exact ends as branch 1.
+    assert table(metric="bv2", second_start=True)[3:] == [
+        ("relaxed", 1e-2, False, True, 1),
+        ("relaxed", 1e-3, True, True, 1),
+        ("fixed", 1e-3, False, False, 1),
+        ("slide", 1e-3, True, False, 1),
+    ]
+    assert table(metric="bv2", second_start=True, exact_ends=False) == table(
+        metric="bv2", exact_ends=False
+    )
+
+
+def test_a_failed_first_start_leaves_the_second_to_finish():
+    # A NaN in the default start's slide (forced here) drops that branch; the second start
+    # still ends exactly on the target, and the message says what failed.
+    source, target = _shapes.circle(40), _shapes.square()
+    options = SolverOptions.create(
+        metric="bv2", steps=5, points=32, max_iterations=60, relax_iterations=20,
+        second_start=True,
+    )  # fmt: skip
+    solver = _solver.GeodesicSolver(options)
+    state = solver.init(source, target)
+    run_chunk = solver._run_chunk
+
+    def poisoned(*args):
+        results = list(run_chunk(*args))
+        stage = state.stages[state.stage_index]
+        if stage.branch == 0 and stage.end == "slide":
+            results[2] = np.nan  # the objective's value
+        return tuple(results)
+
+    solver._run_chunk = poisoned
+    while not solver.terminate(state):
+        state = solver.step(state)
+    result = solver.postprocess(state)
+    assert result.status in ("converged", "iteration_limit") and np.isfinite(result.energy)
+    assert "a warm start failed: the objective became nan in stage 'slide ends'" in result.message
+    assert "the paper's relaxed problem gave the path kept" in result.message
+    size = np.ptp(target, axis=0).max()
+    assert distance_to_polygon(result.path[-1], target).max() <= 1e-9 * size
 
 
 def test_bv2_relaxed_solve_turns_the_arm_about_the_elbow_and_keeps_the_bar_still():
