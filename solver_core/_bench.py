@@ -341,6 +341,47 @@ def _relaxed_problem(quick: bool = False) -> dict:
     return {"rows": rows}
 
 
+def _stage_times(repeats: int) -> dict:
+    """Where a warm solve's time goes: each stage's seconds and iterations (median)."""
+    from ._options import SolverOptions
+    from ._solver import GeodesicSolver
+
+    print("\n## Time per stage of a warm solve (10 x 256, median of the repeats)\n")
+    print("| pair | metric | stage | seconds | iterations | ms per iteration |")
+    print("|---|---|---|---|---|---|")
+    rows = []
+    cases = (("circle-ellipse", "bv2"), ("circle-ellipse", "h2"), ("articulated", "bv2"))
+    for pair, metric in cases:
+        source, target = (make() for make in _shapes.PAIRS[pair])
+        solver = GeodesicSolver(SolverOptions.create(metric=metric))
+        runs = []
+        for _ in range(repeats + 1):  # the first compiles
+            times: dict[str, list[float]] = {}
+            start = time.perf_counter()
+            state = solver.init(source, target)
+            times["set-up"] = [time.perf_counter() - start, 0]
+            while not solver.terminate(state):
+                # A stage's last chunk also makes the next stage ready: counted to its own.
+                name, before = state.stages[state.stage_index].name, state.iterations
+                start = time.perf_counter()
+                state = solver.step(state)
+                entry = times.setdefault(name, [0.0, 0])
+                entry[0] += time.perf_counter() - start
+                entry[1] += state.iterations - before
+            start = time.perf_counter()
+            solver.postprocess(state)
+            times["result"] = [time.perf_counter() - start, 0]
+            runs.append(times)
+        for name in runs[-1]:
+            seconds = statistics.median(run[name][0] for run in runs[1:])
+            iterations = runs[-1][name][1]
+            per = f"{1e3 * seconds / iterations:.2f}" if iterations else "—"
+            rows.append({"pair": pair, "metric": metric, "stage": name, "seconds": seconds,
+                         "iterations": iterations})  # fmt: skip
+            print(f"| {pair} | {metric} | {name} | {seconds:.3f} | {iterations} | {per} |")
+    return {"rows": rows}
+
+
 def run(repeats: int = 5, quick: bool = False) -> dict:
     """Run every benchmark and return the numbers (also printed as Markdown tables)."""
     report: dict = {"repeats": repeats}
@@ -368,6 +409,7 @@ def run(repeats: int = 5, quick: bool = False) -> dict:
             )
     report["warm"] = warm
     report["evaluation_ms"] = _evaluation_cost(repeats)
+    report["stages"] = _stage_times(min(repeats, 3))
     report["preconditioner"] = _preconditioner_effect()
     report["quality"] = _quality(solved)
     report["choices"] = _choices()

@@ -150,6 +150,7 @@ class _PersistentJit:
         self._options = compiler_options
         self._jitted = self._jit(function)
         self._config = _closure_settings(function) if config is None else config
+        self._code = _code_digest(function.__code__)
         self._outputs = outputs
         # A file name: "_runners.<locals>.run_chunk" -> "runners_run_chunk".
         qualname = function.__qualname__.replace(".<locals>", "")
@@ -164,7 +165,7 @@ class _PersistentJit:
         if not directory or self._config is None or _source_digest() is None:
             return self._jitted(*args)
         leaves, tree = jax.tree.flatten(args)
-        config = (_code_digest(self._function.__code__), self._config, self._options)
+        config = (self._code, self._config, self._options)
         key = _export_key(self._name, config, tree, leaves)
         if key in self._calls:
             call = self._calls[key]
@@ -247,7 +248,12 @@ def _code_digest(code) -> str:
     """A function's own code, nested functions included (two lambdas of one scope differ)."""
     digest = hashlib.sha256(code.co_code + str(code.co_firstlineno).encode())
     for constant in code.co_consts:
-        text = _code_digest(constant) if hasattr(constant, "co_code") else repr(constant)
+        if hasattr(constant, "co_code"):
+            text = _code_digest(constant)
+        elif isinstance(constant, frozenset):  # its order changes with the hash seed
+            text = repr(sorted(map(repr, constant)))
+        else:
+            text = repr(constant)
         digest.update(text.encode())
     return digest.hexdigest()
 
