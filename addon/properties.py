@@ -128,7 +128,7 @@ def settings_properties(options: set[str]) -> dict[str, Any]:
             name="Second Start",
             description=(
                 "Also solve from the paper's relaxed problem and keep the lower-energy path: "
-                "about three times the time; finds articulated motions (an arm turning about "
+                "three to five times the time; finds articulated motions (an arm turning about "
                 "its joint) that the default start can miss"
             ),
             default=_DEFAULT.second_start,

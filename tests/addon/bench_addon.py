@@ -55,15 +55,21 @@ def _fresh_process_enable_seconds() -> float:
         print(time.perf_counter() - start)
         """
     )
+    # The first run also writes the .pyc files; report the later ones, as a user's restart.
+    return statistics.median(_seconds_in_fresh_processes(script)[1:])
+
+
+def _seconds_in_fresh_processes(script: str, runs: int = 3) -> list[float]:
+    """What ``script`` prints last, run ``runs`` times in fresh processes of the scratch
+    user folder (the same extension and ``jax_cache`` as this process's)."""
     env = {**os.environ, "BLENDER_USER_RESOURCES": str(addon_env.USER_RESOURCES)}
     seconds = []
-    for _ in range(3):
+    for _ in range(runs):
         output = subprocess.run(
             [sys.executable, "-c", script], env=env, capture_output=True, text=True, check=True
         ).stdout
         seconds.append(float(output.strip().splitlines()[-1]))
-    # The first run also writes the .pyc files; report the later ones, as a user's restart.
-    return statistics.median(seconds[1:])
+    return seconds
 
 
 def _later_session_first_call_seconds(options: dict) -> float:
@@ -86,14 +92,7 @@ def _later_session_first_call_seconds(options: dict) -> float:
         print(time.perf_counter() - start)
         """
     )
-    env = {**os.environ, "BLENDER_USER_RESOURCES": str(addon_env.USER_RESOURCES)}
-    seconds = []
-    for _ in range(3):
-        output = subprocess.run(
-            [sys.executable, "-c", script], env=env, capture_output=True, text=True, check=True
-        ).stdout
-        seconds.append(float(output.strip().splitlines()[-1]))
-    return statistics.median(seconds)
+    return statistics.median(_seconds_in_fresh_processes(script))
 
 
 def _render_benchmark(repeat: int) -> None:
