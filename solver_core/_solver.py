@@ -170,7 +170,9 @@ class _PersistentJit:
         if key in self._calls:
             call = self._calls[key]
             return self._jitted(*args) if call is None else self._run(call, args, leaves)
-        path = Path(directory) / "curve_morph" / f"{self._name}-{key}.jaxexport"
+        # The source digest in the name: a new version of the package prunes the old files.
+        version = str(_source_digest())[:12]
+        path = Path(directory) / "curve_morph" / f"{self._name}-{version}-{key}.jaxexport"
         try:
             call = self._jit(self._exported(path, args).call)
             results = self._run(call, args, leaves)
@@ -206,6 +208,7 @@ class _PersistentJit:
 
             exported = jax.export.export(self._jit(flat))(*leaves)
         _write_whole(path, exported)
+        _prune_other_versions(path)
         return exported
 
 
@@ -224,6 +227,17 @@ def _write_whole(path: Path, exported) -> None:
         if partial is not None:
             with contextlib.suppress(OSError):
                 os.unlink(partial)
+
+
+def _prune_other_versions(path: Path) -> None:
+    """Remove this program's files saved by other versions of the package (the name's second
+    part is the source digest): they can never be loaded again, and the folder would grow
+    with every upgrade."""
+    name, version, _ = path.name.split("-", 2)
+    for old in path.parent.glob(f"{name}-*.jaxexport"):
+        if old.name.split("-", 2)[1] != version:
+            with contextlib.suppress(OSError):
+                old.unlink()
 
 
 def _closure_settings(function) -> tuple | None:

@@ -54,9 +54,13 @@ def _solve_in_a_fresh_process(cache: str) -> dict:
 
 def test_a_fresh_process_with_a_warm_cache_traces_no_iteration_loop(tmp_path):
     cache = tmp_path / "cache"
+    # A file an older version of the package saved: pruned when this version saves its own.
+    (cache / "curve_morph").mkdir(parents=True)
+    stale = cache / "curve_morph" / "runners_run_chunk-000000000000-0123.jaxexport"
+    stale.write_bytes(b"an old program")
     first = _solve_in_a_fresh_process(str(cache))
     exported = list((cache / "curve_morph").glob("runners_run_chunk-*.jaxexport"))
-    assert first["traced"] > 0 and len(exported) == 1
+    assert first["traced"] > 0 and len(exported) == 1 and not stale.exists()
     second = _solve_in_a_fresh_process(str(cache))
     assert second["traced"] == 0
     # The same program, loaded instead of traced: the same iterates to the last bit.
