@@ -894,7 +894,7 @@ class GeodesicSolver:
         """``r_ω`` of :func:`_preconditioner` at ``path``, in the stages that model it.
 
         Those are the relaxed stages of the paper's problem, for BV² (``stage.stiffen``;
-        without a stage: whether ``exact_ends=False`` has them). Without it the end fidelity
+        without a stage: the solve's first stage). Without it the end fidelity
         puts the largest eigenvalue of the relaxed problem's Hessian, in the preconditioned
         variables, at ~2e5 times the median (those directions translate the end), and it
         converges slowly. With ``exact_ends=False`` the relaxed stages are the whole solve:
@@ -908,11 +908,9 @@ class GeodesicSolver:
         "Relaxed stages"); ``second_start`` tries the paper's problem as a warm start and
         keeps the better path.
         """
-        if stage is None:
-            stiffen = not self.options.exact_ends and self.options.metric == "bv2"
-        else:
-            stiffen = stage.stiffen
-        if not self.options.precondition or not stiffen:
+        # Without a stage: the solve's first one (_branch holds the rule).
+        stage = stage if stage is not None else _stages(self.options)[0]
+        if not self.options.precondition or not stage.stiffen:
             return None
         return self._measure_end_stiffening(path, data)
 
