@@ -382,6 +382,62 @@ def _stage_times(repeats: int) -> dict:
     return {"rows": rows}
 
 
+def _optimiser_overhead(repeats: int) -> dict:
+    """Milliseconds per iteration of Optax's L-BFGS itself, at the solver's size.
+
+    The objective is a diagonal quadratic of 9 × 256 × 2 variables (the free curves of a
+    10 × 256 solve), whose value and gradient cost microseconds: what is left is the
+    optimiser (the two loops over its memory, the zoom line search). Against the shape the
+    solver keeps its variables in and the flat vector it hands the optimiser.
+    """
+    import jax
+    import jax.numpy as jnp
+    import optax
+
+    from ._solver import _enable_x64
+
+    _enable_x64()
+    print(
+        "\n## Optimiser overhead: Optax's L-BFGS on a trivial objective of 9 x 256 x 2 variables\n"
+    )
+    print("| L-BFGS memory | variables | ms per iteration |")
+    print("|---|---|---|")
+    size, iterations = 9 * 256 * 2, 50
+
+    def quadratic(variables, data):
+        return 0.5 * jnp.sum(data * variables * variables)
+
+    rows = []
+    for memory, shape in ((30, (9, 256, 2)), (30, (size,)), (10, (size,))):
+        optimiser = optax.lbfgs(memory_size=memory)
+        value_and_grad = optax.value_and_grad_from_state(quadratic)
+        curvature = jnp.linspace(1.0, 100.0, size).reshape(shape)
+
+        def iterate(_, carry, optimiser=optimiser, value_and_grad=value_and_grad, data=curvature):
+            variables, state = carry
+            value, grad = value_and_grad(variables, data, state=state)
+            updates, state = optimiser.update(
+                grad, state, variables, value=value, grad=grad, value_fn=quadratic, data=data
+            )
+            return optax.apply_updates(variables, updates), state
+
+        loop = jax.jit(
+            lambda carry, iterate=iterate: jax.lax.fori_loop(0, iterations, iterate, carry)
+        )
+        start = jnp.ones(shape)
+        carry = jax.block_until_ready(loop((start, optimiser.init(start))))  # compile, fill memory
+        times = []
+        for _ in range(max(repeats, 5)):
+            started = time.perf_counter()
+            jax.block_until_ready(loop(carry))
+            times.append(time.perf_counter() - started)
+        milliseconds = 1e3 * statistics.median(times) / iterations
+        label = "flat" if len(shape) == 1 else " x ".join(map(str, shape))
+        rows.append({"memory": memory, "variables": label, "ms_per_iteration": milliseconds})
+        print(f"| {memory} | {label} | {milliseconds:.3f} |")
+    return {"rows": rows}
+
+
 def run(repeats: int = 5, quick: bool = False) -> dict:
     """Run every benchmark and return the numbers (also printed as Markdown tables)."""
     report: dict = {"repeats": repeats}
@@ -409,6 +465,7 @@ def run(repeats: int = 5, quick: bool = False) -> dict:
             )
     report["warm"] = warm
     report["evaluation_ms"] = _evaluation_cost(repeats)
+    report["optimiser_ms"] = _optimiser_overhead(repeats)
     report["stages"] = _stage_times(min(repeats, 3))
     report["preconditioner"] = _preconditioner_effect()
     report["quality"] = _quality(solved)

@@ -53,7 +53,8 @@ class GeodesicResult:
             ``"iteration_limit"`` (finite and usable, but the last stage stopped at
             ``max_iterations`` while still improving); ``"cancelled"``; ``"failed"`` (a
             non-finite value: the path must not be used).
-        cancelled: the progress callback asked to stop.
+        cancelled: the progress callback asked to stop (or the result was taken from
+            :class:`GeodesicSolver` before the solve ended).
         message: a sentence on how the solve ended.
         seconds: wall time of the solve, compilation included.
         history: objective value after each iteration, all stages in order.

@@ -507,23 +507,31 @@ _WINDOW = 10
 
 @functools.cache
 def _runners(metric: str, rule: str, kind: str, method: str, memory: int, chunk: int):
-    """Jitted ``init`` and ``run_chunk`` for one configuration (cached: no retrace)."""
+    """Jitted ``init`` and ``run_chunk`` for one configuration (cached: no retrace).
+
+    The optimiser sees the variables as one flat vector: Optax's L-BFGS takes inner
+    products of its memory with the gradient, and over a ``[N-1, n, 2]`` array XLA's CPU
+    code for them costs about half as much again per iteration as over the same numbers
+    flat (docs/benchmarks.md, "Optimiser overhead"). The objective reshapes them back.
+    """
     objective = functools.partial(_objective, metric=metric, rule=rule, kind=kind)
+
+    def flat_objective(shape):
+        return lambda flat, data: objective(flat.reshape(shape), data)
 
     if method == "lbfgs":
         optimiser = optax.lbfgs(memory_size=memory)
-        value_and_grad = optax.value_and_grad_from_state(objective)
 
         def init(variables, data):
             # Strong dtypes, as the state returned by a chunk has: else the first chunk of a
             # stage would compile apart from the later ones.
             return jax.tree.map(
                 lambda leaf: jax.lax.convert_element_type(leaf, leaf.dtype),
-                optimiser.init(variables),
+                optimiser.init(variables.reshape(-1)),
             )
 
-        def iterate(variables, state, data):
-            value, grad = value_and_grad(variables, data, state=state)
+        def iterate(objective, variables, state, data):
+            value, grad = optax.value_and_grad_from_state(objective)(variables, data, state=state)
             updates, state = optimiser.update(
                 grad, state, variables, value=value, grad=grad, value_fn=objective, data=data
             )
@@ -531,14 +539,13 @@ def _runners(metric: str, rule: str, kind: str, method: str, memory: int, chunk:
             return variables, state, otu.tree_get(state, "value")
 
     else:
-        value_and_grad = jax.value_and_grad(objective)
 
         def init(variables, data):
             # Gradient descent's only state is the last accepted step size.
             return jnp.asarray(1e-3, variables.dtype)
 
-        def iterate(variables, step, data):
-            value, grad = value_and_grad(variables, data)
+        def iterate(objective, variables, step, data):
+            value, grad = jax.value_and_grad(objective)(variables, data)
             slope = jnp.sum(grad * grad)
 
             def too_long(carry):
@@ -556,6 +563,8 @@ def _runners(metric: str, rule: str, kind: str, method: str, memory: int, chunk:
             return variables, step, objective(variables, data)
 
     def run_chunk(variables, state, data, window, budget, tolerance):
+        shape = variables.shape
+        on_flat = flat_objective(shape)
         history = jnp.full((chunk,), jnp.nan, variables.dtype)
         reference, counted = window
 
@@ -565,7 +574,7 @@ def _runners(metric: str, rule: str, kind: str, method: str, memory: int, chunk:
 
         def body(carry):
             k, variables, state, _, history, (reference, counted), _ = carry
-            variables, state, value = iterate(variables, state, data)
+            variables, state, value = iterate(on_flat, variables, state, data)
             counted = counted + 1
             # Converged once the last _WINDOW iterations together lowered the objective by
             # less than `tolerance` each on average: one short step (a cautious line search,
@@ -580,11 +589,10 @@ def _runners(metric: str, rule: str, kind: str, method: str, memory: int, chunk:
             return k + 1, variables, state, value, history.at[k].set(value), window, done
 
         value = jnp.asarray(reference, variables.dtype)
-        carry = (0, variables, state, value, history, (reference, counted), jnp.asarray(False))
-        k, variables, state, value, history, window, done = jax.lax.while_loop(
-            keep_going, body, carry
-        )
-        return variables, state, value, history, k, window, done & jnp.isfinite(value)
+        flat = variables.reshape(-1)
+        carry = (0, flat, state, value, history, (reference, counted), jnp.asarray(False))
+        k, flat, state, value, history, window, done = jax.lax.while_loop(keep_going, body, carry)
+        return flat.reshape(shape), state, value, history, k, window, done & jnp.isfinite(value)
 
     def outputs(args):
         # run_chunk's results: variables and state shaped as given, then scalars.
@@ -1013,9 +1021,13 @@ class GeodesicSolver:
 
         With ``second_start``, of the branches' paths the one without self-crossings and of
         lowest energy (the current one counts only if it ended well, or is all there is).
+        Called before :meth:`terminate` says the solve is over, the result is that of a
+        solve cancelled there: status ``cancelled``, and with ``second_start`` in its second
+        branch, the first branch's finished path.
         """
         opts = self.options
         branch = state.stages[min(state.stage_index, len(state.stages) - 1)].branch
+        stopped_early = not self.terminate(state)
         ended_well = not state.finished or (
             state.failure is None and state.stage_index >= len(state.stages)
         )
@@ -1034,6 +1046,10 @@ class GeodesicSolver:
         status = "iteration_limit"
         if state.cancelled:
             message, status = "cancelled", "cancelled"
+        elif stopped_early:
+            stage = state.stages[state.stage_index].name
+            message = f"cancelled: taken in stage '{stage}', after {state.iterations} iterations"
+            status = "cancelled"
         elif state.failure is not None and not state.finished:
             message, status = state.failure, "failed"
         elif not finite:
@@ -1060,7 +1076,8 @@ class GeodesicSolver:
             message += "".join(
                 f"; a warm start failed: {failure}" for failure in failures if failure != message
             )
-        converged = finite and met and not state.cancelled and status != "failed"
+        cancelled = state.cancelled or stopped_early
+        converged = finite and met and not cancelled and status != "failed"
         history = np.concatenate(state.history) if state.history else np.zeros(0)
         return GeodesicResult(
             path=path / state.scale + state.offset,
@@ -1072,7 +1089,7 @@ class GeodesicSolver:
             iterations=state.iterations,
             converged=converged,
             status=status,
-            cancelled=state.cancelled,
+            cancelled=cancelled,
             message=message,
             seconds=time.perf_counter() - state.started,
             history=history,

@@ -366,6 +366,33 @@ def test_a_failed_first_start_leaves_the_second_to_finish():
     assert distance_to_polygon(result.path[-1], target).max() <= 1e-9 * size
 
 
+def test_a_result_taken_before_the_end_is_marked_cancelled_and_keeps_the_finished_start():
+    # The step machine's result taken mid-solve (a caller stopping without cancel()): it is
+    # the result of a cancelled solve, not "converged" or "iteration limit". Taken in the
+    # second start, it is the first start's finished path: the very path the same solve
+    # without a second start returns, exact at both ends.
+    source, target = _shapes.circle(40), _shapes.square()
+    settings = dict(metric="bv2", steps=5, points=32, max_iterations=60, relax_iterations=20)
+    solver = _solver.GeodesicSolver(SolverOptions.create(**settings, second_start=True))
+    state = solver.init(source, target)
+    state = solver.step(state)
+    early = solver.postprocess(state)
+    assert early.status == "cancelled" and early.cancelled and not early.converged
+    # relax_iterations=20: the first chunk ends the (single) relaxed stage.
+    assert early.message.startswith("cancelled: taken in stage 'exact ends', after 20 ")
+    while state.stages[state.stage_index].branch == 0:
+        state = solver.step(state)
+    state = solver.step(state)  # one chunk into the second start
+    assert not solver.terminate(state)
+    result = solver.postprocess(state)
+    assert result.status == "cancelled" and not result.converged
+    assert "the default start gave the path kept" in result.message
+    alone = geodesic(source, target, **settings)
+    np.testing.assert_array_equal(result.path, alone.path)
+    size = np.ptp(target, axis=0).max()
+    assert distance_to_polygon(result.path[-1], target).max() <= 1e-9 * size
+
+
 def test_bv2_relaxed_solve_turns_the_arm_about_the_elbow_and_keeps_the_bar_still():
     # The paper's problem (no exact ends) on its articulated pair: a straight rod whose
     # right half turns up by 90° about the elbow. BV²'s geodesic is the articulated motion:
