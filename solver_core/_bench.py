@@ -407,8 +407,8 @@ def _optimiser_overhead(repeats: int) -> dict:
     def quadratic(variables, data):
         return 0.5 * jnp.sum(data * variables * variables)
 
-    rows = []
-    for memory, shape in ((30, (9, 256, 2)), (30, (size,)), (10, (size,))):
+    cases, loops = ((30, (9, 256, 2)), (30, (size,)), (10, (size,))), []
+    for memory, shape in cases:
         optimiser = optax.lbfgs(memory_size=memory)
         value_and_grad = optax.value_and_grad_from_state(quadratic)
         curvature = jnp.linspace(1.0, 100.0, size).reshape(shape)
@@ -426,12 +426,17 @@ def _optimiser_overhead(repeats: int) -> dict:
         )
         start = jnp.ones(shape)
         carry = jax.block_until_ready(loop((start, optimiser.init(start))))  # compile, fill memory
-        times = []
-        for _ in range(max(repeats, 5)):
+        loops.append((loop, carry))
+    # The cases take turns, so that this machine's drifts in speed hit them alike.
+    times: list[list[float]] = [[] for _ in cases]
+    for _ in range(max(repeats, 5)):
+        for (loop, carry), own in zip(loops, times, strict=True):
             started = time.perf_counter()
             jax.block_until_ready(loop(carry))
-            times.append(time.perf_counter() - started)
-        milliseconds = 1e3 * statistics.median(times) / iterations
+            own.append(time.perf_counter() - started)
+    rows = []
+    for (memory, shape), own in zip(cases, times, strict=True):
+        milliseconds = 1e3 * statistics.median(own) / iterations
         label = "flat" if len(shape) == 1 else " x ".join(map(str, shape))
         rows.append({"memory": memory, "variables": label, "ms_per_iteration": milliseconds})
         print(f"| {memory} | {label} | {milliseconds:.3f} |")
