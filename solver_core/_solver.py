@@ -511,8 +511,8 @@ def _runners(metric: str, rule: str, kind: str, method: str, memory: int, chunk:
 
     The optimiser sees the variables as one flat vector: Optax's L-BFGS takes inner
     products of its memory with the gradient, and over a ``[N-1, n, 2]`` array XLA's CPU
-    code for them costs about half as much again per iteration as over the same numbers
-    flat (docs/benchmarks.md, "Optimiser overhead"). The objective reshapes them back.
+    code for them costs about a quarter more per iteration than over the same numbers flat
+    (docs/benchmarks.md, "Optimiser overhead"). The objective reshapes them back.
     """
     objective = functools.partial(_objective, metric=metric, rule=rule, kind=kind)
 
