@@ -511,8 +511,8 @@ def _runners(metric: str, rule: str, kind: str, method: str, memory: int, chunk:
 
     The optimiser sees the variables as one flat vector: Optax's L-BFGS takes inner
     products of its memory with the gradient, and over a ``[N-1, n, 2]`` array XLA's CPU
-    code for them costs about a quarter more per iteration than over the same numbers flat
-    (docs/benchmarks.md, "Optimiser overhead"). The objective reshapes them back.
+    code for them costs 14–33% more per iteration than over the same numbers flat (three
+    runs of docs/benchmarks.md's "Optimiser overhead"). The objective reshapes them back.
     """
     objective = functools.partial(_objective, metric=metric, rule=rule, kind=kind)
 
@@ -1047,8 +1047,12 @@ class GeodesicSolver:
         if state.cancelled:
             message, status = "cancelled", "cancelled"
         elif stopped_early:
-            stage = state.stages[state.stage_index].name
-            message = f"cancelled: taken in stage '{stage}', after {state.iterations} iterations"
+            # Between chunks a stage has either begun, or just ended (and the next not begun).
+            if state.stage_iterations or state.stage_index == 0:
+                where = f"in stage '{state.stages[state.stage_index].name}'"
+            else:
+                where = f"after stage '{state.stages[state.stage_index - 1].name}'"
+            message = f"cancelled: taken {where}, after {state.iterations} iterations"
             status = "cancelled"
         elif state.failure is not None and not state.finished:
             message, status = state.failure, "failed"

@@ -379,7 +379,13 @@ def test_a_result_taken_before_the_end_is_marked_cancelled_and_keeps_the_finishe
     early = solver.postprocess(state)
     assert early.status == "cancelled" and early.cancelled and not early.converged
     # relax_iterations=20: the first chunk ends the (single) relaxed stage.
-    assert early.message.startswith("cancelled: taken in stage 'exact ends', after 20 ")
+    assert early.message.startswith("cancelled: taken after stage 'relax ε=0.01', after 20 ")
+    while state.stage_iterations == 0 and not solver.terminate(state):
+        state = solver.step(state)  # on to a chunk that leaves a stage unfinished
+    assert not solver.terminate(state)
+    stage = state.stages[state.stage_index].name
+    within = solver.postprocess(state)
+    assert within.message.startswith(f"cancelled: taken in stage '{stage}', after ")
     while state.stages[state.stage_index].branch == 0:
         state = solver.step(state)
     state = solver.step(state)  # one chunk into the second start
