@@ -516,9 +516,6 @@ def _runners(metric: str, rule: str, kind: str, method: str, memory: int, chunk:
     """
     objective = functools.partial(_objective, metric=metric, rule=rule, kind=kind)
 
-    def flat_objective(shape):
-        return lambda flat, data: objective(flat.reshape(shape), data)
-
     if method == "lbfgs":
         optimiser = optax.lbfgs(memory_size=memory)
 
@@ -530,10 +527,10 @@ def _runners(metric: str, rule: str, kind: str, method: str, memory: int, chunk:
                 optimiser.init(variables.reshape(-1)),
             )
 
-        def iterate(objective, variables, state, data):
-            value, grad = optax.value_and_grad_from_state(objective)(variables, data, state=state)
+        def iterate(value_fn, variables, state, data):
+            value, grad = optax.value_and_grad_from_state(value_fn)(variables, data, state=state)
             updates, state = optimiser.update(
-                grad, state, variables, value=value, grad=grad, value_fn=objective, data=data
+                grad, state, variables, value=value, grad=grad, value_fn=value_fn, data=data
             )
             variables = optax.apply_updates(variables, updates)
             return variables, state, otu.tree_get(state, "value")
@@ -544,13 +541,13 @@ def _runners(metric: str, rule: str, kind: str, method: str, memory: int, chunk:
             # Gradient descent's only state is the last accepted step size.
             return jnp.asarray(1e-3, variables.dtype)
 
-        def iterate(objective, variables, step, data):
-            value, grad = jax.value_and_grad(objective)(variables, data)
+        def iterate(value_fn, variables, step, data):
+            value, grad = jax.value_and_grad(value_fn)(variables, data)
             slope = jnp.sum(grad * grad)
 
             def too_long(carry):
                 trial, tries = carry
-                lowered = objective(variables - trial * grad, data)
+                lowered = value_fn(variables - trial * grad, data)
                 armijo = lowered <= value - 0.5 * trial * slope
                 return (~armijo | ~jnp.isfinite(lowered)) & (tries < 40)
 
@@ -560,11 +557,14 @@ def _runners(metric: str, rule: str, kind: str, method: str, memory: int, chunk:
                 too_long, lambda c: (0.5 * c[0], c[1] + 1), (2.0 * step, 0)
             )
             variables = variables - step * grad
-            return variables, step, objective(variables, data)
+            return variables, step, value_fn(variables, data)
 
     def run_chunk(variables, state, data, window, budget, tolerance):
         shape = variables.shape
-        on_flat = flat_objective(shape)
+
+        def on_flat(flat, data):
+            return objective(flat.reshape(shape), data)
+
         history = jnp.full((chunk,), jnp.nan, variables.dtype)
         reference, counted = window
 
