@@ -131,12 +131,24 @@ def _kernel(squared_distance: jax.Array, sigma, delta) -> jax.Array:
 
 
 def _pairwise_squared_distance(a: jax.Array, b: jax.Array) -> jax.Array:
-    return jnp.sum((a[:, None, :] - b[None, :, :]) ** 2, axis=-1)
+    """``|a_i − b_j|²``, ``shape=[len(a), len(b)]``.
+
+    Summed by coordinate, each a ``[len(a), len(b)]`` plane: XLA's CPU loops vectorise
+    these, where a sum over a trailing axis of two does not (twice as slow at 256 × 512).
+    """
+    dx = a[:, 0][:, None] - b[:, 0][None, :]
+    dy = a[:, 1][:, None] - b[:, 1][None, :]
+    return dx * dx + dy * dy
+
+
+def _pairwise_dots(a: jax.Array, b: jax.Array) -> jax.Array:
+    """``⟨a_i, b_j⟩``, ``shape=[len(a), len(b)]``, by coordinate like the distances."""
+    return a[:, 0][:, None] * b[:, 0][None, :] + a[:, 1][:, None] * b[:, 1][None, :]
 
 
 def _block_inner(centres_a, edges_a, centres_b, edges_b, sigma, delta, kind):
     kernel = _kernel(_pairwise_squared_distance(centres_a, centres_b), sigma, delta)
-    dots = edges_a @ edges_b.T
+    dots = _pairwise_dots(edges_a, edges_b)
     if kind == "varifold":
         lengths = jnp.linalg.norm(edges_a, axis=-1)[:, None] * jnp.linalg.norm(edges_b, axis=-1)
         dots = dots * dots / jnp.maximum(lengths, 1e-300)
@@ -200,40 +212,47 @@ def _rows(
     r"""Value and gradient (in ``centres``, ``edges``) of :math:`\sum_{ij} s_j k_{ij} d_{ij}`.
 
     ``d_ij`` is ``⟨e_i, f_j⟩`` (currents) or ``⟨e_i, f_j⟩²/(|e_i||f_j|)`` (varifolds); the
-    value and the gradient weigh column ``j`` by their own signs ``s_j``. Every term is an
-    elementwise product of ``[rows, m]`` matrices or a matrix product with ``[m, 2]``, which
-    XLA fuses into a few passes, where autodiff of the same sum keeps a dozen ``[rows, m]``
-    intermediates for its backward pass. With ``gradient=False`` only the value.
+    value and the gradient weigh column ``j`` by their own signs ``s_j``. Every ``[rows, m]``
+    matrix is an elementwise product, and every sum over ``j`` a product with an ``[m, k]``
+    matrix that folds in the column's sign and factors: XLA fuses the elementwise terms into
+    a few passes, and its matrix products sum in vector registers, where a plain reduction
+    over ``j`` adds one term after another (about twice as slow at 256 × 512; autodiff of
+    the same sum keeps a dozen ``[rows, m]`` intermediates for its backward pass). With
+    ``gradient=False`` only the value.
     """
     squared = _pairwise_squared_distance(centres, others)
-    coarse = jnp.exp(squared * (-0.5 / (sigma * sigma)))
-    fine = jnp.exp(squared * (-0.5 / (delta * delta)))
+    coarse_rate, fine_rate = -0.5 / (sigma * sigma), -0.5 / (delta * delta)
+    coarse = jnp.exp(squared * coarse_rate)
+    fine = jnp.exp(squared * fine_rate)
     kernel = coarse + fine
-    # d k / d(squared distance)
-    slope = coarse * (-0.5 / (sigma * sigma)) + fine * (-0.5 / (delta * delta))
-    dots = edges @ other_edges.T
-    if not gradient:
-        if kind == "varifold":
-            dots = dots * dots / (_safe_norms(edges)[:, None] * _safe_norms(other_edges))
-        return jnp.sum(kernel * dots * value_signs), None, None
+    slope = coarse * coarse_rate + fine * fine_rate  # d k / d(squared distance)
+    dots = _pairwise_dots(edges, other_edges)
     if kind == "varifold":
+        # terms_ij = dots_ij² / (|e_i||f_j|): 1/|f_j| joins the column weights, 1/|e_i|
+        # scales each row's sums.
         norms, other_norms = _safe_norms(edges), _safe_norms(other_edges)
-        terms = dots * dots / (norms[:, None] * other_norms)
+        squares = dots * dots
+        value = jnp.sum((kernel * squares) @ (value_signs / other_norms) / norms)
+        if not gradient:
+            return value, None, None
+        column = gradient_signs / other_norms
         # ∂ terms_ij / ∂e_i = 2 ⟨e_i,f_j⟩ f_j /(|e_i||f_j|) − terms_ij e_i / |e_i|²
-        scaled = kernel * gradient_signs * dots / other_norms
-        grad_edges = (
-            2.0 * (scaled @ other_edges) / norms[:, None]
-            - jnp.sum(kernel * gradient_signs * terms, 1)[:, None]
-            * edges
-            / (norms * norms)[:, None]
-        )
+        towards = (kernel * dots) @ (column[:, None] * other_edges)
+        along = (kernel * squares) @ column / norms
+        grad_edges = (2.0 * towards - along[:, None] * edges / norms[:, None]) / norms[:, None]
+        weighted, row_scale = slope * squares, 1.0 / norms[:, None]
     else:
-        terms = dots
-        grad_edges = (kernel * gradient_signs) @ other_edges
-    weighted = slope * gradient_signs * terms
-    # ∂ squared_ij / ∂c_i = 2 (c_i − d_j)
-    grad_centres = 2.0 * (centres * jnp.sum(weighted, 1)[:, None] - weighted @ others)
-    value = jnp.sum(kernel * terms * value_signs)
+        value = jnp.sum((kernel * dots) @ value_signs)
+        if not gradient:
+            return value, None, None
+        column = gradient_signs
+        grad_edges = kernel @ (column[:, None] * other_edges)
+        weighted, row_scale = slope * dots, 1.0
+    # ∂ squared_ij / ∂c_i = 2 (c_i − d_j): the sums over j of slope · terms and of it times
+    # d_j, in one product.
+    with_ones = jnp.concatenate([others, jnp.ones_like(others[:, :1])], axis=1)
+    moments = (weighted @ (column[:, None] * with_ones)) * row_scale
+    grad_centres = 2.0 * (centres * moments[:, 2:] - moments[:, :2])
     return value, grad_centres, grad_edges
 
 
