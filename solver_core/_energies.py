@@ -134,7 +134,7 @@ def _pairwise_squared_distance(a: jax.Array, b: jax.Array) -> jax.Array:
     """``|a_i − b_j|²``, ``shape=[len(a), len(b)]``.
 
     Summed by coordinate, each a ``[len(a), len(b)]`` plane: XLA's CPU loops vectorise
-    these, where a sum over a trailing axis of two does not (twice as slow at 256 × 512).
+    these, where a sum over a trailing axis of two does not.
     """
     dx = a[:, 0][:, None] - b[:, 0][None, :]
     dy = a[:, 1][:, None] - b[:, 1][None, :]
@@ -216,9 +216,10 @@ def _rows(
     matrix is an elementwise product, and every sum over ``j`` a product with an ``[m, k]``
     matrix that folds in the column's sign and factors: XLA fuses the elementwise terms into
     a few passes, and its matrix products sum in vector registers, where a plain reduction
-    over ``j`` adds one term after another (about twice as slow at 256 × 512; autodiff of
-    the same sum keeps a dozen ``[rows, m]`` intermediates for its backward pass). With
-    ``gradient=False`` only the value.
+    over ``j`` adds one term after another (and autodiff of the same sum keeps a dozen
+    ``[rows, m]`` intermediates for its backward pass). With ``gradient=False`` only the
+    value. ``tools/bench_against.py REV --evaluation`` times it (currents) against an earlier
+    version.
     """
     squared = _pairwise_squared_distance(centres, others)
     coarse_rate, fine_rate = -0.5 / (sigma * sigma), -0.5 / (delta * delta)

@@ -1,7 +1,7 @@
 # SPDX-License-Identifier: GPL-3.0-or-later
 """Warm solves of this tree against another revision, interleaved on the same machine.
 
-    python tools/bench_against.py REV [--rounds 3] [--repeats 5]
+    python tools/bench_against.py REV [--rounds 3] [--repeats 5] [--evaluation | --relaxed]
 
 Checks ``REV`` out into a temporary git worktree and runs the warm-solve table of
 ``python -m solver_core bench`` (10 x 256, circle-ellipse and articulated, BV² and H²) in
@@ -9,17 +9,32 @@ fresh processes, alternating the two trees ``--rounds`` times, so that both see 
 machine load. Prints, per case, the median seconds of each tree, their ratio, and the
 iterations and energies (which do not depend on the load). These 2-core machines are noisy:
 a timing compared across days is not a comparison; this is.
+
+With ``--evaluation`` it runs the bench's "Cost of one value-and-gradient" table instead (the
+whole objective, the kernel fidelity and the path energy, each a jitted value and gradient at
+10 x 256, ``max(repeats, 20)`` timings each): milliseconds instead of seconds, so a change to
+one part of the objective shows above the noise that whole solves add.
+
+With ``--relaxed`` both versions run in this one process: ``REV``'s ``solver_core`` is copied
+in as a package of another name, and the two take turns (``--repeats`` times each, per pair
+and metric; ``--rounds`` is not used) at one chunk of 50 iterations of the first stage (the
+relaxed one, where the kernel fidelity is) from the same start. This is the least noisy of the
+three: the machine's drift between processes does not enter. It needs the step machine's
+internals of session 5 on (``GeodesicSolver.init`` and ``_run_chunk``).
 """
 
 from __future__ import annotations
 
 import argparse
+import importlib
 import json
+import shutil
 import statistics
 import subprocess
 import sys
 import tempfile
 import textwrap
+import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -45,16 +60,26 @@ _CHILD = textwrap.dedent(
     """
 )
 
+_EVALUATION_CHILD = textwrap.dedent(
+    """
+    import contextlib, io, json, sys
+    from solver_core import _bench
+    with contextlib.redirect_stdout(io.StringIO()):  # the bench prints its own table
+        rows = _bench._evaluation_cost(int(sys.argv[1]))
+    print(json.dumps([{"case": f"{metric} {part}", "milliseconds": value}
+                      for metric, parts in rows.items() for part, value in parts.items()]))
+    """
+)
 
-def _run(tree: Path, repeats: int) -> list[dict]:
-    output = subprocess.run(
-        [sys.executable, "-c", _CHILD, str(repeats)],
-        cwd=tree,
-        capture_output=True,
-        text=True,
-        check=True,
-    ).stdout
-    return json.loads(output.strip().splitlines()[-1])
+
+def _run(tree: Path, repeats: int, child: str = _CHILD) -> list[dict]:
+    done = subprocess.run(
+        [sys.executable, "-c", child, str(repeats)], cwd=tree, capture_output=True, text=True
+    )
+    if done.returncode:
+        sys.stderr.write(done.stderr)
+        raise SystemExit(f"the benchmark failed in {tree} (its error above)")
+    return json.loads(done.stdout.strip().splitlines()[-1])
 
 
 def main() -> int:
@@ -62,7 +87,15 @@ def main() -> int:
     parser.add_argument("revision", help="the git revision to compare against")
     parser.add_argument("--rounds", type=int, default=3)
     parser.add_argument("--repeats", type=int, default=5)
+    mode = parser.add_mutually_exclusive_group()
+    mode.add_argument(
+        "--evaluation", action="store_true", help="time one value and gradient, by part"
+    )
+    mode.add_argument(
+        "--relaxed", action="store_true", help="time relaxed-stage iterations in one process"
+    )
     args = parser.parse_args()
+    child = _EVALUATION_CHILD if args.evaluation else _CHILD
     with tempfile.TemporaryDirectory() as scratch:
         other = Path(scratch) / "other"
         subprocess.run(
@@ -72,14 +105,20 @@ def main() -> int:
             capture_output=True,
         )
         try:
+            if args.relaxed:
+                _relaxed_side_by_side(args.revision, other, Path(scratch), args.repeats)
+                return 0
             runs: dict[str, list[list[dict]]] = {"this": [], "other": []}
             for _ in range(args.rounds):
-                runs["other"].append(_run(other, args.repeats))
-                runs["this"].append(_run(ROOT, args.repeats))
+                runs["other"].append(_run(other, args.repeats, child))
+                runs["this"].append(_run(ROOT, args.repeats, child))
         finally:
             subprocess.run(
                 ["git", "worktree", "remove", "--force", str(other)], cwd=ROOT, check=True
             )
+    if args.evaluation:
+        _print_evaluation(args.revision, runs)
+        return 0
     print(f"| case | {args.revision} (s) | this tree (s) | ratio | iterations | energy |")
     print("|---|---|---|---|---|---|")
     for index, row in enumerate(runs["this"][0]):
@@ -92,6 +131,66 @@ def main() -> int:
             f"{before['energy']:.4f} → {row['energy']:.4f} |"
         )
     return 0
+
+
+def _print_evaluation(revision: str, runs: dict[str, list[list[dict]]]) -> None:
+    print(f"| value and gradient | {revision} (ms) | this tree (ms) | ratio |")
+    print("|---|---|---|---|")
+
+    # Rows are paired by name: the two trees' benches need not list the same parts.
+    def by_case(tree: str) -> dict[str, list[float]]:
+        times: dict[str, list[float]] = {}
+        for run in runs[tree]:
+            for row in run:
+                times.setdefault(row["case"], []).append(row["milliseconds"])
+        return times
+
+    mine, theirs = by_case("this"), by_case("other")
+    for case in [case for case in mine if case in theirs]:
+        after, before = statistics.median(mine[case]), statistics.median(theirs[case])
+        print(f"| {case} | {before:.3f} | {after:.3f} | {after / before:.2f} |")
+
+
+def _relaxed_side_by_side(revision: str, other: Path, scratch: Path, repeats: int) -> None:
+    import jax
+    import numpy as np
+
+    budget = 50
+    copy = scratch / "packages"
+    shutil.copytree(other / "solver_core", copy / "solver_core_other")
+    sys.path[:0] = [str(ROOT), str(copy)]
+
+    def module(package: str, name: str):
+        return importlib.import_module(f"{package}.{name}")
+
+    shapes = module("solver_core", "_shapes")
+    print(f"| relaxed stage, ms per iteration | {revision} | this tree | ratio |")
+    print("|---|---|---|---|")
+    for pair in ("circle-ellipse", "articulated"):
+        source, target = (make() for make in shapes.PAIRS[pair])
+        for metric in ("bv2", "h2"):
+            chunks = []
+            for package in ("solver_core_other", "solver_core"):
+                options = module(package, "_options").SolverOptions.create(
+                    metric=metric, chunk=budget
+                )
+                solver = module(package, "_solver").GeodesicSolver(options)
+                state = solver.init(source, target)
+                # No convergence test (tolerance 0, an empty window): every chunk runs `budget`.
+                window = (np.float64(np.inf), np.int32(0))
+                chunk_args = (state.variables, state.optimiser_state, state.data, window,
+                              np.int32(budget), np.float64(0.0))  # fmt: skip
+                jax.block_until_ready(solver._run_chunk(*chunk_args))  # compile
+                chunks.append((solver._run_chunk, chunk_args, []))
+            for _ in range(repeats):
+                for run_chunk, chunk_args, times in chunks:
+                    started = time.perf_counter()
+                    iterations = jax.block_until_ready(run_chunk(*chunk_args))[4]
+                    times.append(time.perf_counter() - started)
+                    if int(iterations) != budget:
+                        raise RuntimeError(f"a chunk stopped after {int(iterations)} iterations")
+            before, after = (1e3 * statistics.median(times) / budget for *_, times in chunks)
+            print(f"| {pair} {metric} | {before:.2f} | {after:.2f} | {after / before:.2f} |")
 
 
 if __name__ == "__main__":

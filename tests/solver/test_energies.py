@@ -116,6 +116,21 @@ def test_fidelity_gradient_matches_finite_differences(kind):
     assert analytic == pytest.approx(numeric, rel=1e-6)
 
 
+def test_pairwise_distances_and_dots_match_numpy_broadcasting():
+    # The kernel's coordinate-by-coordinate helpers, which both the fused pass and the plain
+    # reference sums use, against numpy's broadcast forms: the same float64 operations per
+    # entry, so equal to rounding.
+    from solver_core import _energies
+
+    rng = np.random.default_rng(3)
+    a, b = rng.normal(size=(7, 2)), rng.normal(size=(5, 2))
+    expected = np.sum((a[:, None, :] - b[None, :, :]) ** 2, axis=-1)
+    squared = _energies._pairwise_squared_distance(jnp.asarray(a), jnp.asarray(b))
+    np.testing.assert_allclose(squared, expected, rtol=1e-14, atol=0)
+    dots = _energies._pairwise_dots(jnp.asarray(a), jnp.asarray(b))
+    np.testing.assert_allclose(dots, a @ b.T, rtol=1e-13, atol=1e-15)
+
+
 @pytest.mark.parametrize("kind", ["currents", "varifold"])
 @pytest.mark.parametrize("dense_limit", [None, 1000])
 def test_fused_fidelity_matches_autodiff_of_the_plain_sums(kind, dense_limit, monkeypatch):
