@@ -17,10 +17,9 @@ one part of the objective shows above the noise that whole solves add.
 
 With ``--relaxed`` both versions run in this one process: ``REV``'s ``solver_core`` is copied
 in as a package of another name, and the two take turns (``--repeats`` times each, per pair
-and metric; ``--rounds`` is not used) at one chunk of 50 iterations of the first stage (the
-relaxed one, where the kernel fidelity is) from the same start. This is the least noisy of the
-three: the machine's drift between processes does not enter. It needs the step machine's
-internals of session 5 on (``GeodesicSolver.init`` and ``_run_chunk``).
+and metric; ``--rounds`` is not used) at the step machine's first step from a fresh start:
+one chunk of 50 iterations of the first stage (the relaxed one, where the kernel fidelity is).
+This is the least noisy of the three: the machine's drift between processes does not enter.
 """
 
 from __future__ import annotations
@@ -151,10 +150,18 @@ def _print_evaluation(revision: str, runs: dict[str, list[list[dict]]]) -> None:
         print(f"| {case} | {before:.3f} | {after:.3f} | {after / before:.2f} |")
 
 
-def _relaxed_side_by_side(revision: str, other: Path, scratch: Path, repeats: int) -> None:
-    import jax
-    import numpy as np
+def _first_chunk(solver, source, target, budget: int) -> float:
+    """Seconds of the step machine's first step from a fresh start: a relaxed-stage chunk."""
+    state = solver.init(source, target)
+    started = time.perf_counter()
+    state = solver.step(state)
+    seconds = time.perf_counter() - started
+    if state.iterations != budget:
+        raise RuntimeError(f"the first chunk ran {state.iterations} iterations, not {budget}")
+    return seconds
 
+
+def _relaxed_side_by_side(revision: str, other: Path, scratch: Path, repeats: int) -> None:
     budget = 50
     copy = scratch / "packages"
     shutil.copytree(other / "solver_core", copy / "solver_core_other")
@@ -169,27 +176,18 @@ def _relaxed_side_by_side(revision: str, other: Path, scratch: Path, repeats: in
     for pair in ("circle-ellipse", "articulated"):
         source, target = (make() for make in shapes.PAIRS[pair])
         for metric in ("bv2", "h2"):
-            chunks = []
+            solvers = []
             for package in ("solver_core_other", "solver_core"):
                 options = module(package, "_options").SolverOptions.create(
                     metric=metric, chunk=budget
                 )
-                solver = module(package, "_solver").GeodesicSolver(options)
-                state = solver.init(source, target)
-                # No convergence test (tolerance 0, an empty window): every chunk runs `budget`.
-                window = (np.float64(np.inf), np.int32(0))
-                chunk_args = (state.variables, state.optimiser_state, state.data, window,
-                              np.int32(budget), np.float64(0.0))  # fmt: skip
-                jax.block_until_ready(solver._run_chunk(*chunk_args))  # compile
-                chunks.append((solver._run_chunk, chunk_args, []))
+                solvers.append(module(package, "_solver").GeodesicSolver(options))
+                _first_chunk(solvers[-1], source, target, budget)  # compile
+            times: list[list[float]] = [[], []]
             for _ in range(repeats):
-                for run_chunk, chunk_args, times in chunks:
-                    started = time.perf_counter()
-                    iterations = jax.block_until_ready(run_chunk(*chunk_args))[4]
-                    times.append(time.perf_counter() - started)
-                    if int(iterations) != budget:
-                        raise RuntimeError(f"a chunk stopped after {int(iterations)} iterations")
-            before, after = (1e3 * statistics.median(times) / budget for *_, times in chunks)
+                for solver, own in zip(solvers, times, strict=True):
+                    own.append(_first_chunk(solver, source, target, budget))
+            before, after = (1e3 * statistics.median(own) / budget for own in times)
             print(f"| {pair} {metric} | {before:.2f} | {after:.2f} | {after / before:.2f} |")
 
 
