@@ -19,7 +19,10 @@ With ``--relaxed`` both versions run in this one process: ``REV``'s ``solver_cor
 in as a package of another name, and the two take turns (``--repeats`` times each, per pair
 and metric; ``--rounds`` is not used) at the step machine's first step from a fresh start:
 one chunk of 50 iterations of the first stage (the relaxed one, where the kernel fidelity is).
-This is the least noisy of the three: the machine's drift between processes does not enter.
+``--exact`` does the same for the first chunk of the sliding end's stage (exact ends, no
+kernel; each version's own solve run up to it, untimed), where cornered pairs spend most of
+their iterations. These two are the least noisy: the machine's drift between processes does
+not enter.
 """
 
 from __future__ import annotations
@@ -93,6 +96,9 @@ def main() -> int:
     mode.add_argument(
         "--relaxed", action="store_true", help="time relaxed-stage iterations in one process"
     )
+    mode.add_argument(
+        "--exact", action="store_true", help="time sliding-end iterations in one process"
+    )
     args = parser.parse_args()
     child = _EVALUATION_CHILD if args.evaluation else _CHILD
     with tempfile.TemporaryDirectory() as scratch:
@@ -104,8 +110,9 @@ def main() -> int:
             capture_output=True,
         )
         try:
-            if args.relaxed:
-                _relaxed_side_by_side(args.revision, other, Path(scratch), args.repeats)
+            if args.relaxed or args.exact:
+                stage = "relaxed" if args.relaxed else "slide"
+                _stage_side_by_side(args.revision, other, Path(scratch), args.repeats, stage)
                 return 0
             runs: dict[str, list[list[dict]]] = {"this": [], "other": []}
             for _ in range(args.rounds):
@@ -150,18 +157,24 @@ def _print_evaluation(revision: str, runs: dict[str, list[list[dict]]]) -> None:
         print(f"| {case} | {before:.3f} | {after:.3f} | {after / before:.2f} |")
 
 
-def _first_chunk(solver, source, target, budget: int) -> float:
-    """Seconds of the step machine's first step from a fresh start: a relaxed-stage chunk."""
+def _timed_chunk(solver, source, target, stage: str) -> tuple[float, int]:
+    """Seconds and iterations of the first chunk of the first stage whose end is ``stage``
+    (``"relaxed"``: the step machine's first step), from a fresh start; the stages before
+    it run untimed."""
     state = solver.init(source, target)
+    while state.stages[state.stage_index].end != stage:
+        state = solver.step(state)
+        if solver.terminate(state):
+            raise RuntimeError(f"the solve ended before a stage with end {stage!r}")
+    before = state.iterations
     started = time.perf_counter()
     state = solver.step(state)
-    seconds = time.perf_counter() - started
-    if state.iterations != budget:
-        raise RuntimeError(f"the first chunk ran {state.iterations} iterations, not {budget}")
-    return seconds
+    return time.perf_counter() - started, state.iterations - before
 
 
-def _relaxed_side_by_side(revision: str, other: Path, scratch: Path, repeats: int) -> None:
+def _stage_side_by_side(
+    revision: str, other: Path, scratch: Path, repeats: int, stage: str
+) -> None:
     budget = 50
     copy = scratch / "packages"
     shutil.copytree(other / "solver_core", copy / "solver_core_other")
@@ -171,8 +184,9 @@ def _relaxed_side_by_side(revision: str, other: Path, scratch: Path, repeats: in
         return importlib.import_module(f"{package}.{name}")
 
     shapes = module("solver_core", "_shapes")
-    print(f"| relaxed stage, ms per iteration | {revision} | this tree | ratio |")
-    print("|---|---|---|---|")
+    name = "relaxed stage" if stage == "relaxed" else "sliding end"
+    print(f"| {name}, ms per iteration | {revision} | this tree | ratio | iterations timed |")
+    print("|---|---|---|---|---|")
     for pair in ("circle-ellipse", "articulated"):
         source, target = (make() for make in shapes.PAIRS[pair])
         for metric in ("bv2", "h2"):
@@ -182,13 +196,21 @@ def _relaxed_side_by_side(revision: str, other: Path, scratch: Path, repeats: in
                     metric=metric, chunk=budget
                 )
                 solvers.append(module(package, "_solver").GeodesicSolver(options))
-                _first_chunk(solvers[-1], source, target, budget)  # compile
+                _timed_chunk(solvers[-1], source, target, stage)  # compile
+            # Milliseconds per iteration of each chunk: a chunk that converges early (the
+            # smooth H² pair's slide) runs fewer than the budget, and the versions may differ.
             times: list[list[float]] = [[], []]
+            counts: list[int] = [0, 0]
             for _ in range(repeats):
-                for solver, own in zip(solvers, times, strict=True):
-                    own.append(_first_chunk(solver, source, target, budget))
-            before, after = (1e3 * statistics.median(own) / budget for own in times)
-            print(f"| {pair} {metric} | {before:.2f} | {after:.2f} | {after / before:.2f} |")
+                for index, solver in enumerate(solvers):
+                    seconds, iterations = _timed_chunk(solver, source, target, stage)
+                    times[index].append(1e3 * seconds / max(iterations, 1))
+                    counts[index] = iterations
+            before, after = (statistics.median(own) for own in times)
+            print(
+                f"| {pair} {metric} | {before:.2f} | {after:.2f} | {after / before:.2f} | "
+                f"{counts[0]} and {counts[1]} |"
+            )
 
 
 if __name__ == "__main__":

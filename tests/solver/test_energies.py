@@ -81,6 +81,27 @@ def test_smoothing_only_adds_and_vanishes_as_eps_goes_to_zero():
     assert values[2] - exact < 1e-3 * 128  # |x|_ε − |x| ≤ ε, summed over n vertices
 
 
+def test_norms_of_a_stack_of_curves_are_each_curves_own():
+    # The norms are shape-polymorphic over leading axes (a path's steps are one batch): on a
+    # [steps, n] stack each row must be summed alone (a sum over the wrong axis would mix
+    # curves; a sum over all would give every row the same value).
+    curves = jnp.stack([jnp.asarray(_shapes.ellipse(96, 1.0 + 0.2 * k, 0.6)) for k in range(4)])
+    fields = jnp.stack([jnp.roll(curves[k], k + 1, axis=0) - curves[k] for k in range(4)])
+    weights = jnp.array([1.0, 0.5, 2.0])
+    stacked_bv2 = np.asarray(bv2_norm(curves, fields, weights, 1e-2))
+    stacked_h2 = np.asarray(h2_norm_squared(curves, fields, weights))
+    assert stacked_bv2.shape == stacked_h2.shape == (4,)
+    for k in range(4):
+        # The same sums, batched: equal to rounding (~1e-16 relative).
+        assert stacked_bv2[k] == pytest.approx(
+            float(bv2_norm(curves[k], fields[k], weights, 1e-2)), rel=1e-13
+        )
+        assert stacked_h2[k] == pytest.approx(
+            float(h2_norm_squared(curves[k], fields[k], weights)), rel=1e-13
+        )
+    assert len(set(np.round(stacked_h2, 6))) == 4  # the rows differ: not one shared sum
+
+
 def _finite_difference_check(function, x, seed=0):
     """Directional derivative by central differences vs autodiff, ε = √eps·scale."""
     direction = jax.random.normal(jax.random.PRNGKey(seed), x.shape)
