@@ -19,10 +19,10 @@ With ``--relaxed`` both versions run in this one process: ``REV``'s ``solver_cor
 in as a package of another name, and the two take turns (``--repeats`` times each, per pair
 and metric; ``--rounds`` is not used) at the step machine's first step from a fresh start:
 one chunk of 50 iterations of the first stage (the relaxed one, where the kernel fidelity is).
-``--exact`` does the same for the first chunk of the sliding end's stage (exact ends, no
-kernel; each version's own solve run up to it, untimed), where cornered pairs spend most of
-their iterations. These two are the least noisy: the machine's drift between processes does
-not enter.
+``--exact`` does the same for the first chunk (100 iterations, or fewer where the stage
+converges sooner) of the sliding end's stage (exact ends, no kernel; each version's own solve
+run up to it, untimed), where cornered pairs spend most of their iterations. These two are
+the least noisy: the machine's drift between processes does not enter.
 """
 
 from __future__ import annotations
@@ -175,7 +175,9 @@ def _timed_chunk(solver, source, target, stage: str) -> tuple[float, int]:
 def _stage_side_by_side(
     revision: str, other: Path, scratch: Path, repeats: int, stage: str
 ) -> None:
-    budget = 50
+    # The relaxed stage runs 100 iterations; the slide's chunk is longer, as its iterations
+    # are cheaper and a short interval is the noisier to time.
+    budget = 50 if stage == "relaxed" else 100
     copy = scratch / "packages"
     shutil.copytree(other / "solver_core", copy / "solver_core_other")
     sys.path[:0] = [str(ROOT), str(copy)]
