@@ -8,7 +8,7 @@ the first solve), so enabling the add-on stays instant.
 
 import bpy
 
-from . import batch, operators, properties, ui
+from . import batch, jobs, operators, properties, ui
 
 _classes = (*operators.classes, *ui.classes)
 
@@ -27,3 +27,4 @@ def unregister() -> None:
     for cls in reversed(_classes):
         bpy.utils.unregister_class(cls)
     properties.unregister()
+    jobs.forget_recent_solves()

@@ -16,8 +16,10 @@ solver asks the progress callback between chunks of iterations whether to stop.
 
 from __future__ import annotations
 
+import hashlib
 import queue
 import threading
+from collections import OrderedDict
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
@@ -26,6 +28,17 @@ import numpy as np
 
 _cache_lock = threading.Lock()
 _cache_directory: str | None = None
+
+# The results of this session's last few solves, by everything a result depends on (the two
+# curves and the solver's options). The Redo panel runs the operator again for any change,
+# and one that changes only how the morph is baked (frames, timing, output type, name)
+# should not solve again, nor should a click that repeats an undone morph. Within one
+# process a solve is deterministic (the same compiled programs on the same numbers), so a
+# reused result is the one a new solve would return. Only the real solver's results are
+# kept, never a cancelled or unusable one.
+RECENT_SOLVES = 8
+_recent: OrderedDict[str, Any] = OrderedDict()
+_recent_lock = threading.Lock()
 
 
 @dataclass(frozen=True)
@@ -42,6 +55,46 @@ class SolveRequest:
     target: np.ndarray
     options: dict[str, Any]
     cache_directory: str | None = None
+
+
+def _request_key(request: SolveRequest) -> str:
+    digest = hashlib.sha256()
+    for points in (request.source, request.target):
+        array = np.ascontiguousarray(points, dtype=np.float64)
+        digest.update(repr(array.shape).encode())
+        digest.update(array.tobytes())
+    # The cache folder changes where compiled code lives, not what a solve returns.
+    digest.update(repr(sorted(request.options.items())).encode())
+    return digest.hexdigest()
+
+
+def recent_result(request: SolveRequest) -> Any | None:
+    """The result of an earlier solve of this session with the same curves and options."""
+    key = _request_key(request)
+    with _recent_lock:
+        result = _recent.get(key)
+        if result is not None:
+            _recent.move_to_end(key)
+        return result
+
+
+def remember_result(request: SolveRequest, result: Any) -> None:
+    """Keep ``result`` for :func:`recent_result` if it can be baked (finite, not
+    cancelled); the oldest of more than :data:`RECENT_SOLVES` goes."""
+    if result.cancelled or not np.all(np.isfinite(np.asarray(result.path))):
+        return
+    key = _request_key(request)
+    with _recent_lock:
+        _recent[key] = result
+        _recent.move_to_end(key)
+        while len(_recent) > RECENT_SOLVES:
+            _recent.popitem(last=False)
+
+
+def forget_recent_solves() -> None:
+    """Drop every kept result (the add-on's unregister; benchmarks that time solving)."""
+    with _recent_lock:
+        _recent.clear()
 
 
 @dataclass(frozen=True)
@@ -79,8 +132,9 @@ class SolveJob:
 
     Attributes:
         request: the inputs.
-        solve: the solving function; ``None`` loads :func:`solver_core.geodesic`. Tests and
-            other hosts may pass their own with the same signature.
+        solve: the solving function; ``None`` loads :func:`solver_core.geodesic` (whose
+            results are kept for :func:`recent_result`). Tests and other hosts may pass
+            their own with the same signature.
     """
 
     request: SolveRequest
@@ -156,4 +210,6 @@ class SolveJob:
         except BaseException as error:  # the owner must always hear back
             self._queue.put(JobEvent("failed", error=error))
         else:
+            if self.solve is None:
+                remember_result(self.request, result)
             self._queue.put(JobEvent("done", result=result))

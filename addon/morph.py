@@ -5,7 +5,9 @@
    of Blender into plain arrays: after it, the scene is never read again until the bake.
 2. A :class:`~.jobs.SolveJob` solves in a worker thread; :func:`outcome` turns its final
    event into a result or a :class:`MorphError`. :func:`solve_blocking` is the loop for
-   scripts and background mode; the operator's modal timer is the loop in the UI.
+   scripts and background mode; the operator's modal timer is the loop in the UI. A plan
+   whose curves and solver settings were solved earlier in the session reuses that result
+   (:func:`reusable_result`) and skips this step.
 3. :func:`bake_plan` (main thread) makes the object.
 
 Any failure before the bake changes nothing; the bake removes what it made if it fails.
@@ -25,7 +27,7 @@ from .bake import bake_morph
 from .convert import check_is_curve, curve_object, read_outline
 from .errors import MorphCancelled, MorphError
 from .geometry import Outline, Plane, shared_plane
-from .jobs import JobEvent, SolveJob, SolveRequest
+from .jobs import JobEvent, SolveJob, SolveRequest, recent_result
 from .settings import MorphSettings
 
 SELECTION_HINT = "select the source curve, then Shift-click the target curve so it is active"
@@ -148,6 +150,12 @@ def plan_morph(
     )
 
 
+def reusable_result(plan: MorphPlan) -> Any | None:
+    """The result of an earlier solve of this session with the plan's curves (as the
+    solver sees them) and solver settings, or ``None``: what a new solve would return."""
+    return recent_result(plan.request(None))
+
+
 def outcome(event: JobEvent) -> Any:
     """The result carried by a job's final event, checked.
 
@@ -262,9 +270,14 @@ def run_morph(
 ) -> tuple[bpy.types.Object, Any]:
     """Plan, solve (blocking) and bake one morph: ``(object, result)``.
 
+    With the real solver (``solve`` is ``None``) a plan solved earlier in the session
+    reuses that result.
+
     Raises:
         MorphError: anything went wrong; the scene is as it was.
     """
     plan = plan_morph(context, settings, source_name, target_name, swap)
-    result = solve_blocking(plan, cache_directory, on_progress, should_cancel, solve)
+    result = reusable_result(plan) if solve is None else None
+    if result is None:
+        result = solve_blocking(plan, cache_directory, on_progress, should_cancel, solve)
     return bake_plan(plan, result), result

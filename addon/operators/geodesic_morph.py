@@ -17,7 +17,7 @@ from bpy.props import BoolProperty, StringProperty
 
 from ..errors import MorphCancelled, MorphError
 from ..jobs import SolveJob
-from ..morph import bake_plan, outcome, plan_morph, solve_blocking
+from ..morph import bake_plan, outcome, plan_morph, reusable_result, solve_blocking
 from ..paths import compilation_cache_directory
 from ..progress import ProgressDisplay, describe
 from ..properties import SETTINGS_PROPERTY_NAMES, read_settings, settings_properties
@@ -79,19 +79,22 @@ class CURVE_MORPH_OT_geodesic_morph(bpy.types.Operator):
         printer = _BackgroundPrinter() if bpy.app.background else None
         try:
             plan = plan_morph(context, settings, self.source, self.target, self.swap)
-            with ProgressDisplay(context, f"Morphing {plan.describe()}") as display:
+            # The Redo panel comes here for every change: one to the bake alone reuses.
+            result = reused = reusable_result(plan)
+            if result is None:
+                with ProgressDisplay(context, f"Morphing {plan.describe()}") as display:
 
-                def on_progress(progress: Any) -> None:
-                    display.update(progress)
-                    if printer is not None:
-                        printer(plan.describe(), progress)
+                    def on_progress(progress: Any) -> None:
+                        display.update(progress)
+                        if printer is not None:
+                            printer(plan.describe(), progress)
 
-                result = solve_blocking(plan, compilation_cache_directory(), on_progress)
+                    result = solve_blocking(plan, compilation_cache_directory(), on_progress)
             ob = bake_plan(plan, result)
         except MorphError as error:
             self.report({"ERROR"}, str(error))
             return {"CANCELLED"}
-        self._report_result(ob, result)
+        self._report_result(ob, result, reused=reused is not None)
         return {"FINISHED"}
 
     def invoke(self, context: bpy.types.Context, event: bpy.types.Event) -> set[str]:
@@ -106,6 +109,11 @@ class CURVE_MORPH_OT_geodesic_morph(bpy.types.Operator):
             self._plan = plan_morph(
                 context, read_settings(self), self.source, self.target, self.swap
             )
+            reused = reusable_result(self._plan)
+            if reused is not None:  # solved before in this session: bake at once
+                ob = bake_plan(self._plan, reused)
+                self._report_result(ob, reused, reused=True)
+                return {"FINISHED"}
         except MorphError as error:
             self.report({"ERROR"}, str(error))
             return {"CANCELLED"}
@@ -163,12 +171,17 @@ class CURVE_MORPH_OT_geodesic_morph(bpy.types.Operator):
         RUNNING[:] = [(label, job) for label, job in RUNNING if job is not self._job]
         _redraw_sidebars(context)
 
-    def _report_result(self, ob: bpy.types.Object, result: Any) -> None:
+    def _report_result(self, ob: bpy.types.Object, result: Any, reused: bool = False) -> None:
         record = ob.curve_morph
+        how = (
+            "reusing this session's solve of the same curves and settings"
+            if reused
+            else f"in {record.seconds:.2f} s"
+        )
         self.report(
             {"INFO"},
             f"Baked '{ob.name}': distance {record.distance:.4g}, {record.steps} steps × "
-            f"{record.points} points, {record.iterations} iterations in {record.seconds:.2f} s",
+            f"{record.points} points, {record.iterations} iterations {how}",
         )
         if result.status == "iteration_limit":
             # Usable: the morph is baked and exact at both ends, just not the last word.

@@ -8,8 +8,9 @@ test).
 Prints, as JSON: enabling the add-on (median over repeats, in this process after a first
 enable, and in a fresh process), the first solve (JAX import and compilation included), the
 first solve of a later session (a fresh process whose compilation cache the first filled), the
-warm operator call from call to baked object, its solve time as the solver reports it, and
-the bake alone (``bake_plan`` on the solved result: median).
+warm operator call from call to baked object, its solve time as the solver reports it, the
+same call with only the frame range changed (what the Redo panel runs: it reuses the solve),
+and the bake alone (``bake_plan`` on the solved result: median).
 
 With ``--render``: a 48-frame morph (circle → star, 9 steps × 96 points) rendered with
 Workbench at 512² into PNG frames plus its 8-tile contact sheet, each repeat into a fresh
@@ -167,12 +168,19 @@ def main() -> None:
     bpy.ops.curve_morph.geodesic_morph(**options)
     report["first_call_seconds"] = time.perf_counter() - start
 
+    # The same curves and settings again: forget the first call's result, which the add-on
+    # would otherwise reuse, so that this times a solve.
+    package.addon.jobs.forget_recent_solves()
     start = time.perf_counter()
     bpy.ops.curve_morph.geodesic_morph(**options)
     report["warm_call_seconds"] = time.perf_counter() - start
     record = bpy.data.objects["Circle → Star"].curve_morph
     report["warm_solve_seconds"] = record.seconds
     report["warm_iterations"] = record.iterations
+    # A change to the bake alone, as in the Redo panel: the add-on reuses the solve.
+    start = time.perf_counter()
+    bpy.ops.curve_morph.geodesic_morph(**options, use_scene_frame_range=False, frame_end=120)
+    report["rebake_call_seconds"] = time.perf_counter() - start
     report["later_session_first_call_seconds"] = _later_session_first_call_seconds(options)
 
     morph, settings = package.addon.morph, package.addon.settings

@@ -4,7 +4,8 @@ Started without `-b`, so timers fire and modal operators run. From a timer it do
 does: two curves, select the source then the target, click "Geodesic Morph" (the operator
 invoked with 'INVOKE_DEFAULT' in the 3D view), watch the modal operator run, press Esc (a
 simulated event; Blender is started with --enable-event-simulate) and check that the scene is
-exactly as before, run again to the end and check the bake, then take a screenshot of the window
+exactly as before, run again to the end and check the bake, click once more (the same curves and
+settings: baked at once from that solve, with no modal run), then take a screenshot of the window
 with the "Morph" sidebar tab open (`xwd -root`: `screen.screenshot` is black on OpenGL).
 
 Arguments after `--`: --module NAME --report JSON --shots DIR [--timeout SECONDS]
@@ -109,6 +110,16 @@ def redraw(window, area) -> None:
         bpy.ops.wm.redraw_timer(type="DRAW_WIN_SWAP", iterations=1)
 
 
+def key_coordinates(name: str = MORPH) -> list[list[float]]:
+    """Every shape key's point coordinates, in order."""
+    values = []
+    for block in bpy.data.objects[name].data.shape_keys.key_blocks:
+        coordinates = [0.0] * (3 * len(block.data))
+        block.data.foreach_get("co", coordinates)
+        values.append(coordinates)
+    return values
+
+
 def invoke(window, area, region) -> set:
     with bpy.context.temp_override(window=window, area=area, region=region):
         return bpy.ops.curve_morph.geodesic_morph("INVOKE_DEFAULT")
@@ -194,6 +205,17 @@ def scenario():
     if RUNNING_HOOK[0] is not None:
         check(bool(PROGRESS), "the finished run reported no progress while it ran")
     REPORT["solve_seconds"] = seconds
+
+    # 2b. The same click again: this session has solved these curves with these settings, so
+    # the morph is baked anew from that solve at once, without a modal run.
+    solved_keys = key_coordinates()
+    select_pair(bpy.data.objects[SOURCE], bpy.data.objects[TARGET])
+    result = invoke(window, area, main)
+    check(result == {"FINISHED"}, f"the repeated click did not reuse the solve: {result}")
+    check(not morph_running(window), "the repeated click started a modal run")
+    check(describe_bake() == bake, f"the reused solve baked {describe_bake()}, not {bake}")
+    check(key_coordinates() == solved_keys, "the reused solve baked other shape keys")
+    log("repeated click baked at once from the same solve")
 
     # 3. The sidebar "Morph" panel, with the morph active, for the docs.
     bpy.context.view_layer.objects.active = bpy.data.objects[MORPH]
