@@ -151,6 +151,88 @@ def _preconditioner_effect() -> dict:
     return rows
 
 
+def _conditioning() -> dict:
+    """How well the change of variables conditions the problem, at the solution.
+
+    Circle → ellipse at 6 × 64 with both ends fixed (no slide: the Hessian is then over the
+    interior curves alone), solved to the tolerance; the condition number of the Hessian of
+    the objective (i) in the optimiser's variables and (ii) in the curves' coordinates after
+    scaling each curve's own block of the Hessian to the identity (block Jacobi: the best any
+    change of variables acting on one curve at a time can do, at the price of a dense
+    2n × 2n matrix per curve). H², and BV² at the continuation's start and at its default
+    final ε.
+    """
+    import jax
+    import jax.numpy as jnp
+
+    from ._energies import path_energy_jax
+    from ._options import SolverOptions
+    from ._solver import GeodesicSolver, _free_and_path, _objective
+
+    print("\n## Conditioning at the solution (circle-ellipse, 6 x 64, both ends fixed)\n")
+    print("| metric | ε | iterations | in the optimiser's variables | per-curve blocks scaled |")
+    print("|---|---|---|---|---|")
+    steps, points = 6, 64
+    source, target = (make() for make in _shapes.PAIRS["circle-ellipse"])
+
+    def condition(hessian: np.ndarray) -> float:
+        eigenvalues = np.linalg.eigvalsh(hessian)
+        return float(eigenvalues.max() / eigenvalues.min())
+
+    def inverse_square_root(block: np.ndarray) -> np.ndarray:
+        values, vectors = np.linalg.eigh(block)
+        return (vectors * values**-0.5) @ vectors.T
+
+    rows = []
+    for metric, eps in (("h2", None), ("bv2", 1e-2), ("bv2", 1e-3)):
+        options = {"eps": eps} if eps is not None else {}
+        solver = GeodesicSolver(
+            SolverOptions.create(
+                metric=metric, steps=steps, points=points, slide_end=False,
+                max_iterations=4000, relax_iterations=300, **options,
+            )
+        )  # fmt: skip
+        state = solver.init(source, target)
+        while not solver.terminate(state):
+            state = solver.step(state)
+        data, interior = state.data, (steps - 2) * points * 2
+        objective = functools.partial(_objective, metric=metric, rule="midpoint", kind="currents")
+
+        def flat(x, objective=objective, shape=state.variables.shape, data=data):
+            return objective(x.reshape(shape), data)
+
+        in_variables = jax.hessian(flat)(state.variables.ravel())
+        # The end slot is ignored once the end is fixed: the interior curves alone.
+        in_variables = np.asarray(in_variables)[:interior, :interior]
+        _, path = (np.asarray(x) for x in _free_and_path(state.variables, data))
+        ends = jnp.asarray(path[:1]), jnp.asarray(path[-1:])
+
+        def energy(curves, ends=ends, data=data, metric=metric):
+            inner = curves.reshape(steps - 2, points, 2)
+            whole = jnp.concatenate([ends[0], inner, ends[1]])
+            return path_energy_jax(whole, metric, data["weights"], data["eps"], "midpoint")
+
+        in_coordinates = np.asarray(jax.hessian(energy)(jnp.asarray(path[1:-1].ravel())))
+        block = 2 * points
+        scale = np.zeros_like(in_coordinates)
+        for start in range(0, interior, block):
+            own = slice(start, start + block)
+            scale[own, own] = inverse_square_root(in_coordinates[own, own])
+        row = {
+            "metric": metric,
+            "eps": eps,
+            "iterations": state.iterations,
+            "optimiser_variables": condition(in_variables),
+            "block_jacobi": condition(scale @ in_coordinates @ scale),
+        }
+        rows.append(row)
+        print(
+            f"| {metric} | {'—' if eps is None else f'{eps:g}'} | {row['iterations']} | "
+            f"{row['optimiser_variables']:.3g} | {row['block_jacobi']:.3g} |"
+        )
+    return {"rows": rows}
+
+
 def _quality(solved: dict) -> dict:
     """The figures docs/method.md quotes: symmetry, rotation invariance, BV² against H²."""
     from ._curves import distance_to_polygon, rotate, turning_concentration
@@ -473,6 +555,7 @@ def run(repeats: int = 5, quick: bool = False) -> dict:
     report["optimiser_ms"] = _optimiser_overhead(repeats)
     report["stages"] = _stage_times(min(repeats, 3))
     report["preconditioner"] = _preconditioner_effect()
+    report["conditioning"] = _conditioning()
     report["quality"] = _quality(solved)
     report["choices"] = _choices()
     report["relaxed_problem"] = _relaxed_problem(quick)
