@@ -154,13 +154,14 @@ def _preconditioner_effect() -> dict:
 def _conditioning() -> dict:
     """How well the change of variables conditions the problem, at the solution.
 
-    Circle → ellipse at 6 × 64 with both ends fixed (no slide: the Hessian is then over the
-    interior curves alone), solved to the tolerance; the condition number of the Hessian of
+    Circle → ellipse at 6 × 64, solved to the tolerance. With both ends fixed (no slide: the
+    Hessian is then over the interior curves alone), the condition number of the Hessian of
     the objective (i) in the optimiser's variables and (ii) in the curves' coordinates after
     scaling each curve's own block of the Hessian to the identity (block Jacobi: the best any
     change of variables acting on one curve at a time can do, at the price of a dense
-    2n × 2n matrix per curve). H², and BV² at the continuation's start and at its default
-    final ε.
+    2n × 2n matrix per curve): H², and BV² at the continuation's start and at its default
+    final ε. With the sliding end (the default), in the optimiser's variables: the interior
+    curves, the end's arc-length positions, and both.
     """
     import jax
     import jax.numpy as jnp
@@ -169,8 +170,8 @@ def _conditioning() -> dict:
     from ._options import SolverOptions
     from ._solver import GeodesicSolver, _free_and_path, _objective
 
-    print("\n## Conditioning at the solution (circle-ellipse, 6 x 64, both ends fixed)\n")
-    print("| metric | ε | iterations | in the optimiser's variables | per-curve blocks scaled |")
+    print("\n## Conditioning at the solution (circle-ellipse, 6 x 64)\n")
+    print("| metric (ends fixed) | ε | iterations | optimiser's variables | blocks scaled |")
     print("|---|---|---|---|---|")
     steps, points = 6, 64
     source, target = (make() for make in _shapes.PAIRS["circle-ellipse"])
@@ -230,7 +231,41 @@ def _conditioning() -> dict:
             f"| {metric} | {'—' if eps is None else f'{eps:g}'} | {row['iterations']} | "
             f"{row['optimiser_variables']:.3g} | {row['block_jacobi']:.3g} |"
         )
-    return {"rows": rows}
+
+    # With the sliding end (the default): the end slot holds the end's arc-length positions
+    # (its first column; the second is unused), with a change of variables of its own.
+    print("\n| metric (sliding end) | iterations | interior curves | end positions | all |")
+    print("|---|---|---|---|---|")
+    sliding = []
+    for metric in ("h2", "bv2"):
+        solver = GeodesicSolver(
+            SolverOptions.create(metric=metric, steps=steps, points=points, max_iterations=4000)
+        )
+        state = solver.init(source, target)
+        while not solver.terminate(state):
+            state = solver.step(state)
+        objective = functools.partial(_objective, metric=metric, rule="midpoint", kind="currents")
+
+        def flat(x, objective=objective, shape=state.variables.shape, data=state.data):
+            return objective(x.reshape(shape), data)
+
+        hessian = np.asarray(jax.hessian(flat)(state.variables.ravel()))
+        interior = np.arange((steps - 2) * points * 2)
+        positions = interior[-1] + 1 + 2 * np.arange(points)
+        both = np.concatenate([interior, positions])
+        row = {
+            "metric": metric,
+            "iterations": state.iterations,
+            "interior": condition(hessian[np.ix_(interior, interior)]),
+            "end_positions": condition(hessian[np.ix_(positions, positions)]),
+            "all": condition(hessian[np.ix_(both, both)]),
+        }
+        sliding.append(row)
+        print(
+            f"| {metric} | {row['iterations']} | {row['interior']:.3g} | "
+            f"{row['end_positions']:.3g} | {row['all']:.3g} |"
+        )
+    return {"rows": rows, "sliding": sliding}
 
 
 def _quality(solved: dict) -> dict:

@@ -487,10 +487,6 @@ def _inverse_square_root(matrix: np.ndarray) -> np.ndarray:
     return (vectors * np.maximum(values, floor) ** -0.5) @ vectors.T
 
 
-# The sliding end's step along the curve model, relative to the curves' own, for BV² on a
-# target without corners (see GeodesicSolver._fit_slide).
-_SMOOTH_BV2_SLIDE_STEP = 0.1
-
 # Up to this many points the sliding end's change of variables is a dense matrix; above, its
 # diagonal (see GeodesicSolver._fit_slide).
 _DENSE_SLIDE_POINTS = 1024
@@ -933,27 +929,19 @@ class GeodesicSolver:
         """The sliding end's preconditioner ``P`` (``positions = P y``), at ``path``.
 
         The energy's Hessian in the positions is a fourth-order difference along each
-        stretch between pinned corners, stiff near the corners: its band ``B``
-        (:func:`_position_curvature`), as ``P = B^{-1/2}``, scales every collective mode of
-        a stretch at once. For H² the band is the Hessian itself. The BV² norm is squared,
-        so its Hessian has a global rank-one part the band misses; on a target without
-        corners (nothing pinned) the curve model of the end, with steps a tenth of its
-        own, reaches lower energies there (method.md, "The slide's preconditioner"). Above
-        ``_DENSE_SLIDE_POINTS`` points only the band's diagonal is kept.
+        stretch between pinned corners (or around the whole curve on a target without
+        corners), stiff near the corners: its band ``B`` (:func:`_position_curvature`), as
+        ``P = B^{-1/2}``, scales every collective mode of a stretch at once. For H² the band
+        is the Hessian itself; the BV² norm is squared, so its Hessian has a rank-one part
+        the colouring reads only in part, and the whole Hessian did no better while
+        developing (method.md, "The slide's preconditioner"). Above ``_DENSE_SLIDE_POINTS``
+        points only the band's diagonal is kept.
         """
         data = state.data
         if not self.options.precondition:
             return
         pinned = np.asarray(data["corner_mask"])
         dense = self.options.points <= _DENSE_SLIDE_POINTS
-        if dense and self.options.metric == "bv2" and not np.any(pinned > 0):
-            n = self.options.points
-            model = np.fft.irfft(
-                np.fft.rfft(np.eye(n), axis=0) * np.asarray(data["space_scale"])[-1][:, None],
-                n=n, axis=0,
-            )  # fmt: skip
-            state.data = _Data(data, end_matrix=_f64(_SMOOTH_BV2_SLIDE_STEP * model))
-            return
         positions = np.asarray(data["corner_positions"])
         tangents = _curves.tangents_at_arclength(state.target_polygon, positions)
         tangents = tangents * (1.0 - pinned)[:, None]  # pinned points do not move

@@ -104,6 +104,41 @@ def test_sliding_positions_band_is_the_hessian_band(metric):
         np.testing.assert_allclose(np.diag(band), np.diag(exact), rtol=0.25, atol=1e-10 * scale)
 
 
+def test_bv2_slide_onto_a_smooth_target_is_scaled_by_the_hessian_band():
+    # BV² onto a target without corners (nothing pinned) slides with the energy's own band in
+    # the positions, like every other slide (until session 7 it used a tenth of the curve
+    # model, which took 1200 iterations on square → circle at 10 × 256 where this takes 430:
+    # docs/benchmarks.md, "Decisions"). In the slide's variables the positions' Hessian,
+    # from jax.hessian in the positions themselves, is then close to the identity.
+    from solver_core._energies import path_energy_jax
+    from solver_core._solver import _assemble_path
+
+    solver = GeodesicSolver(SolverOptions.create(metric="bv2", steps=4, points=32))
+    state = solver.init(_shapes.square(), _shapes.circle(64))
+    while state.stages[state.stage_index].end != "slide":
+        state = solver.step(state)
+    free, _ = _free_and_path(state.variables, state.data)
+    data = state.data
+    assert not np.any(np.asarray(data["corner_mask"]))  # a circle: nothing pinned
+
+    def energy(positions):
+        slot = jax.numpy.stack([positions, jax.numpy.zeros_like(positions)], -1)
+        return path_energy_jax(
+            _assemble_path(free.at[-1].set(slot), data), "bv2", data["weights"], data["eps"],
+            "midpoint",
+        )  # fmt: skip
+
+    exact = np.asarray(jax.hessian(energy)(free[-1][:, 0]))
+    scale = np.asarray(data["end_matrix"])
+    eigenvalues = np.linalg.eigvalsh(scale @ exact @ scale)
+    # The band misses part of the squared norm's rank-one term and reads the rest by central
+    # differences: 1.03 here, against 1.1e3 with the curve model it replaced and 7.3e3 for
+    # the positions' Hessian itself.
+    assert eigenvalues.min() > 0 and eigenvalues.max() / eigenvalues.min() < 1.2
+    raw = np.linalg.eigvalsh(exact)
+    assert raw.max() / raw.min() > 100
+
+
 def test_long_curves_slide_with_the_diagonal_of_the_band(monkeypatch):
     # Above _DENSE_SLIDE_POINTS the sliding end's change of variables is the inverse square
     # root of its band's diagonal (an n × n matrix would be O(n²) per evaluation). Lowered
