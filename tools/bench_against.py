@@ -1,14 +1,16 @@
 # SPDX-License-Identifier: GPL-3.0-or-later
 """Warm solves of this tree against another revision, interleaved on the same machine.
 
-    python tools/bench_against.py REV [--rounds 3] [--repeats 5] [--evaluation | --relaxed]
+    python tools/bench_against.py REV [--rounds 3] [--repeats 5] [--pairs P,Q] [--metrics M]
+    python tools/bench_against.py REV [--evaluation | --relaxed | --exact]
 
 Checks ``REV`` out into a temporary git worktree and runs the warm-solve table of
-``python -m solver_core bench`` (10 x 256, circle-ellipse and articulated, BV² and H²) in
-fresh processes, alternating the two trees ``--rounds`` times, so that both see the same
-machine load. Prints, per case, the median seconds of each tree, their ratio, and the
-iterations and energies (which do not depend on the load). These 2-core machines are noisy:
-a timing compared across days is not a comparison; this is.
+``python -m solver_core bench`` (10 x 256, circle-ellipse and articulated, BV² and H², or
+the ``--pairs`` and ``--metrics`` given) in fresh processes, alternating the two trees
+``--rounds`` times, so that both see the same machine load. Prints, per case, the median
+seconds of each tree, their ratio, and the iterations and energies (which do not depend on
+the load). These 2-core machines are noisy: a timing compared across days is not a
+comparison; this is.
 
 With ``--evaluation`` it runs the bench's "Cost of one value-and-gradient" table instead (the
 whole objective, the kernel fidelity and the path energy, each a jitted value and gradient at
@@ -46,10 +48,11 @@ _CHILD = textwrap.dedent(
     import json, statistics, sys, time
     from solver_core import _shapes, geodesic
     repeats = int(sys.argv[1])
+    pairs, metrics = sys.argv[2].split(","), sys.argv[3].split(",")
     rows = []
-    for pair in ("circle-ellipse", "articulated"):
+    for pair in pairs:
         source, target = (make() for make in _shapes.PAIRS[pair])
-        for metric in ("bv2", "h2"):
+        for metric in metrics:
             result = geodesic(source, target, metric=metric)  # compile
             times = []
             for _ in range(repeats):
@@ -74,9 +77,12 @@ _EVALUATION_CHILD = textwrap.dedent(
 )
 
 
-def _run(tree: Path, repeats: int, child: str = _CHILD) -> list[dict]:
+def _run(tree: Path, repeats: int, child: str = _CHILD, cases: tuple[str, str] = ()) -> list[dict]:
     done = subprocess.run(
-        [sys.executable, "-c", child, str(repeats)], cwd=tree, capture_output=True, text=True
+        [sys.executable, "-c", child, str(repeats), *cases],
+        cwd=tree,
+        capture_output=True,
+        text=True,
     )
     if done.returncode:
         sys.stderr.write(done.stderr)
@@ -89,6 +95,12 @@ def main() -> int:
     parser.add_argument("revision", help="the git revision to compare against")
     parser.add_argument("--rounds", type=int, default=3)
     parser.add_argument("--repeats", type=int, default=5)
+    parser.add_argument(
+        "--pairs",
+        default="circle-ellipse,articulated",
+        help="whole solves: the pairs of solver_core._shapes.PAIRS, comma-separated",
+    )
+    parser.add_argument("--metrics", default="bv2,h2", help="whole solves: the metrics")
     mode = parser.add_mutually_exclusive_group()
     mode.add_argument(
         "--evaluation", action="store_true", help="time one value and gradient, by part"
@@ -115,9 +127,10 @@ def main() -> int:
                 _stage_side_by_side(args.revision, other, Path(scratch), args.repeats, stage)
                 return 0
             runs: dict[str, list[list[dict]]] = {"this": [], "other": []}
+            cases = () if args.evaluation else (args.pairs, args.metrics)
             for _ in range(args.rounds):
-                runs["other"].append(_run(other, args.repeats, child))
-                runs["this"].append(_run(ROOT, args.repeats, child))
+                runs["other"].append(_run(other, args.repeats, child, cases))
+                runs["this"].append(_run(ROOT, args.repeats, child, cases))
         finally:
             subprocess.run(
                 ["git", "worktree", "remove", "--force", str(other)], cwd=ROOT, check=True
