@@ -35,9 +35,19 @@ _CHILD = textwrap.dedent(
     t = time.perf_counter()
     result = geodesic(source, target, **config["options"])
     solve = time.perf_counter() - t
+    # The peak resident memory of this process. Linux keeps ru_maxrss across exec, so a
+    # child started by fork would report the parent's peak if larger; the kernel's own
+    # high-water mark of this program (VmHWM) starts afresh at exec.
+    peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+    try:
+        with open("/proc/self/status") as status:
+            for line in status:
+                if line.startswith("VmHWM:"):
+                    peak = int(line.split()[1]) / 1024
+    except OSError:
+        pass
     print(json.dumps({"solve": solve, "process": time.perf_counter() - started,
-                      "iterations": result.iterations,
-                      "peak_mib": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}))
+                      "iterations": result.iterations, "peak_mib": peak}))
     """
 )
 
@@ -627,6 +637,12 @@ def run(repeats: int = 5, quick: bool = False) -> dict:
     print(f"| none | {cold['solve']:.2f} | {cold['process']:.2f} |")
     print(f"| persistent, warm | {cached['solve']:.2f} | {cached['process']:.2f} |")
 
+    report["scaling"] = _scaling(quick)
+    return report
+
+
+def _scaling(quick: bool = False) -> list[dict]:
+    """Solve time (compilation included) and peak memory for N in {10, 32}, n up to 4096."""
     print("\n## Scaling: 20 iterations per stage, in a fresh process each\n")
     print("| N | n | solve incl. compile (s) | iterations | peak memory (MiB) |")
     print("|---|---|---|---|---|")
@@ -650,5 +666,4 @@ def run(repeats: int = 5, quick: bool = False) -> dict:
                 f"| {steps} | {points} | {row['solve']:.2f} | {row['iterations']} | "
                 f"{row['peak_mib']:.0f} |"
             )
-    report["scaling"] = scaling
-    return report
+    return scaling
