@@ -40,9 +40,9 @@ class ProgressDisplay:
             return
         if progress is not None:
             self._window_manager.progress_update(min(max(progress.fraction, 0.0), 1.0))
-        # Before the first report the solver may be compiling (the first morph of a size in
-        # a session): say so, or the wait looks like a hang.
-        waiting = "starting the solver (the first morph of a size compiles it first)…"
+        # Before the first report the solver may be compiling (the first morph of a metric
+        # and size in a session): say so, or the wait looks like a hang.
+        waiting = "starting the solver (the first morph of a metric and size compiles it)…"
         text = f"{self._title}: " + (describe(progress) if progress else waiting)
         if self._workspace is not None:
             self._workspace.status_text_set(text + self._hint)
