@@ -132,8 +132,8 @@ def test_bv2_slide_onto_a_smooth_target_is_scaled_by_the_hessian_band():
     scale = np.asarray(data["end_matrix"])
     eigenvalues = np.linalg.eigvalsh(scale @ exact @ scale)
     # The band misses part of the squared norm's rank-one term and reads the rest by central
-    # differences: 1.03 here, against 1.1e3 with the curve model it replaced and 7.3e3 for
-    # the positions' Hessian itself.
+    # differences: 1.03 here (over a thousand with the curve model it replaced, when this
+    # test was run on that code), against 7.3e3 for the positions' Hessian itself.
     assert eigenvalues.min() > 0 and eigenvalues.max() / eigenvalues.min() < 1.2
     raw = np.linalg.eigvalsh(exact)
     assert raw.max() / raw.min() > 100
