@@ -276,11 +276,13 @@ def rotate(points: np.ndarray, angle: float | np.ndarray) -> np.ndarray:
 
 
 def _nearest_on_polygon(
-    points: np.ndarray, polygon: np.ndarray, chunk: int = 256
+    points: np.ndarray, polygon: np.ndarray, chunk: int = 64
 ) -> tuple[np.ndarray, np.ndarray]:
     """Arc length of, and distance to, the closest polygon point for each of ``points``.
 
-    Rows are processed in chunks so memory stays ``O(chunk · m)``.
+    Rows are processed in chunks so memory stays ``O(chunk · m)``; 64 rows against a
+    1024-vertex polygon keep each chunk's temporaries in the CPU's cache, which took half the
+    time of 256 rows on the development machine (the same numbers: each row is its own).
     """
     edges = edge_vectors(polygon)
     edge_sq = np.maximum(np.sum(edges**2, axis=1), np.finfo(float).tiny)

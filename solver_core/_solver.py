@@ -798,9 +798,11 @@ class GeodesicSolver:
             state.variables,
             state.optimiser_state,
             state.data,
-            (_f64(state.window[0]), np.int32(state.window[1])),
+            # Scalars as NumPy values: jit takes them on its fast path, where a device array
+            # made for each chunk (`_f64`) costs a few hundred microseconds apiece.
+            (np.float64(state.window[0]), np.int32(state.window[1])),
             np.int32(budget),
-            _f64(opts.tolerance),
+            np.float64(opts.tolerance),
         )
         done = int(done)
         value = float(value)
@@ -1281,12 +1283,8 @@ def _match_ends(start: np.ndarray, target: np.ndarray, opts: SolverOptions):
     count = _CANDIDATE_SHIFTS if opts.match == "energy" else 1
     shifts, angles = _curves.cyclic_shift_candidates(start, target, opts.align_rotation, count)
     if len(shifts) > 1:
-        paths = np.stack(
-            [
-                _initial_path(start, np.roll(target, -shift, axis=0), opts.steps, "linear", angle)
-                for shift, angle in zip(shifts, angles, strict=True)
-            ]
-        )
+        rolled = target[(np.arange(len(target))[None, :] + shifts[:, None]) % len(target)]
+        paths = _initial_path(start, rolled, opts.steps, "linear", angles)
         eps = opts.eps if opts.metric == "bv2" else 0.0
         energies = np.asarray(
             _candidate_energies(opts.metric, opts.rule)(_f64(paths), _f64(opts.weights), _f64(eps))
@@ -1309,24 +1307,27 @@ def _candidate_energies(metric: str, rule: str):
 
 
 def _initial_path(
-    start: np.ndarray, target: np.ndarray, steps: int, init: str, angle: float
+    start: np.ndarray, target: np.ndarray, steps: int, init: str, angle: float | np.ndarray
 ) -> np.ndarray:
-    """The starting guess (METHOD.md §4).
+    """The starting guess (METHOD.md §4), ``shape=[..., steps, n, 2]``.
 
     ``"constant"``: every curve is the source. ``"linear"``: the natural bijection, a blend
     of the shapes about a moving centre; with a rotation ``angle`` the blend also turns, so a
-    rotated copy is not squashed through its centre on the way.
+    rotated copy is not squashed through its centre on the way. For ``"linear"``, ``target``
+    may be a stack ``shape=[k, n, 2]`` with ``angle`` of ``shape=[k]``: one path each (the
+    candidates of :func:`_match_ends`, the same numbers as one call per candidate).
     """
     times = np.linspace(0.0, 1.0, steps)[:, None, None]
     if init == "constant":
         return np.broadcast_to(start, (steps, *start.shape)).copy()
-    start_centre, target_centre = start.mean(axis=0), target.mean(axis=0)
+    angle = np.asarray(angle)[..., None, None]  # against a path's [steps, n] plane
+    start_centre, target_centre = start.mean(axis=0), target.mean(axis=-2)[..., None, :]
     start_shape = start - start_centre
-    target_shape = _curves.rotate(target - target_centre, -angle)
-    blend = (1 - times) * start_shape + times * target_shape
+    target_shape = _curves.rotate(target - target_centre, -angle[..., 0, :])
+    blend = (1 - times) * start_shape + times * target_shape[..., None, :, :]
     turned = _curves.rotate(blend, angle * times[..., 0])
-    path = (1 - times) * start_centre + times * target_centre + turned
-    path[0], path[-1] = start, target
+    path = (1 - times) * start_centre + times * target_centre[..., None, :, :] + turned
+    path[..., 0, :, :], path[..., -1, :, :] = start, target
     return path
 
 

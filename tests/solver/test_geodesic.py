@@ -168,6 +168,23 @@ def test_start_point_is_the_cheapest_linear_path_of_all_shifts(metric):
     assert correlated.initial_energy > 1.5 * chosen
 
 
+def test_candidate_paths_in_one_stack_are_each_candidates_own_path():
+    """The start-point match builds its candidates' linear paths as one stack: bit for bit
+    the paths of one call per candidate (else the chosen start could change with it)."""
+    from solver_core._solver import _initial_path
+
+    start = _curves.resample_closed(_shapes.PAIRS["articulated"][0](), 64)
+    end = _curves.resample_closed(_shapes.PAIRS["articulated"][1](), 64)
+    shifts, angles = np.array([0, 5, 63]), np.array([0.0, 0.4, -2.5])
+    stack = _initial_path(start, np.stack([np.roll(end, -k, 0) for k in shifts]), 6,
+                          "linear", angles)  # fmt: skip
+    assert stack.shape == (3, 6, 64, 2)
+    for path, shift, angle in zip(stack, shifts, angles, strict=True):
+        alone = _initial_path(start, np.roll(end, -shift, 0), 6, "linear", float(angle))
+        np.testing.assert_array_equal(path, alone)
+        np.testing.assert_array_equal(path[-1], np.roll(end, -shift, 0))
+
+
 def test_gradient_descent_reaches_a_lower_energy_than_its_start():
     source, target = _shapes.circle(100), _shapes.ellipse(100, 1.3, 0.7)
     result = geodesic(
