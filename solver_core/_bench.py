@@ -164,14 +164,15 @@ def _preconditioner_effect() -> dict:
 def _conditioning() -> dict:
     """How well the change of variables conditions the problem, at the solution.
 
-    Circle → ellipse at 6 × 64, solved to the tolerance. With both ends fixed (no slide: the
-    Hessian is then over the interior curves alone), the condition number of the Hessian of
-    the objective (i) in the optimiser's variables and (ii) in the curves' coordinates after
-    scaling each curve's own block of the Hessian to the identity (block Jacobi: the best any
-    change of variables acting on one curve at a time can do, at the price of a dense
-    2n × 2n matrix per curve): H², and BV² at the continuation's start and at its default
-    final ε. With the sliding end (the default), in the optimiser's variables: the interior
-    curves, the end's arc-length positions, and both.
+    At 6 × 64, each solve run to the tolerance (or 4000 iterations). With both ends fixed (no
+    slide: the Hessian is then over the interior curves alone), the condition number of the
+    Hessian of the objective (i) in the optimiser's variables and (ii) in the curves'
+    coordinates after scaling each curve's own block of the Hessian to the identity (block
+    Jacobi: the best any change of variables acting on one curve at a time can do, at the
+    price of a dense 2n × 2n matrix per curve): circle → ellipse for H² and for BV² at the
+    continuation's start and its default final ε, and BV² on the articulated arm, whose
+    corners move. With the sliding end (the default), circle → ellipse in the optimiser's
+    variables: the interior curves, the end's arc-length positions, and both.
     """
     import jax
     import jax.numpy as jnp
@@ -180,11 +181,10 @@ def _conditioning() -> dict:
     from ._options import SolverOptions
     from ._solver import GeodesicSolver, _free_and_path, _objective
 
-    print("\n## Conditioning at the solution (circle-ellipse, 6 x 64)\n")
-    print("| metric (ends fixed) | ε | iterations | optimiser's variables | blocks scaled |")
-    print("|---|---|---|---|---|")
+    print("\n## Conditioning at the solution (6 x 64)\n")
+    print("| pair | metric (ends fixed) | ε | iterations | optimiser's variables | blocks scaled |")
+    print("|---|---|---|---|---|---|")
     steps, points = 6, 64
-    source, target = (make() for make in _shapes.PAIRS["circle-ellipse"])
 
     def condition(hessian: np.ndarray) -> float:
         eigenvalues = np.linalg.eigvalsh(hessian)
@@ -195,7 +195,15 @@ def _conditioning() -> dict:
         return (vectors * values**-0.5) @ vectors.T
 
     rows = []
-    for metric, eps in (("h2", None), ("bv2", 1e-2), ("bv2", 1e-3)):
+    # The articulated pair too: what a per-curve change of variables could do with corners.
+    cases = (
+        ("circle-ellipse", "h2", None),
+        ("circle-ellipse", "bv2", 1e-2),
+        ("circle-ellipse", "bv2", 1e-3),
+        ("articulated", "bv2", 1e-3),
+    )
+    for pair, metric, eps in cases:
+        source, target = (make() for make in _shapes.PAIRS[pair])
         options = {"eps": eps} if eps is not None else {}
         solver = GeodesicSolver(
             SolverOptions.create(
@@ -230,6 +238,7 @@ def _conditioning() -> dict:
             own = slice(start, start + block)
             scale[own, own] = inverse_square_root(in_coordinates[own, own])
         row = {
+            "pair": pair,
             "metric": metric,
             "eps": eps,
             "iterations": state.iterations,
@@ -238,12 +247,13 @@ def _conditioning() -> dict:
         }
         rows.append(row)
         print(
-            f"| {metric} | {'—' if eps is None else f'{eps:g}'} | {row['iterations']} | "
+            f"| {pair} | {metric} | {'—' if eps is None else f'{eps:g}'} | {row['iterations']} | "
             f"{row['optimiser_variables']:.3g} | {row['block_jacobi']:.3g} |"
         )
 
     # With the sliding end (the default): the end slot holds the end's arc-length positions
     # (its first column; the second is unused), with a change of variables of its own.
+    source, target = (make() for make in _shapes.PAIRS["circle-ellipse"])
     print("\n| metric (sliding end) | iterations | interior curves | end positions | all |")
     print("|---|---|---|---|---|")
     sliding = []
