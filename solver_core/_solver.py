@@ -64,8 +64,9 @@ def _f64(value: object) -> jax.Array:
     """A float64 array with a fixed ("strong") dtype.
 
     ``jnp.asarray(0.5)`` is weakly typed while ``jnp.asarray(np.float64(0.5))`` is not, and
-    jit compiles separately for each: every array the jitted runners see goes through here,
-    so a solve compiles each runner once.
+    jit compiles separately for each: every array the jitted runners see goes through here
+    (or is a NumPy float64, strongly typed too: the per-chunk scalars of ``step``), so a solve
+    compiles each runner once.
     """
     return jnp.asarray(np.asarray(value, dtype=np.float64))
 
