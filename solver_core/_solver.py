@@ -1284,6 +1284,7 @@ def _match_ends(start: np.ndarray, target: np.ndarray, opts: SolverOptions):
     count = _CANDIDATE_SHIFTS if opts.match == "energy" else 1
     shifts, angles = _curves.cyclic_shift_candidates(start, target, opts.align_rotation, count)
     if len(shifts) > 1:
+        # rolled[k] is np.roll(target, -shifts[k], axis=0): every candidate in one stack.
         rolled = target[(np.arange(len(target))[None, :] + shifts[:, None]) % len(target)]
         paths = _initial_path(start, rolled, opts.steps, "linear", angles)
         eps = opts.eps if opts.metric == "bv2" else 0.0
@@ -1321,13 +1322,15 @@ def _initial_path(
     times = np.linspace(0.0, 1.0, steps)[:, None, None]
     if init == "constant":
         return np.broadcast_to(start, (steps, *start.shape)).copy()
-    angle = np.asarray(angle)[..., None, None]  # against a path's [steps, n] plane
-    start_centre, target_centre = start.mean(axis=0), target.mean(axis=-2)[..., None, :]
+    angle = np.asarray(angle)
+    start_centre = start.mean(axis=0)
+    target_centre = target.mean(axis=-2, keepdims=True)[..., None, :, :]  # [..., 1, 1, 2]
     start_shape = start - start_centre
-    target_shape = _curves.rotate(target - target_centre, -angle[..., 0, :])
+    target_shape = _curves.rotate(target - target_centre[..., 0, :, :], -angle[..., None])
+    # From here on, arrays are [..., steps, n, 2]: a stacked target's axis comes first.
     blend = (1 - times) * start_shape + times * target_shape[..., None, :, :]
-    turned = _curves.rotate(blend, angle * times[..., 0])
-    path = (1 - times) * start_centre + times * target_centre[..., None, :, :] + turned
+    turned = _curves.rotate(blend, angle[..., None, None] * times[..., 0])
+    path = (1 - times) * start_centre + times * target_centre + turned
     path[..., 0, :, :], path[..., -1, :, :] = start, target
     return path
 
