@@ -394,11 +394,16 @@ def _choices() -> dict:
         "relaxed down to the last ε": ({}, to_final_eps),
         "second_start=True": ({"second_start": True}, None),
         "max_iterations=3000": ({"max_iterations": 3000}, None),
+        # Both warm-start stages cut to one iteration: the slide starts from the linear path.
+        "relax_iterations=1": ({"relax_iterations": 1}, None),
     }
     rows = []
     for pair in ("circle-ellipse", "articulated"):
         source, target = (make() for make in _shapes.PAIRS[pair])
         for metric in ("bv2", "h2"):
+            # Compile first (a few iterations of the same programs), so that the first row
+            # times a warm solve when this section runs alone.
+            _solver.geodesic(source, target, metric=metric, max_iterations=2, relax_iterations=1)
             for label, (options, stages) in settings.items():
                 if stages is not None and metric != "bv2":
                     continue
@@ -577,7 +582,55 @@ def _optimiser_overhead(repeats: int) -> dict:
         label = "flat" if len(shape) == 1 else " x ".join(map(str, shape))
         rows.append({"memory": memory, "variables": label, "ms_per_iteration": milliseconds})
         print(f"| {memory} | {label} | {milliseconds:.3f} |")
-    return {"rows": rows}
+    return {"rows": rows, "inner_products": _inner_product_cost(repeats)}
+
+
+def _inner_product_cost(repeats: int) -> list[dict]:
+    """Microseconds per step of a loop over 9 × 256 × 2 numbers, by how it takes a product.
+
+    Each of L-BFGS's two loops runs one step per memory pair: an inner product of the
+    gradient with a stored vector and an update of the gradient along another. The rows
+    time a loop step with the update alone, with an inner product summed by XLA's fused
+    multiply-and-sum, and with it taken as Optax takes it (``optax.tree.vdot``: a ``dot``
+    operation), so their differences are what one inner product costs each way.
+    """
+    import jax
+    import jax.numpy as jnp
+    import optax
+
+    print("\n## One step of a loop over 9 x 256 x 2 numbers (microseconds per step)\n")
+    print("| step | microseconds |")
+    print("|---|---|")
+    size, steps = 9 * 256 * 2, 2000
+    stored = jnp.linspace(-1.0, 1.0, size)
+    cases = {
+        "update only": lambda vector: 0.999 * vector + 1e-3 * stored,
+        "update with a fused multiply-and-sum": lambda vector: (
+            vector - 1e-3 * jnp.sum(stored * vector) * stored
+        ),
+        "update with optax.tree.vdot": lambda vector: (
+            vector - 1e-3 * optax.tree.vdot(stored, vector) * stored
+        ),
+    }
+    loops = []
+    for step in cases.values():
+        loop = jax.jit(
+            lambda vector, step=step: jax.lax.fori_loop(0, steps, lambda _, v: step(v), vector)
+        )
+        jax.block_until_ready(loop(jnp.ones(size)))
+        loops.append(loop)
+    times: list[list[float]] = [[] for _ in cases]
+    for _ in range(max(repeats, 7)):
+        for loop, own in zip(loops, times, strict=True):
+            started = time.perf_counter()
+            jax.block_until_ready(loop(jnp.ones(size)))
+            own.append(time.perf_counter() - started)
+    rows = []
+    for label, own in zip(cases, times, strict=True):
+        microseconds = 1e6 * statistics.median(own) / steps
+        rows.append({"step": label, "microseconds": microseconds})
+        print(f"| {label} | {microseconds:.2f} |")
+    return rows
 
 
 def run(repeats: int = 5, quick: bool = False) -> dict:
