@@ -88,6 +88,18 @@ def _timed_ms(function, *args, repeats: int) -> float:
     return 1e3 * statistics.median(times)
 
 
+def _interleaved_medians(calls, rounds: int) -> list[float]:
+    """Median seconds of each call, the calls taking turns ``rounds`` times, so that this
+    machine's drifts in speed hit them alike. Each call must block until its work is done."""
+    times: list[list[float]] = [[] for _ in calls]
+    for _ in range(rounds):
+        for call, own in zip(calls, times, strict=True):
+            started = time.perf_counter()
+            call()
+            own.append(time.perf_counter() - started)
+    return [statistics.median(own) for own in times]
+
+
 def _fidelity_of(curve, data):
     from ._energies import fidelity_jax
 
@@ -568,17 +580,11 @@ def _optimiser_overhead(repeats: int) -> dict:
         )
         start = jnp.ones(shape)
         carry = jax.block_until_ready(loop((start, optimiser.init(start))))  # compile, fill memory
-        loops.append((loop, carry))
-    # The cases take turns, so that this machine's drifts in speed hit them alike.
-    times: list[list[float]] = [[] for _ in cases]
-    for _ in range(max(repeats, 5)):
-        for (loop, carry), own in zip(loops, times, strict=True):
-            started = time.perf_counter()
-            jax.block_until_ready(loop(carry))
-            own.append(time.perf_counter() - started)
+        loops.append(lambda loop=loop, carry=carry: jax.block_until_ready(loop(carry)))
     rows = []
-    for (memory, shape), own in zip(cases, times, strict=True):
-        milliseconds = 1e3 * statistics.median(own) / iterations
+    medians = _interleaved_medians(loops, max(repeats, 5))
+    for (memory, shape), seconds in zip(cases, medians, strict=True):
+        milliseconds = 1e3 * seconds / iterations
         label = "flat" if len(shape) == 1 else " x ".join(map(str, shape))
         rows.append({"memory": memory, "variables": label, "ms_per_iteration": milliseconds})
         print(f"| {memory} | {label} | {milliseconds:.3f} |")
@@ -617,17 +623,12 @@ def _inner_product_cost(repeats: int) -> list[dict]:
         loop = jax.jit(
             lambda vector, step=step: jax.lax.fori_loop(0, steps, lambda _, v: step(v), vector)
         )
-        jax.block_until_ready(loop(jnp.ones(size)))
-        loops.append(loop)
-    times: list[list[float]] = [[] for _ in cases]
-    for _ in range(max(repeats, 7)):
-        for loop, own in zip(loops, times, strict=True):
-            started = time.perf_counter()
-            jax.block_until_ready(loop(jnp.ones(size)))
-            own.append(time.perf_counter() - started)
+        start = jnp.ones(size)
+        jax.block_until_ready(loop(start))  # compile
+        loops.append(lambda loop=loop, start=start: jax.block_until_ready(loop(start)))
     rows = []
-    for label, own in zip(cases, times, strict=True):
-        microseconds = 1e6 * statistics.median(own) / steps
+    for label, seconds in zip(cases, _interleaved_medians(loops, max(repeats, 7)), strict=True):
+        microseconds = 1e6 * seconds / steps
         rows.append({"step": label, "microseconds": microseconds})
         print(f"| {label} | {microseconds:.2f} |")
     return rows
