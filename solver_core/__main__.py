@@ -17,6 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ._bench import SECTIONS
 from ._errors import InputError
 from ._options import SolverOptions
 
@@ -76,6 +77,13 @@ def main(argv: list[str] | None = None) -> int:
     bench.add_argument("--repeats", type=int, default=5)
     bench.add_argument("--quick", action="store_true", help="smaller sizes")
     bench.add_argument("--out", type=Path, help="also write the numbers as JSON")
+    bench.add_argument(
+        "--only",
+        nargs="+",
+        choices=SECTIONS,
+        metavar="SECTION",
+        help="run only these sections, of: " + ", ".join(SECTIONS),
+    )
     args = parser.parse_args(argv)
 
     if args.command == "solve":
@@ -108,7 +116,7 @@ def main(argv: list[str] | None = None) -> int:
         return 0
     from ._bench import run
 
-    report = run(repeats=args.repeats, quick=args.quick)
+    report = run(repeats=args.repeats, quick=args.quick, only=args.only)
     if args.out:
         _write_json(args.out, report)
     return 0

@@ -634,10 +634,55 @@ def _inner_product_cost(repeats: int) -> list[dict]:
     return rows
 
 
-def run(repeats: int = 5, quick: bool = False) -> dict:
-    """Run every benchmark and return the numbers (also printed as Markdown tables)."""
-    report: dict = {"repeats": repeats}
+# The sections of `python -m solver_core bench`, in the order they run and print; `--only`
+# picks some of them (the tables of docs/benchmarks.md each name theirs).
+SECTIONS = (
+    "warm",
+    "evaluation",
+    "optimiser",
+    "stages",
+    "preconditioner",
+    "conditioning",
+    "quality",
+    "decisions",
+    "relaxed",
+    "gd",
+    "first-call",
+    "scaling",
+)
 
+
+def run(repeats: int = 5, quick: bool = False, only: tuple[str, ...] | None = None) -> dict:
+    """Run the benchmarks (all, or the sections named in ``only``) and return the numbers,
+    also printed as Markdown tables. "quality" reads the warm solves, so it runs them too."""
+    chosen = SECTIONS if only is None else tuple(only)
+    unknown = [name for name in chosen if name not in SECTIONS]
+    if unknown:
+        raise ValueError(f"unknown benchmark section {unknown}; choose from {', '.join(SECTIONS)}")
+    report: dict = {"repeats": repeats}
+    solved = None
+    if "warm" in chosen or "quality" in chosen:
+        report["warm"], solved = _warm_solves(repeats)
+    sections = {
+        "evaluation": ("evaluation_ms", lambda: _evaluation_cost(repeats)),
+        "optimiser": ("optimiser_ms", lambda: _optimiser_overhead(repeats)),
+        "stages": ("stages", lambda: _stage_times(min(repeats, 3))),
+        "preconditioner": ("preconditioner", _preconditioner_effect),
+        "conditioning": ("conditioning", _conditioning),
+        "quality": ("quality", lambda: _quality(solved)),
+        "decisions": ("choices", _choices),
+        "relaxed": ("relaxed_problem", lambda: _relaxed_problem(quick)),
+        "gd": ("gd_vs_lbfgs", lambda: _gradient_descent(repeats, quick)),
+        "first-call": ("first_call", _first_call),
+        "scaling": ("scaling", lambda: _scaling(quick)),
+    }
+    for name, (key, section) in sections.items():
+        if name in chosen:
+            report[key] = section()
+    return report
+
+
+def _warm_solves(repeats: int) -> tuple[list[dict], dict]:
     print(f"## Warm solves at 10 x 256 (median of {repeats})\n")
     print("| pair | metric | seconds | iterations | energy | converged |")
     print("|---|---|---|---|---|---|")
@@ -659,16 +704,10 @@ def run(repeats: int = 5, quick: bool = False) -> dict:
                 f"| {pair} | {metric} | {seconds:.3f} | {result.iterations} | "
                 f"{result.energy:.4f} | {result.converged} |"
             )
-    report["warm"] = warm
-    report["evaluation_ms"] = _evaluation_cost(repeats)
-    report["optimiser_ms"] = _optimiser_overhead(repeats)
-    report["stages"] = _stage_times(min(repeats, 3))
-    report["preconditioner"] = _preconditioner_effect()
-    report["conditioning"] = _conditioning()
-    report["quality"] = _quality(solved)
-    report["choices"] = _choices()
-    report["relaxed_problem"] = _relaxed_problem(quick)
+    return warm, solved
 
+
+def _gradient_descent(repeats: int, quick: bool) -> dict:
     print("\n## The paper's gradient descent against L-BFGS (H², circle-ellipse, 10 x 64)\n")
     small = {"metric": "h2", "points": 64}
     lbfgs_seconds, lbfgs = _median_solve("circle-ellipse", repeats, **small)
@@ -681,28 +720,27 @@ def run(repeats: int = 5, quick: bool = False) -> dict:
         relax_iterations=gd_limit,
         **small,
     )
-    report["gd_vs_lbfgs"] = {
-        "lbfgs": {"seconds": lbfgs_seconds, "iterations": lbfgs.iterations, "energy": lbfgs.energy},
-        "gd": {"seconds": gd_seconds, "iterations": gd.iterations, "energy": gd.energy},
-    }
     print("| method | seconds | iterations | energy |")
     print("|---|---|---|---|")
     print(f"| L-BFGS | {lbfgs_seconds:.3f} | {lbfgs.iterations} | {lbfgs.energy:.5f} |")
     print(f"| gradient descent | {gd_seconds:.3f} | {gd.iterations} | {gd.energy:.5f} |")
+    return {
+        "lbfgs": {"seconds": lbfgs_seconds, "iterations": lbfgs.iterations, "energy": lbfgs.energy},
+        "gd": {"seconds": gd_seconds, "iterations": gd.iterations, "energy": gd.energy},
+    }
 
+
+def _first_call() -> dict:
     print("\n## First call in a fresh process (circle-ellipse, BV², 10 x 256)\n")
     with tempfile.TemporaryDirectory() as cache:
         cold = _child("circle-ellipse", {"metric": "bv2"})
         _child("circle-ellipse", {"metric": "bv2"}, cache=cache)  # fills the cache
         cached = _child("circle-ellipse", {"metric": "bv2"}, cache=cache)
-    report["first_call"] = {"no_cache": cold, "persistent_cache": cached}
     print("| compilation cache | first solve (s) | whole process (s) |")
     print("|---|---|---|")
     print(f"| none | {cold['solve']:.2f} | {cold['process']:.2f} |")
     print(f"| persistent, warm | {cached['solve']:.2f} | {cached['process']:.2f} |")
-
-    report["scaling"] = _scaling(quick)
-    return report
+    return {"no_cache": cold, "persistent_cache": cached}
 
 
 def _scaling(quick: bool = False) -> list[dict]:
