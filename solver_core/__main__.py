@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ._bench import SECTIONS
+from ._bench import SECTIONS, run
 from ._errors import InputError
 from ._options import SolverOptions
 
@@ -114,8 +114,6 @@ def main(argv: list[str] | None = None) -> int:
         for name in records:
             print(f"wrote {args.out / name}")
         return 0
-    from ._bench import run
-
     report = run(repeats=args.repeats, quick=args.quick, only=args.only)
     if args.out:
         _write_json(args.out, report)
