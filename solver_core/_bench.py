@@ -634,22 +634,23 @@ def _inner_product_cost(repeats: int) -> list[dict]:
     return rows
 
 
-# The sections of `python -m solver_core bench`, in the order they run and print; `--only`
-# picks some of them (the tables of docs/benchmarks.md each name theirs).
-SECTIONS = (
-    "warm",
-    "evaluation",
-    "optimiser",
-    "stages",
-    "preconditioner",
-    "conditioning",
-    "quality",
-    "decisions",
-    "relaxed",
-    "gd",
-    "first-call",
-    "scaling",
-)
+# The sections of `python -m solver_core bench`, in the order they run and print, each with
+# its key in the JSON report; `--only` picks some of them (docs/benchmarks.md lists them).
+_REPORT_KEYS = {
+    "warm": "warm",
+    "evaluation": "evaluation_ms",
+    "optimiser": "optimiser_ms",
+    "stages": "stages",
+    "preconditioner": "preconditioner",
+    "conditioning": "conditioning",
+    "quality": "quality",
+    "decisions": "choices",
+    "relaxed": "relaxed_problem",
+    "gd": "gd_vs_lbfgs",
+    "first-call": "first_call",
+    "scaling": "scaling",
+}
+SECTIONS = tuple(_REPORT_KEYS)
 
 
 def run(repeats: int = 5, quick: bool = False, only: tuple[str, ...] | None = None) -> dict:
@@ -664,21 +665,21 @@ def run(repeats: int = 5, quick: bool = False, only: tuple[str, ...] | None = No
     if "warm" in chosen or "quality" in chosen:
         report["warm"], solved = _warm_solves(repeats)
     sections = {
-        "evaluation": ("evaluation_ms", lambda: _evaluation_cost(repeats)),
-        "optimiser": ("optimiser_ms", lambda: _optimiser_overhead(repeats)),
-        "stages": ("stages", lambda: _stage_times(min(repeats, 3))),
-        "preconditioner": ("preconditioner", _preconditioner_effect),
-        "conditioning": ("conditioning", _conditioning),
-        "quality": ("quality", lambda: _quality(solved)),
-        "decisions": ("choices", _choices),
-        "relaxed": ("relaxed_problem", lambda: _relaxed_problem(quick)),
-        "gd": ("gd_vs_lbfgs", lambda: _gradient_descent(repeats, quick)),
-        "first-call": ("first_call", _first_call),
-        "scaling": ("scaling", lambda: _scaling(quick)),
+        "evaluation": lambda: _evaluation_cost(repeats),
+        "optimiser": lambda: _optimiser_overhead(repeats),
+        "stages": lambda: _stage_times(min(repeats, 3)),
+        "preconditioner": _preconditioner_effect,
+        "conditioning": _conditioning,
+        "quality": lambda: _quality(solved),
+        "decisions": _choices,
+        "relaxed": lambda: _relaxed_problem(quick),
+        "gd": lambda: _gradient_descent(repeats, quick),
+        "first-call": _first_call,
+        "scaling": lambda: _scaling(quick),
     }
-    for name, (key, section) in sections.items():
+    for name in SECTIONS[1:]:  # "warm" ran above
         if name in chosen:
-            report[key] = section()
+            report[_REPORT_KEYS[name]] = sections[name]()
     return report
 
 
