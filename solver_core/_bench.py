@@ -385,7 +385,7 @@ def _quality(solved: dict) -> dict:
 
 
 def _choices() -> dict:
-    """The solver's own decisions beyond METHOD.md, each against its alternative."""
+    """The solver's own decisions (docs/method.md), each against its alternative."""
     import contextlib
     from unittest import mock
 

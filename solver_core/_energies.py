@@ -1,5 +1,8 @@
 # SPDX-License-Identifier: GPL-3.0-or-later
-r"""The discrete metrics, path energy and end-fidelity term (METHOD.md §2–§3), in JAX.
+r"""The discrete metrics, path energy and end-fidelity term, in JAX.
+
+The formulas are those of docs/method.md, "Energies" and "End condition" (the paper's
+§4.1–§4.4).
 
 All functions are pure and shape-polymorphic over leading axes: a ``curve`` is
 ``shape=[..., n, 2]``, a ``field`` on it the same, a ``path`` is ``shape=[N, n, 2]``.
@@ -30,7 +33,7 @@ def _smoothed_norm(x: jax.Array, eps: jax.Array | float) -> jax.Array:
 
 
 def bv2_norm(curve: jax.Array, field: jax.Array, weights: jax.Array, eps: jax.Array | float):
-    r"""ε-smoothed BV² norm of a field on a polygon (paper §4.3, METHOD.md §2).
+    r"""ε-smoothed BV² norm of a field on a polygon (paper §4.2 and §4.4; docs/method.md).
 
     .. math::
         J_0 = \tfrac12 \sum_j |Δ^+γ_j|_{ε/n} (|v_j|_ε + |v_{j+1}|_ε),\quad

@@ -1,5 +1,6 @@
 # SPDX-License-Identifier: GPL-3.0-or-later
-"""The paper's figures (METHOD.md §6), drawn with matplotlib from real solves."""
+"""The paper's figures (its §4.6; docs/method.md, "Figures"), drawn with matplotlib from real
+solves."""
 
 from __future__ import annotations
 
@@ -47,9 +48,9 @@ def figure_geodesics(out: Path) -> list[dict]:
     records = []
     for row, (pair, init) in enumerate(rows):
         for column, metric in enumerate(("bv2", "h2")):
-            # The paper's own problem (METHOD.md §4): the relaxed end, without this
-            # project's exact ends (§5). On the arm, BV²'s relaxed solve is the articulated
-            # motion (docs/method.md, "Relaxed stages").
+            # The paper's own problem: the relaxed end, without exact ends (docs/method.md,
+            # "Optimisation"). On the arm, BV²'s relaxed solve is the articulated motion
+            # (docs/method.md, "Relaxed stages").
             source, target, result = _solve(pair, metric, init=init, exact_ends=False)
             title = (
                 f"{metric.upper()}, {pair}, init={init}\n"

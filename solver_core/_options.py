@@ -1,9 +1,9 @@
 # SPDX-License-Identifier: GPL-3.0-or-later
 """Every choice of the solver in one frozen dataclass, validated once.
 
-The defaults are documented in ``docs/method.md`` with the experiments behind them. All
-lengths are in the normalised units of METHOD.md §1 (the union of both curves has
-diameter 1).
+The defaults are documented in ``docs/method.md`` with the reasons and the tests or
+benchmarks behind them. All lengths are in the normalised units of ``docs/method.md``,
+"Objects and normalisation" (the union of both curves has diameter 1).
 """
 
 from __future__ import annotations
@@ -41,14 +41,16 @@ class SolverOptions:
             let the initial path rotate.
         match: how the start point of the target is chosen: ``"energy"`` (the FFT
             cross-correlation's best candidates compared by the energy of their linear paths)
-            or ``"correlation"`` (the best-correlated shift alone, METHOD.md §4).
+            or ``"correlation"`` (the best-correlated shift alone; docs/method.md,
+            "Initialisation").
         exact_ends: after the relaxed solve, put the end exactly on the target and
             re-minimise the energy with both ends fixed. ``False`` solves the paper's own
             problem (the relaxed one) to ``max_iterations``; for BV² its preconditioner
             then also models the end fidelity's stiffness (docs/method.md).
         slide_end: in the exact-ends stage, let the end's points slide along the target
             (the end stays exactly on it; its parametrisation is optimised, corners stay
-            pinned). ``False`` keeps the projected end fixed, as METHOD.md §5 reads.
+            pinned). ``False`` keeps the projected end fixed (docs/method.md,
+            "Optimisation").
         second_start: with ``exact_ends``, also solve from a second warm start, the paper's
             own (relaxed) problem solved to ``max_iterations``, and keep whichever of the
             two exact-ends paths has the lower energy (one that does not cross itself before

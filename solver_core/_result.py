@@ -35,7 +35,7 @@ STATUSES = ("converged", "iteration_limit", "cancelled", "failed")
 class GeodesicResult:
     """A discrete geodesic and every figure of its quality.
 
-    Energies, lengths and fidelity are in the normalised units of METHOD.md §1 (the union
+    Energies, lengths and fidelity are in the normalised units of docs/method.md (the union
     of both input curves has diameter 1), so they do not depend on the caller's scale.
 
     Attributes:

@@ -1,6 +1,6 @@
 # SPDX-License-Identifier: GPL-3.0-or-later
-"""Add-on timings of issue 3 §8 and issue 4 §5 on the real bpy module (a benchmark, not a
-test).
+"""Add-on timings on the real bpy module, for docs/benchmarks.md ("Add-on" and "Rendering"):
+a benchmark, not a test.
 
     .venv/bin/python tests/addon/bench_addon.py [--steps 10] [--points 256] [--repeat 5]
     .venv/bin/python tests/addon/bench_addon.py --render [--repeat 3]

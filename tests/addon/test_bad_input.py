@@ -1,5 +1,5 @@
 # SPDX-License-Identifier: GPL-3.0-or-later
-"""Issue 3 §7: every bad input leaves the scene exactly as it was and says why.
+"""Every bad input leaves the scene exactly as it was and says why.
 
 Each case builds a scene, snapshots every datablock name and every object's data, calls the
 operator (which must raise ``RuntimeError`` with the message it reported), and compares.

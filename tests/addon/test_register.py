@@ -67,7 +67,8 @@ def test_enable_is_fast_and_does_not_load_jax() -> None:
     report = json.loads(output.strip().splitlines()[-1])
     assert report["enabled"]
     assert not report["jax"], "enabling the add-on imported JAX"
-    # The target is 0.2 s (issue 3 §8); 0.5 s leaves room for a loaded CI machine.
+    # Enabling is meant to take under 0.2 s (docs/benchmarks.md, "Add-on": 0.09 s); the
+    # bound of 0.5 s leaves room for a loaded CI machine.
     assert report["seconds"] < 0.5, report
 
 

@@ -1,5 +1,6 @@
 # SPDX-License-Identifier: GPL-3.0-or-later
-"""The discrete metrics against the analytic values of METHOD.md §2, and gradients."""
+"""The discrete metrics against the analytic values on a circle (docs/method.md, "Energies"),
+and their gradients against finite differences."""
 
 import jax
 import jax.numpy as jnp
@@ -17,7 +18,7 @@ from solver_core._energies import (
 
 RADIUS = 0.7
 ONE_TERM = {0: jnp.array([1.0, 0, 0]), 1: jnp.array([0, 1.0, 0]), 2: jnp.array([0, 0, 1.0])}
-# Circle of radius r, scaling field v = γ − centre (METHOD.md §2).
+# Circle of radius r, scaling field v = γ − centre (docs/method.md, "Analytic checks").
 BV2_EXACT = {0: 2 * np.pi * RADIUS**2, 1: 2 * np.pi * RADIUS, 2: 2 * np.pi}
 H2_EXACT = {0: 2 * np.pi * RADIUS**3, 1: 2 * np.pi * RADIUS, 2: 2 * np.pi / RADIUS}
 

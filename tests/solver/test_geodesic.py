@@ -36,7 +36,8 @@ def test_ends_are_exact_and_energy_beats_the_initial_path(solve, pair, metric):
 def test_h2_circle_to_ellipse_has_constant_speed(solve):
     result = solve("circle-ellipse", "h2")
     assert result.converged, result.message
-    # A minimiser of the squared energy moves at constant metric speed (METHOD.md §5).
+    # A minimiser of the squared energy moves at constant metric speed (docs/method.md,
+    # "Quality figures of a result").
     assert result.speed_ratio <= 1.05
     # For a constant-speed path, length² equals energy (Cauchy–Schwarz is tight).
     assert result.length**2 == pytest.approx(result.energy, rel=1e-3)
@@ -69,7 +70,7 @@ def test_bv2_keeps_the_articulated_arm_straight_where_h2_bends_it(solve):
     # (straight arms, sharp joints); H² spreads it along the arms.
     # Measured at 10 x 256: BV² 83–100%, H² 51–86% (bench section "BV² against H²"). The closer H²
     # gets to its geodesic the more it too gathers turning near the corners it must reach,
-    # so the margin asked is a clear gap, not the first version's 0.3.
+    # so the test asks for a clear gap in the mean, not a wide one.
     assert np.all(bv2_share > h2_share)
     assert bv2_share.mean() - h2_share.mean() > 0.2
     assert bv2_share.mean() > 0.7
@@ -99,9 +100,9 @@ def test_similarity_of_both_inputs_moves_the_path_the_same_way():
     # along some changes of the in-betweens (lengths agree to ~0.05% while their shapes
     # differ by ~1%), and the optimiser stops at a relative decrease of 1e-6 per iteration,
     # so rounding decides where in that valley a solve stops: compare shapes, every moved
-    # in-between within 3% of the size of the transformed one (measured 0.3–1.2% across
-    # versions of the solver). A wrong transform, e.g. a missing rotation by 0.8 rad, would
-    # be off by ~70% of the size.
+    # in-between within 3% of the size of the transformed one (bench section "Rotation":
+    # 0.3%). A wrong transform, e.g. a missing rotation by 0.8 rad, would be off by ~70% of
+    # the size.
     size = 2.0 * scale
     for moved_curve, base_curve in zip(moved.path, move(base.path), strict=True):
         assert distance_to_polygon(moved_curve, base_curve).max() < 3e-2 * size
@@ -421,8 +422,8 @@ def test_bv2_relaxed_solve_turns_the_arm_about_the_elbow_and_keeps_the_bar_still
     # right half turns up by 90° about the elbow. BV²'s geodesic is the articulated motion:
     # the left bar stays put while the arm turns. Measured at 10 × 128: the far half of the
     # bar moves by at most 0.13 (2% of the rod's length 6); a path that tilts the whole rod,
-    # as the solve did before the relaxed stage modelled the end fidelity's stiffness,
-    # moves it by ~0.65.
+    # as the relaxed solve does without the end stiffening (docs/method.md, "Relaxed
+    # stages"), moves it by ~0.65.
     source, target = (make() for make in _shapes.PAIRS["articulated"])
     result = geodesic(source, target, metric="bv2", steps=10, points=128, exact_ends=False)
     far_bar = result.path[0][:, 0] < -1.0

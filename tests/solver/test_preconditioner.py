@@ -106,10 +106,9 @@ def test_sliding_positions_band_is_the_hessian_band(metric):
 
 def test_bv2_slide_onto_a_smooth_target_is_scaled_by_the_hessian_band():
     # BV² onto a target without corners (nothing pinned) slides with the energy's own band in
-    # the positions, like every other slide (until session 7 it used a tenth of the curve
-    # model, which took 1200 iterations on square → circle at 10 × 256 where this takes 430:
-    # docs/benchmarks.md, "Decisions"). In the slide's variables the positions' Hessian,
-    # from jax.hessian in the positions themselves, is then close to the identity.
+    # the positions, like every other slide (docs/method.md, "The slide's preconditioner").
+    # In the slide's variables the positions' Hessian, from jax.hessian in the positions
+    # themselves, is then close to the identity.
     from solver_core._energies import path_energy_jax
     from solver_core._solver import _assemble_path
 
@@ -132,8 +131,7 @@ def test_bv2_slide_onto_a_smooth_target_is_scaled_by_the_hessian_band():
     scale = np.asarray(data["end_matrix"])
     eigenvalues = np.linalg.eigvalsh(scale @ exact @ scale)
     # The band misses part of the squared norm's rank-one term and reads the rest by central
-    # differences: 1.03 here (over a thousand with the curve model it replaced, when this
-    # test was run on that code), against 7.3e3 for the positions' Hessian itself.
+    # differences: 1.03 here, against 7.3e3 for the positions' Hessian itself.
     assert eigenvalues.min() > 0 and eigenvalues.max() / eigenvalues.min() < 1.2
     raw = np.linalg.eigvalsh(exact)
     assert raw.max() / raw.min() > 100
