@@ -1,5 +1,6 @@
 # SPDX-License-Identifier: GPL-3.0-or-later
-r"""The geodesic solver (METHOD.md §4–§5) as a step machine, and :func:`geodesic`.
+r"""The geodesic solver (the paper's §4; docs/method.md, "Optimisation") as a step machine,
+and :func:`geodesic`.
 
 The problem is
 
@@ -126,16 +127,15 @@ def _precondition(variables: jax.Array, data: _Data) -> jax.Array:
 class _PersistentJit:
     """``jax.jit(function)`` that keeps its traced program on disk beside JAX's cache.
 
-    JAX's persistent compilation cache keys compiled code by the lowered program, so a
-    fresh process still traces and lowers every function to look it up: about 0.8 s of the
-    first solve's 1.8 s with a warm cache, most of it the iteration loop (docs/method.md,
-    "Compilation"). While a cache directory is set (:func:`enable_compilation_cache`, or
-    JAX's own option), each program is exported once with ``jax.export`` (its lowered
-    StableHLO, serialised) into ``curve_morph/`` in that directory, under a key of
-    everything the trace depends on (:func:`_export_key`). A later process deserialises it
-    and goes straight to the cached compilation. Without a cache directory it is plain
-    ``jax.jit``; so it is for a program that cannot be loaded, saved or run from disk
-    (its file is removed, and the plain function runs for the rest of the process).
+    JAX's persistent compilation cache keys compiled code by the lowered program, so a fresh process
+    still traces and lowers every function to look it up, most of it the iteration loop
+    (docs/method.md, "Compilation"). While a cache directory is set
+    (:func:`enable_compilation_cache`, or JAX's own option), each program is exported once with
+    ``jax.export`` (its lowered StableHLO, serialised) into ``curve_morph/`` in that directory,
+    under a key of everything the trace depends on (:func:`_export_key`). A later process
+    deserialises it and goes straight to the cached compilation. Without a cache directory it is
+    plain ``jax.jit``; so it is for a program that cannot be loaded, saved or run from disk (its
+    file is removed, and the plain function runs for the rest of the process).
 
     ``config`` is what the function closes over; by default its closure's values and its
     defaults, when they are all plain settings (strings, numbers, tuples of them), else the
@@ -393,7 +393,7 @@ def _position_curvature(metric: str, rule: str):
 
 # The end fidelity's stiffening of the end curve is measured for its Fourier modes up to this
 # one: translations and the first mode are thousands of times stiffer than the energy alone
-# says; correcting finer modes too (up to 8 was tried) changed little, and cost probes.
+# says; correcting finer modes too changes little, and costs probes.
 _STIFF_MODES = 1
 
 
@@ -936,9 +936,8 @@ class GeodesicSolver:
         corners), stiff near the corners: its band ``B`` (:func:`_position_curvature`), as
         ``P = B^{-1/2}``, scales every collective mode of a stretch at once. For H² the band
         is the Hessian itself; the BV² norm is squared, so its Hessian has a rank-one part
-        the colouring reads only in part, and the whole Hessian did no better while
-        developing (method.md, "The slide's preconditioner"). Above ``_DENSE_SLIDE_POINTS``
-        points only the band's diagonal is kept.
+        the colouring reads only in part (method.md, "The slide's preconditioner"). Above
+        ``_DENSE_SLIDE_POINTS`` points only the band's diagonal is kept.
         """
         data = state.data
         if not self.options.precondition:
@@ -1274,12 +1273,12 @@ _CANDIDATE_SHIFTS = 64
 def _match_ends(start: np.ndarray, target: np.ndarray, opts: SolverOptions):
     """The target rolled to the start point that corresponds to ``start[0]``, and the angle.
 
-    The FFT cross-correlation (METHOD.md §4) ranks every cyclic shift in ``O(n log n)``, but
-    the best-correlated shift is not always a good correspondence: on the articulated arm at
-    10 × 256 it gives a linear path of 2.6 times the BV² energy of the cheapest one, and the
-    solve then keeps the twist (docs/method.md, "Initialisation"). With ``match="energy"``
-    the best-ranked candidates are compared by the energy of their linear paths, in the
-    solve's own metric, and the cheapest is kept.
+    The FFT cross-correlation (docs/method.md, "Initialisation") ranks every cyclic shift in ``O(n
+    log n)``, but the best-correlated shift is not always a good correspondence: on the articulated
+    arm at 10 × 256 it gives a linear path of 2.6 times the BV² energy of the cheapest one, and the
+    solve then keeps the twist (docs/method.md, "Initialisation"). With ``match="energy"`` the
+    best-ranked candidates are compared by the energy of their linear paths, in the solve's own
+    metric, and the cheapest is kept.
     """
     count = _CANDIDATE_SHIFTS if opts.match == "energy" else 1
     shifts, angles = _curves.cyclic_shift_candidates(start, target, opts.align_rotation, count)
@@ -1311,7 +1310,7 @@ def _candidate_energies(metric: str, rule: str):
 def _initial_path(
     start: np.ndarray, target: np.ndarray, steps: int, init: str, angle: float | np.ndarray
 ) -> np.ndarray:
-    """The starting guess (METHOD.md §4), ``shape=[..., steps, n, 2]``.
+    """The starting guess (docs/method.md, "Initialisation"), ``shape=[..., steps, n, 2]``.
 
     ``"constant"``: every curve is the source. ``"linear"``: the natural bijection, a blend
     of the shapes about a moving centre; with a rotation ``angle`` the blend also turns, so a
@@ -1360,7 +1359,7 @@ def geodesic(
         weights: ``(μ0, μ1, μ2)`` / ``(λ0, λ1, λ2)``; default ``(1, 0, 1)`` as in the paper.
         eps: final BV² smoothing ε; default ``1e-3``.
         init: ``"linear"`` or ``"constant"``.
-        exact_ends: land the end exactly on the target (see METHOD.md §5).
+        exact_ends: land the end exactly on the target (docs/method.md, "Optimisation").
         progress: called between chunks as ``progress(Progress(...))``; a true return value
             stops the solve (the result then has ``cancelled=True``).
         **options: any other field of :class:`SolverOptions`.
@@ -1398,7 +1397,7 @@ def path_energy(
     rule: str = "midpoint",
     normalise: bool = True,
 ) -> float:
-    """Discrete geodesic energy ``Δt Σ ‖v_i‖²`` of any path (METHOD.md §2).
+    """Discrete geodesic energy ``Δt Σ ‖v_i‖²`` of any path (docs/method.md, "Energies").
 
     Use it to score a path made elsewhere (a linear shape-key blend, another tool's
     geodesic) with the same yardstick as :func:`geodesic`.
@@ -1408,7 +1407,8 @@ def path_energy(
             corresponding order.
         metric, weights, eps, rule: as for :func:`geodesic`.
         normalise: first map the path by the similarity that normalises its two end curves
-            (METHOD.md §1), so the value is in the units :func:`geodesic` reports.
+            (docs/method.md, "Objects and normalisation"), so the value is in the units
+            :func:`geodesic` reports.
     """
     _enable_x64()
     settings = SolverOptions.create(metric=metric, weights=weights, eps=eps, rule=rule)

@@ -49,7 +49,7 @@ def test_the_committed_demo_is_what_build_demo_declares(extension, build_demo) -
     expected = build_demo.expected_scene()
     # Compared as one dictionary, so a failure shows every difference at once.
     assert build_demo.describe_scene(scene) == expected
-    # The glyph pairs are in it (the issue asks for them by name), and every declared
+    # The glyph pairs (letters, what text animation morphs) are in it, and every declared
     # pair is a different morph.
     assert {"Letter U → Letter V", "Letter L → Letter T"} <= set(expected["morphs"])
     assert len(expected["morphs"]) == len(build_demo.PAIRS) == 6
