@@ -83,7 +83,7 @@ class SolverOptions:
     steps: int = 10
     points: int = 256
     weights: tuple[float, float, float] = (1.0, 0.0, 1.0)
-    eps: float = 1e-3
+    eps: float = 1e-2
     eps_start: float = 1e-2
     init: str = "linear"
     align_rotation: bool = False
@@ -92,7 +92,7 @@ class SolverOptions:
     slide_end: bool = True
     second_start: bool = False
     method: str = "lbfgs"
-    max_iterations: int = 1000
+    max_iterations: int = 2000
     relax_iterations: int = 100
     tolerance: float = 1e-6
     rule: str = "midpoint"

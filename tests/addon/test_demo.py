@@ -15,6 +15,7 @@ from pathlib import Path
 import bpy
 import numpy as np
 import pytest
+from curve_helpers import distance_to_polygon, world
 
 BUILD_DEMO = Path(__file__).resolve().parents[2] / "demo_blend" / "build_demo.py"
 
@@ -59,9 +60,18 @@ def test_the_committed_demo_is_what_build_demo_declares(extension, build_demo) -
     assert scene.camera.data.type == "ORTHO"
 
 
+def _polygon_world(ob: bpy.types.Object) -> np.ndarray:
+    """A poly curve's points in world space: ``(points, 3)``."""
+    (spline,) = ob.data.splines
+    co = np.empty(len(spline.points) * 4)
+    spline.points.foreach_get("co", co)
+    return world(ob, co.reshape(-1, 4)[:, :3])
+
+
 def test_one_pair_rebuilds_as_committed(extension, build_demo) -> None:
     """Baking the first declared pair again (circle → star, a few seconds) gives the morph
-    the committed file holds: the same description and the same steps."""
+    the committed file holds, on any machine: the same description, ends exactly on the
+    inputs, and in-betweens within the solver's stated agreement between machines."""
     pair = build_demo.PAIRS[0]
     bpy.ops.wm.open_mainfile(filepath=str(build_demo.DEMO_BLEND))
     committed = build_demo.describe_scene(bpy.context.scene)["morphs"][pair.morph_name]
@@ -70,11 +80,19 @@ def test_one_pair_rebuilds_as_committed(extension, build_demo) -> None:
     scene, inputs, morphs = build_demo.new_demo_scene()
     ob = build_demo.bake_pair(pair, inputs, morphs)
     assert build_demo.describe_scene(scene)["morphs"] == {pair.morph_name: committed}
+    assert ob.curve_morph.status == "converged"
     rebuilt = _keys(ob)
     assert rebuilt.shape == committed_keys.shape == (build_demo.STEPS, pair.points, 3)
-    # The ends are the inputs, so they agree to float32 rounding of the stored keys.
-    np.testing.assert_allclose(rebuilt[[0, -1]], committed_keys[[0, -1]], atol=1e-5)
-    # The in-betweens are one converged solve of the same problem: on this machine they
-    # agree to rounding, but another CPU (another XLA vectorisation) may stop L-BFGS a few
-    # iterations apart; 1% of the ~2.2-unit shapes is far below anything visible.
-    np.testing.assert_allclose(rebuilt, committed_keys, atol=0.022)
+    # The first step is the source resampled: the same numbers on every machine, up to
+    # the float32 rounding of stored keys.
+    np.testing.assert_allclose(rebuilt[0], committed_keys[0], atol=1e-5)
+    # The last step lies on the target, here and in the committed file (whose points may
+    # sit elsewhere along it: the end's parametrisation is solved too).
+    target = _polygon_world(bpy.data.objects[pair.target.name])
+    for keys in (rebuilt, committed_keys):
+        assert distance_to_polygon(world(ob, keys[-1]), target).max() < 1e-5
+    # The in-betweens: one converged solve of the same problem, which two machines end
+    # within 1% of the curves' size of each other (tests/solver/test_reproducible.py).
+    size = np.ptp(np.concatenate([rebuilt[0], rebuilt[-1]]), axis=0).max()
+    apart = np.linalg.norm(rebuilt - committed_keys, axis=-1).max() / size
+    assert apart < 0.01

@@ -263,7 +263,9 @@ def test_defaults_are_the_papers_grid_and_weights():
     options = SolverOptions.defaults("h2")
     assert (options.steps, options.points, options.weights) == (10, 256, (1.0, 0.0, 1.0))
     assert options.eps_schedule() == (0.0,)
-    assert SolverOptions.defaults("bv2").eps_schedule() == (1e-2, 1e-3)
+    # BV²'s default ε is the continuation's first: one relaxed stage (docs/method.md,
+    # "Energies": a smaller ε converges 3-6 times slower to a morph that looks the same).
+    assert SolverOptions.defaults("bv2").eps_schedule() == (1e-2,)
 
 
 def test_a_larger_order_zero_weight_keeps_the_size_of_the_in_betweens():
@@ -321,7 +323,8 @@ def test_a_second_start_keeps_the_first_when_it_is_lower():
 
 def test_the_stages_of_each_setting():
     def table(**options):
-        stages = _solver._stages(SolverOptions.create(**options))
+        # A continuation of two ε (the default is one), so every rule of the table shows.
+        stages = _solver._stages(SolverOptions.create(**{"eps": 1e-3, **options}))
         return [(s.end, s.eps, s.long, s.stiffen, s.branch) for s in stages]
 
     # BV² with a sliding end: one relaxed stage, the last ε after the projection.
