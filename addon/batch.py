@@ -31,7 +31,7 @@ from .morph import run_morph
 from .paths import compilation_cache_directory
 from .progress import describe
 from .render import RenderOptions, check_options, render_morph
-from .settings import MorphSettings, settings_from_mapping
+from .settings import MORPH_SETTINGS, Kind, MorphSettings, Setting, settings_from_mapping
 
 COMMAND = "curve_morph"
 
@@ -42,29 +42,18 @@ EXIT_BAD_INPUT = 2
 _JOBS_FILE_KEYS = {"blend", "out", "defaults", "jobs"}
 _JOB_KEYS = {"source", "target"}
 
-# Command-line options that are settings: (flag, MorphSettings field, argparse keywords).
-_SETTING_OPTIONS: tuple[tuple[str, str, dict[str, Any]], ...] = (
-    ("--metric", "metric", {"choices": ["bv2", "h2"], "type": str.lower}),
-    ("--steps", "steps", {"type": int}),
-    ("--points", "points", {"type": int}),
-    ("--weights", "weights", {"type": float, "nargs": 3, "metavar": "W"}),
-    ("--eps", "eps", {"type": float}),
-    ("--init", "init", {"choices": ["linear", "constant"], "type": str.lower}),
-    ("--align-rotation", "align_rotation", {"action": argparse.BooleanOptionalAction}),
-    ("--second-start", "second_start", {"action": argparse.BooleanOptionalAction}),
-    ("--method", "method", {"choices": ["lbfgs", "gd"], "type": str.lower}),
-    ("--max-iterations", "max_iterations", {"type": int}),
-    ("--tolerance", "tolerance", {"type": float}),
-    ("--rule", "rule", {"choices": ["midpoint", "left"], "type": str.lower}),
-    ("--kernel-sigma", "kernel_sigma", {"type": float}),
-    ("--kernel-delta", "kernel_delta", {"type": float}),
-    ("--fidelity-weight", "fidelity_weight", {"type": float}),
-    ("--frame-start", "frame_start", {"type": int}),
-    ("--frame-end", "frame_end", {"type": int}),
-    ("--timing", "timing", {"choices": ["linear", "eased"], "type": str.lower}),
-    ("--output-type", "output_type", {"choices": ["poly", "bezier"], "type": str.lower}),
-    ("--name", "name", {"type": str}),
-)
+
+def _setting_flag_keywords(setting: Setting) -> dict[str, Any]:
+    """``argparse`` keywords of a setting's flag (values are checked with the jobs file's)."""
+    keywords: dict[str, Any] = {"help": setting.help}
+    if setting.kind is Kind.CHOICE:
+        return {**keywords, "choices": list(setting.values), "type": str.lower}
+    if setting.kind is Kind.BOOLEAN:
+        return {**keywords, "action": argparse.BooleanOptionalAction}
+    if setting.kind is Kind.WEIGHTS:
+        return {**keywords, "type": float, "nargs": 3, "metavar": "W"}
+    types = {Kind.INTEGER: int, Kind.FRAME: int, Kind.FLOAT: float, Kind.TEXT: str}
+    return {**keywords, "type": types[setting.kind]}
 
 
 class BatchError(Exception):
@@ -139,8 +128,13 @@ def build_parser() -> argparse.ArgumentParser:
         "--render-overwrite", action="store_true", help="replace existing render files"
     )
     settings = parser.add_argument_group("settings (defaults for every pair)")
-    for flag, field, keywords in _SETTING_OPTIONS:
-        settings.add_argument(flag, dest=f"setting_{field}", default=None, **keywords)
+    for setting in MORPH_SETTINGS:
+        settings.add_argument(
+            setting.flag,
+            dest=f"setting_{setting.name}",
+            default=None,
+            **_setting_flag_keywords(setting),
+        )
     return parser
 
 
@@ -152,9 +146,9 @@ def parse(argv: list[str]) -> Batch:
     """
     args = build_parser().parse_args(argv)
     overrides = {
-        field: getattr(args, f"setting_{field}")
-        for _, field, _ in _SETTING_OPTIONS
-        if getattr(args, f"setting_{field}") is not None
+        setting.name: getattr(args, f"setting_{setting.name}")
+        for setting in MORPH_SETTINGS
+        if getattr(args, f"setting_{setting.name}") is not None
     }
     render = None
     if args.render is not None:

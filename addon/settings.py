@@ -1,9 +1,11 @@
 # SPDX-License-Identifier: GPL-3.0-or-later
-"""What a morph is asked to do, as plain data (no ``bpy``): settings, presets, validation.
+"""What a morph is asked to do, as plain data (no ``bpy``): the settings, presets, validation.
 
-The sidebar, the operator's Redo panel, the batch command and the jobs file all describe a
-morph with the same :class:`MorphSettings`; the Blender properties in ``properties.py`` are
-only a view of it. The solver's own options and their defaults come from
+Every setting is declared once, in :data:`SETTINGS`: its name (the :class:`MorphSettings`
+field and the jobs-file key), kind, default, range, label, help text and the panel section
+that shows it. The rest is derived from that table: :class:`MorphSettings` and its checks
+here, the Blender properties and the panel's layout in ``properties.py``, and the batch
+command's flags in ``batch.py``. The solver's options take their defaults from
 :class:`solver_core.SolverOptions` (importing it does not load JAX), so the add-on never
 writes a default of its own for them.
 """
@@ -11,84 +13,382 @@ writes a default of its own for them.
 from __future__ import annotations
 
 import dataclasses
+import enum
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass
+from typing import Any
 
 from ..solver_core import InputError, SolverOptions
 from .errors import MorphError
 
 SOLVER_DEFAULTS = SolverOptions.defaults()
 
-METRICS = ("bv2", "h2")
-INITS = ("linear", "constant")
-METHODS = ("lbfgs", "gd")
-RULES = ("midpoint", "left")
-TIMINGS = ("linear", "eased")
-OUTPUT_TYPES = ("poly", "bezier")
-
-# The solver options the add-on exposes; the others (continuation start, corner angle,
-# chunk size, ...) keep the solver's defaults.
-SOLVER_FIELDS = (
-    "metric",
-    "steps",
-    "points",
-    "weights",
-    "eps",
-    "init",
-    "align_rotation",
-    "second_start",
-    "method",
-    "max_iterations",
-    "tolerance",
-    "rule",
-    "kernel_sigma",
-    "kernel_delta",
-    "fidelity_weight",
-)
-
 # Absolute shape keys sit at eval_time 0, 10, 20, ...; Key.eval_time is capped near 2^20, so
 # this bounds the number of steps one object can hold with room to spare.
 MAX_STEPS = 1000
 
 
+class Kind(enum.Enum):
+    """What values a setting takes (in :class:`MorphSettings` and the jobs file)."""
+
+    CHOICE = "choice"  # one of the setting's choices, lower case
+    INTEGER = "integer"
+    FLOAT = "float"  # a finite number
+    BOOLEAN = "boolean"
+    WEIGHTS = "weights"  # three numbers
+    TEXT = "text"
+    FRAME = "frame"  # a whole frame number, or None for the scene's
+
+
+class Section(enum.Enum):
+    """Where the panel (and the operator's Redo panel) shows a setting."""
+
+    MAIN = "main"
+    SOLVER = "solver"  # the collapsed "Solver" sub-panel
+
+
 @dataclass(frozen=True)
-class MorphSettings:
-    """Everything one morph needs besides the two curves.
+class Choice:
+    """One value of a choice: lower case in settings, files and flags, upper case in Blender."""
+
+    value: str
+    label: str
+    help: str
+
+
+@dataclass(frozen=True)
+class Setting:
+    """One setting of a morph, as every part of the add-on sees it.
 
     Attributes:
-        metric, steps, points, weights, eps, init, align_rotation, second_start, method,
-            max_iterations, tolerance, rule, kernel_sigma, kernel_delta, fidelity_weight: as in
-            :class:`solver_core.SolverOptions`, with its defaults.
-        frame_start, frame_end: the frames where the morph is exactly the source and exactly
-            the target; ``None`` takes the scene's frame range.
-        timing: ``"linear"`` (constant speed along the geodesic) or ``"eased"`` (eases in
-            and out: Bezier ``eval_time`` keyframes).
-        output_type: ``"poly"`` (one cyclic poly spline of ``points`` points) or
-            ``"bezier"`` (the same points as a Bezier spline with smooth handles).
-        name: the new object's name; ``""`` makes it ``"<source> → <target>"``.
+        name: the :class:`MorphSettings` field and the jobs-file key; the command-line flag
+            is :attr:`flag`.
+        kind: what values it takes.
+        default: its value when nobody sets it; the solver's own for solver options.
+        label, help: the field's label and tooltip in Blender; ``help`` is also the flag's.
+        section: where the panel shows it.
+        choices: the values of a :attr:`Kind.CHOICE` setting.
+        minimum, maximum: the range Blender's field allows, each end a value the solver
+            accepts. An integer maximum is the add-on's own limit and
+            :meth:`MorphSettings.validate` checks it; every other bound is the solver's, and
+            :class:`solver_core.SolverOptions` checks it with its own message.
+        soft_maximum: the top of the field's slider (typing may go higher).
+        precision, step: how a float field shows and steps its value.
+        solver: an option of :func:`solver_core.geodesic`.
+        property_name: the Blender property's name, where it is not ``name``.
+        exponent: Blender edits the value's power of ten, an integer (a float field cannot
+            show a value as small as 1e-9).
+        property_default: the Blender field's value where ``default`` is ``None``.
+        none_when: the Blender-only switch that, while on, makes the value ``None`` (and
+            greys the field out).
+        active_when: ``(setting, value)``: the panel greys the field out unless that setting
+            has that value (it means nothing otherwise).
+        blender_only: a property of the sidebar and operator alone, not a setting of
+            :class:`MorphSettings`, the jobs file or the command line.
     """
 
-    metric: str = SOLVER_DEFAULTS.metric
-    steps: int = SOLVER_DEFAULTS.steps
-    points: int = SOLVER_DEFAULTS.points
-    weights: tuple[float, float, float] = SOLVER_DEFAULTS.weights
-    eps: float = SOLVER_DEFAULTS.eps
-    init: str = SOLVER_DEFAULTS.init
-    align_rotation: bool = SOLVER_DEFAULTS.align_rotation
-    second_start: bool = SOLVER_DEFAULTS.second_start
-    method: str = SOLVER_DEFAULTS.method
-    max_iterations: int = SOLVER_DEFAULTS.max_iterations
-    tolerance: float = SOLVER_DEFAULTS.tolerance
-    rule: str = SOLVER_DEFAULTS.rule
-    kernel_sigma: float = SOLVER_DEFAULTS.kernel_sigma
-    kernel_delta: float = SOLVER_DEFAULTS.kernel_delta
-    fidelity_weight: float = SOLVER_DEFAULTS.fidelity_weight
-    frame_start: int | None = None
-    frame_end: int | None = None
-    timing: str = "linear"
-    output_type: str = "poly"
-    name: str = ""
+    name: str
+    kind: Kind
+    default: Any
+    label: str
+    help: str
+    section: Section
+    choices: tuple[Choice, ...] = ()
+    minimum: float | None = None
+    maximum: float | None = None
+    soft_maximum: float | None = None
+    precision: int | None = None
+    step: float | None = None
+    solver: bool = False
+    property_name: str = ""
+    exponent: bool = False
+    property_default: Any = None
+    none_when: str = ""
+    active_when: tuple[str, Any] | None = None
+    blender_only: bool = False
+
+    @property
+    def flag(self) -> str:
+        """The batch command's option, ``--steps``, ``--output-type``, ..."""
+        return "--" + self.name.replace("_", "-")
+
+    @property
+    def blender_name(self) -> str:
+        """The Blender property that holds it."""
+        return self.property_name or self.name
+
+    @property
+    def values(self) -> tuple[str, ...]:
+        """A choice's allowed values."""
+        return tuple(choice.value for choice in self.choices)
+
+
+def _solver_option(name: str, kind: Kind, label: str, help: str, **details: Any) -> Setting:
+    """A setting passed to the solver, with the solver's default."""
+    return Setting(name, kind, getattr(SOLVER_DEFAULTS, name), label, help, solver=True, **details)
+
+
+MAIN, SOLVER = Section.MAIN, Section.SOLVER
+
+# In the panel's order within each section.
+SETTINGS: tuple[Setting, ...] = (
+    _solver_option(
+        "metric",
+        Kind.CHOICE,
+        "Metric",
+        "Shape-space metric whose geodesic the morph follows",
+        section=MAIN,
+        choices=(
+            Choice(
+                "bv2",
+                "BV²",
+                "Finsler metric: bends at corners, keeps corners sharp (articulated shapes)",
+            ),
+            Choice("h2", "H²", "Sobolev metric: smooth, elastic deformation that rounds corners"),
+        ),
+    ),
+    _solver_option(
+        "steps",
+        Kind.INTEGER,
+        "Steps",
+        "Curves along the path, both ends included: one shape key each",
+        section=MAIN,
+        minimum=2,
+        maximum=MAX_STEPS,
+        soft_maximum=100,
+    ),
+    _solver_option(
+        "points",
+        Kind.INTEGER,
+        "Points",
+        "Vertices of every curve of the morph",
+        section=MAIN,
+        minimum=8,
+        soft_maximum=2048,
+    ),
+    Setting(
+        "output_type",
+        Kind.CHOICE,
+        "poly",
+        "Output",
+        "Spline type of the morph object",
+        MAIN,
+        choices=(
+            Choice("poly", "Poly", "One cyclic poly spline: corners stay corners"),
+            Choice(
+                "bezier",
+                "Bezier",
+                "One cyclic Bezier spline with smooth handles through the points",
+            ),
+        ),
+    ),
+    Setting(
+        "timing",
+        Kind.CHOICE,
+        "linear",
+        "Timing",
+        "How the morph moves through its steps over time",
+        MAIN,
+        choices=(
+            Choice("linear", "Linear", "Constant speed along the geodesic"),
+            Choice("eased", "Eased", "Ease in at the start and out at the end"),
+        ),
+    ),
+    Setting(
+        "use_scene_frame_range",
+        Kind.BOOLEAN,
+        True,
+        "Scene Frame Range",
+        "Play the morph over the scene's frame range",
+        MAIN,
+        blender_only=True,
+    ),
+    Setting(
+        "frame_start",
+        Kind.FRAME,
+        None,
+        "Frame Start",
+        "Frame where the morph is exactly the source",
+        MAIN,
+        property_default=1,
+        none_when="use_scene_frame_range",
+    ),
+    Setting(
+        "frame_end",
+        Kind.FRAME,
+        None,
+        "End",
+        "Frame where the morph is exactly the target",
+        MAIN,
+        property_default=250,
+        none_when="use_scene_frame_range",
+    ),
+    Setting(
+        "name",
+        Kind.TEXT,
+        "",
+        "Name",
+        'Name of the new object; empty makes it "<source> → <target>"',
+        MAIN,
+        property_name="output_name",
+    ),
+    _solver_option(
+        "weights",
+        Kind.WEIGHTS,
+        "Weights",
+        "Weights of the metric's terms: position, first and second derivative "
+        "(μ0, μ1, μ2 for BV², λ0, λ1, λ2 for H²)",
+        section=SOLVER,
+        minimum=0.0,
+        soft_maximum=10.0,
+    ),
+    _solver_option(
+        "eps",
+        Kind.FLOAT,
+        "ε",
+        "BV² smoothing: smaller keeps corners sharper but solves more slowly",
+        section=SOLVER,
+        # The solver refuses an ε above the first of its continuation.
+        minimum=1e-6,
+        maximum=SOLVER_DEFAULTS.eps_start,
+        precision=5,
+        step=0.01,
+        active_when=("metric", "bv2"),
+    ),
+    _solver_option(
+        "init",
+        Kind.CHOICE,
+        "Initialisation",
+        "Path the optimisation starts from",
+        section=SOLVER,
+        choices=(
+            Choice(
+                "linear",
+                "Linear",
+                "Start from a blend of the two shapes after matching start point",
+            ),
+            Choice(
+                "constant",
+                "Constant",
+                "Start from the source everywhere (the paper's initialisation)",
+            ),
+        ),
+    ),
+    _solver_option(
+        "align_rotation",
+        Kind.BOOLEAN,
+        "Align Rotation",
+        "Match the curves up to a rotation and let the path turn",
+        section=SOLVER,
+    ),
+    _solver_option(
+        "second_start",
+        Kind.BOOLEAN,
+        "Second Start",
+        "Also solve from the paper's relaxed problem and keep the lower-energy path: three to "
+        "five times the time; finds articulated motions (an arm turning about its joint) that "
+        "the default start can miss",
+        section=SOLVER,
+    ),
+    _solver_option(
+        "method",
+        Kind.CHOICE,
+        "Method",
+        "Optimiser",
+        section=SOLVER,
+        choices=(
+            Choice("lbfgs", "L-BFGS", "Quasi-Newton optimiser (fast)"),
+            Choice(
+                "gd", "Gradient Descent", "The paper's gradient descent with a line search (slow)"
+            ),
+        ),
+    ),
+    _solver_option(
+        "max_iterations",
+        Kind.INTEGER,
+        "Iterations",
+        "Iteration limit of each solver stage",
+        section=SOLVER,
+        minimum=1,
+        soft_maximum=5000,
+    ),
+    _solver_option(
+        "tolerance",
+        Kind.FLOAT,
+        "Tolerance 10^",
+        "A stage has converged when the objective falls, on average over 10 iterations, by "
+        "less than this (relative) per iteration",
+        section=SOLVER,
+        minimum=1e-16,
+        maximum=1e-1,
+        exponent=True,
+        property_name="tolerance_exponent",
+    ),
+    _solver_option(
+        "rule",
+        Kind.CHOICE,
+        "Rule",
+        "Base curve of each step of the discrete energy",
+        section=SOLVER,
+        choices=(
+            Choice("midpoint", "Midpoint", "Symmetric base curve for each step of the energy"),
+            Choice("left", "Left", "The paper's rule: the earlier curve of each step"),
+        ),
+    ),
+    _solver_option(
+        "kernel_sigma",
+        Kind.FLOAT,
+        "Kernel σ",
+        "Coarse width of the end-matching kernel (shapes scaled to size 1)",
+        section=SOLVER,
+        minimum=1e-4,
+        soft_maximum=1.0,
+        precision=4,
+    ),
+    _solver_option(
+        "kernel_delta",
+        Kind.FLOAT,
+        "Kernel δ",
+        "Fine width of the end-matching kernel (shapes scaled to size 1)",
+        section=SOLVER,
+        minimum=1e-4,
+        soft_maximum=1.0,
+        precision=4,
+    ),
+    _solver_option(
+        "fidelity_weight",
+        Kind.FLOAT,
+        "Fidelity Weight",
+        "Weight of the end-matching term during the relaxed solve",
+        section=SOLVER,
+        minimum=0.0,
+        soft_maximum=1000.0,
+    ),
+)
+
+SETTING_BY_NAME: dict[str, Setting] = {setting.name: setting for setting in SETTINGS}
+
+# The settings of a morph (the Blender-only switches aside), in the table's order.
+MORPH_SETTINGS: tuple[Setting, ...] = tuple(s for s in SETTINGS if not s.blender_only)
+
+# The solver options the add-on exposes; the others (continuation start, corner angle,
+# chunk size, ...) keep the solver's defaults.
+SOLVER_FIELDS: tuple[str, ...] = tuple(s.name for s in SETTINGS if s.solver)
+
+_FIELD_TYPES: dict[Kind, Any] = {
+    Kind.CHOICE: str,
+    Kind.INTEGER: int,
+    Kind.FLOAT: float,
+    Kind.BOOLEAN: bool,
+    Kind.WEIGHTS: tuple[float, float, float],
+    Kind.TEXT: str,
+    Kind.FRAME: int | None,
+}
+
+
+class _MorphSettingsMethods:
+    """The methods of :class:`MorphSettings` (whose fields come from :data:`SETTINGS`)."""
 
     def solver_options(self) -> dict[str, object]:
         """Keyword arguments for :func:`solver_core.geodesic` (ends always exact)."""
@@ -103,32 +403,31 @@ class MorphSettings:
         Raises:
             MorphError: a value the solver or the bake would reject, with the reason.
         """
-        for name, allowed in (
-            ("metric", METRICS),
-            ("init", INITS),
-            ("method", METHODS),
-            ("rule", RULES),
-            ("timing", TIMINGS),
-            ("output_type", OUTPUT_TYPES),
-        ):
-            if getattr(self, name) not in allowed:
+        for setting in MORPH_SETTINGS:
+            value = getattr(self, setting.name)
+            if setting.kind is Kind.CHOICE and value not in setting.values:
                 raise MorphError(
-                    f"unknown {name} {getattr(self, name)!r}; choose one of {', '.join(allowed)}"
+                    f"unknown {setting.name} {value!r}; choose one of {', '.join(setting.values)}"
                 )
-        if isinstance(self.steps, int) and self.steps > MAX_STEPS:
-            raise MorphError(f"steps must be at most {MAX_STEPS}, got {self.steps}")
+            if (
+                setting.kind is Kind.INTEGER
+                and setting.maximum is not None
+                and _is_integer(value)
+                and value > setting.maximum
+            ):
+                raise MorphError(f"{setting.name} must be at most {setting.maximum}, got {value}")
         try:
             # The solver's own validation is plain Python (no JAX), so bad options are
             # caught here, on the main thread, before a worker or any datablock exists.
             SolverOptions.create(**self.solver_options())
         except InputError as error:
             raise MorphError(f"invalid solver setting: {error}") from None
-        for name in ("frame_start", "frame_end"):
-            value = getattr(self, name)
-            if value is not None and (isinstance(value, bool) or not isinstance(value, int)):
-                raise MorphError(f"{name} must be a whole frame number, got {value!r}")
-        if not isinstance(self.name, str):
-            raise MorphError(f"name must be text, got {self.name!r}")
+        for setting in MORPH_SETTINGS:
+            value = getattr(self, setting.name)
+            if setting.kind is Kind.FRAME and value is not None and not _is_integer(value):
+                raise MorphError(f"{setting.name} must be a whole frame number, got {value!r}")
+            if setting.kind is Kind.TEXT and not isinstance(value, str):
+                raise MorphError(f"{setting.name} must be text, got {value!r}")
         return self
 
     def to_dict(self) -> dict[str, object]:
@@ -142,6 +441,33 @@ class MorphSettings:
         return dataclasses.replace(self, **values)
 
 
+MorphSettings = dataclasses.make_dataclass(
+    "MorphSettings",
+    [
+        (setting.name, _FIELD_TYPES[setting.kind], dataclasses.field(default=setting.default))
+        for setting in MORPH_SETTINGS
+    ],
+    bases=(_MorphSettingsMethods,),
+    frozen=True,
+)
+MorphSettings.__module__ = __name__
+MorphSettings.__doc__ = """Everything one morph needs besides the two curves: one field per
+entry of :data:`SETTINGS` (the Blender-only switches aside), with the entry's default.
+
+The solver options are as in :class:`solver_core.SolverOptions`; ``frame_start`` and
+``frame_end`` are the frames where the morph is exactly the source and exactly the target
+(``None`` takes the scene's frame range); ``timing`` is ``"linear"`` (constant speed along
+the geodesic) or ``"eased"`` (``eval_time`` keyframes that ease in and out); ``output_type``
+is ``"poly"`` (one cyclic poly spline of ``points`` points) or ``"bezier"`` (the same points
+as a Bezier spline with smooth handles); ``name`` is the new object's name (``""`` makes it
+``"<source> → <target>"``).
+"""
+
+
+def _is_integer(value: object) -> bool:
+    return isinstance(value, int) and not isinstance(value, bool)
+
+
 @dataclass(frozen=True)
 class Preset:
     """A named starting point: the solver's defaults plus a few choices."""
@@ -152,15 +478,16 @@ class Preset:
 
     def settings(self) -> MorphSettings:
         """The preset's settings, every other field at its default."""
-        return MorphSettings(**self.values)  # type: ignore[arg-type]
+        return MorphSettings(**self.values)
 
     def apply_to(self, current: MorphSettings) -> MorphSettings:
         """``current`` with every solver option reset to the solver's default, then the
-        preset's values; the frame range, timing and name are the user's and stay."""
+        preset's values; how the morph is baked (frame range, timing, output, name) stays
+        the user's unless the preset sets it."""
         kept = {
-            name: getattr(current, name)
-            for name in ("frame_start", "frame_end", "timing", "name")
-            if name not in self.values
+            setting.name: getattr(current, setting.name)
+            for setting in MORPH_SETTINGS
+            if not setting.solver and setting.name not in self.values
         }
         return self.settings().replace(**kept)
 
@@ -202,48 +529,43 @@ def settings_from_mapping(mapping: Mapping[str, object], where: str = "settings"
     Raises:
         MorphError: an unknown name or a value of the wrong kind, naming ``where``.
     """
-    known = {field.name: field for field in dataclasses.fields(MorphSettings)}
+    known = {setting.name: setting for setting in MORPH_SETTINGS}
     unknown = sorted(set(mapping) - set(known))
     if unknown:
         raise MorphError(
             f"{where}: unknown setting(s) {', '.join(map(repr, unknown))}; valid settings are "
             f"{', '.join(sorted(known))}"
         )
-    values: dict[str, object] = {}
-    for name, value in mapping.items():
-        values[name] = _coerce(name, value, where)
-    return MorphSettings(**values).validate()  # type: ignore[arg-type]
+    values = {name: _coerce(known[name], value, where) for name, value in mapping.items()}
+    return MorphSettings(**values).validate()
 
 
-_INTEGERS = {"steps", "points", "max_iterations"}
-_OPTIONAL_INTEGERS = {"frame_start", "frame_end"}
-_FLOATS = {"eps", "tolerance", "kernel_sigma", "kernel_delta", "fidelity_weight"}
-_CHOICES = {"metric", "init", "method", "rule", "timing", "output_type"}
+def _coerce(setting: Setting, value: object, where: str) -> object:
+    """``value`` as the setting's kind (a float for a number, lower case for a choice)."""
 
-
-def _coerce(name: str, value: object, where: str) -> object:
     def wrong(kind: str) -> MorphError:
-        return MorphError(f"{where}: {name} must be {kind}, got {value!r}")
+        return MorphError(f"{where}: {setting.name} must be {kind}, got {value!r}")
 
-    if name in _INTEGERS or (name in _OPTIONAL_INTEGERS and value is not None):
-        if isinstance(value, bool) or not isinstance(value, int):
+    kind = setting.kind
+    if kind is Kind.INTEGER or (kind is Kind.FRAME and value is not None):
+        if not _is_integer(value):
             raise wrong("a whole number")
         return value
-    if name in _FLOATS:
+    if kind is Kind.FLOAT:
         if isinstance(value, bool) or not isinstance(value, int | float):
             raise wrong("a number")
         if not math.isfinite(value):
             raise wrong("a finite number")
         return float(value)
-    if name in _CHOICES:
+    if kind is Kind.CHOICE:
         if not isinstance(value, str):
             raise wrong("text")
         return value.lower()
-    if name in ("align_rotation", "second_start"):
+    if kind is Kind.BOOLEAN:
         if not isinstance(value, bool):
             raise wrong("true or false")
         return value
-    if name == "weights":
+    if kind is Kind.WEIGHTS:
         if (
             not isinstance(value, list | tuple)
             or len(value) != 3
@@ -251,8 +573,6 @@ def _coerce(name: str, value: object, where: str) -> object:
         ):
             raise wrong("a list of three numbers")
         return tuple(float(w) for w in value)
-    if name == "name":
-        if not isinstance(value, str):
-            raise wrong("text")
-        return value
+    if kind is Kind.TEXT and not isinstance(value, str):
+        raise wrong("text")
     return value

@@ -1,6 +1,5 @@
 # SPDX-License-Identifier: GPL-3.0-or-later
-"""The sidebar panel (View3D ▸ Sidebar ▸ Morph) and the settings layout it shares with the
-operator's Redo panel."""
+"""The sidebar panel (View3D ▸ Sidebar ▸ Morph)."""
 
 from typing import Any
 
@@ -10,50 +9,8 @@ from ..bake import morphs_of_pair
 from ..errors import MorphError
 from ..morph import pick_pair
 from ..operators.geodesic_morph import RUNNING, CURVE_MORPH_OT_geodesic_morph
+from ..properties import draw_settings
 from ..settings import PRESETS
-
-
-def draw_settings(layout: bpy.types.UILayout, settings: Any, redo: bool = False) -> None:
-    """The morph settings of the scene or of an operator, in a property-split layout.
-
-    In the sidebar the solver's options sit in a collapsed sub-panel; the Redo panel lists
-    them under a heading (layout panels need a panel of their own to remember their state).
-    """
-    col = layout.column()
-    col.prop(settings, "metric")
-    col.prop(settings, "steps")
-    col.prop(settings, "points")
-    col.prop(settings, "output_type")
-    col.prop(settings, "timing")
-    col.prop(settings, "use_scene_frame_range")
-    sub = col.column(align=True)
-    sub.active = not settings.use_scene_frame_range
-    sub.prop(settings, "frame_start")
-    sub.prop(settings, "frame_end")
-    col.prop(settings, "output_name")
-
-    if redo:
-        layout.label(text="Solver")
-        body = layout.column()
-    else:
-        header, body = layout.panel("curve_morph_solver", default_closed=True)
-        header.label(text="Solver")
-    if body is None:
-        return
-    body.prop(settings, "weights")
-    row = body.row()
-    row.active = settings.metric == "BV2"
-    row.prop(settings, "eps")
-    body.prop(settings, "init")
-    body.prop(settings, "align_rotation")
-    body.prop(settings, "second_start")
-    body.prop(settings, "method")
-    body.prop(settings, "max_iterations")
-    body.prop(settings, "tolerance_exponent")
-    body.prop(settings, "rule")
-    body.prop(settings, "kernel_sigma")
-    body.prop(settings, "kernel_delta")
-    body.prop(settings, "fidelity_weight")
 
 
 def _value_row(layout: bpy.types.UILayout, label: str, value: str, icon: str = "NONE") -> None:
