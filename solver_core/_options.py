@@ -21,6 +21,7 @@ METHODS = ("lbfgs", "gd")
 RULES = ("midpoint", "left")
 FIDELITIES = ("currents", "varifold")
 MATCHES = ("energy", "correlation")
+STIFFENINGS = ("auto", "on", "off")
 
 
 @dataclass(frozen=True)
@@ -77,6 +78,14 @@ class SolverOptions:
         lbfgs_memory: number of L-BFGS correction pairs.
         precondition: optimise in the preconditioned variables of ``docs/method.md``;
             ``False`` optimises the curves' coordinates directly (for comparison only).
+        end_stiffening: in the relaxed stages of the paper's problem (``exact_ends=False``,
+            or ``second_start``'s), model the end fidelity's stiffening of the end curve in
+            the preconditioner: ``"auto"`` for BV² only (docs/method.md, "Relaxed stages"),
+            ``"on"`` for either metric, ``"off"`` never (for comparison only).
+        relax_to_final_eps: with ``exact_ends`` and ``slide_end``, run the relaxed BV²
+            continuation down to ``eps`` before the exact ends; ``False`` reaches the last ε
+            in the exact-ends stages, whose iterations skip the kernel (docs/method.md;
+            for comparison only).
     """
 
     metric: str = "bv2"
@@ -104,6 +113,8 @@ class SolverOptions:
     chunk: int = 25
     lbfgs_memory: int = 30
     precondition: bool = True
+    end_stiffening: str = "auto"
+    relax_to_final_eps: bool = False
 
     @classmethod
     def defaults(cls, metric: str = "bv2") -> SolverOptions:
@@ -148,6 +159,7 @@ class SolverOptions:
         _choice("rule", self.rule, RULES)
         _choice("fidelity", self.fidelity, FIDELITIES)
         _choice("match", self.match, MATCHES)
+        _choice("end_stiffening", self.end_stiffening, STIFFENINGS)
         _integer("steps", self.steps, 2, "a path needs at least its two end curves")
         _integer("points", self.points, 8, "fewer points cannot represent a shape")
         _integer("max_iterations", self.max_iterations, 1, "")
@@ -189,7 +201,14 @@ class SolverOptions:
         _non_negative("fidelity_weight", self.fidelity_weight)
         if not 0 < float(self.corner_angle) < 180:
             raise InputError(f"corner_angle must be in (0, 180) degrees, got {self.corner_angle}")
-        for name in ("align_rotation", "exact_ends", "slide_end", "second_start", "precondition"):
+        for name in (
+            "align_rotation",
+            "exact_ends",
+            "slide_end",
+            "second_start",
+            "precondition",
+            "relax_to_final_eps",
+        ):
             if not isinstance(getattr(self, name), bool):
                 raise InputError(f"{name} must be True or False, got {getattr(self, name)!r}")
 

@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import dataclasses
+import enum
 from dataclasses import dataclass
 from typing import NamedTuple
 
@@ -28,7 +29,17 @@ class Progress(NamedTuple):
     stage: str
 
 
-STATUSES = ("converged", "iteration_limit", "cancelled", "failed")
+class Status(enum.StrEnum):
+    """How a solve ended. A ``str``: ``result.status == "converged"`` holds for
+    ``Status.CONVERGED``, and the value is what ``str()`` and JSON give."""
+
+    CONVERGED = "converged"
+    ITERATION_LIMIT = "iteration_limit"
+    CANCELLED = "cancelled"
+    FAILED = "failed"
+
+
+STATUSES = tuple(status.value for status in Status)
 
 
 @dataclass(frozen=True)
@@ -49,7 +60,7 @@ class GeodesicResult:
         initial_energy: energy of the initial path, for comparison.
         iterations: optimiser iterations, all stages together.
         converged: every stage met the tolerance and all values are finite.
-        status: how the solve ended, one of :data:`STATUSES`: ``"converged"``;
+        status: how the solve ended, a :class:`Status` (a ``str``): ``"converged"``;
             ``"iteration_limit"`` (finite and usable, but the last stage stopped at
             ``max_iterations`` while still improving); ``"cancelled"``; ``"failed"`` (a
             non-finite value: the path must not be used).
@@ -71,7 +82,7 @@ class GeodesicResult:
     initial_energy: float
     iterations: int
     converged: bool
-    status: str
+    status: Status
     cancelled: bool
     message: str
     seconds: float
@@ -101,7 +112,7 @@ class GeodesicResult:
             "initial_energy": self.initial_energy,
             "iterations": self.iterations,
             "converged": self.converged,
-            "status": self.status,
+            "status": str(self.status),
             "cancelled": self.cancelled,
             "message": self.message,
             "seconds": self.seconds,

@@ -7,10 +7,11 @@ import sys
 import textwrap
 from pathlib import Path
 
+import jax
 import jax.numpy as jnp
 import numpy as np
 
-from solver_core import _solver
+from solver_core._jit import export_key
 
 REPO = Path(__file__).resolve().parents[2]
 
@@ -19,19 +20,19 @@ REPO = Path(__file__).resolve().parents[2]
 _CHILD = textwrap.dedent(
     """
     import functools, json, sys
-    from solver_core import _shapes, _solver, enable_compilation_cache, geodesic
+    from solver_core import _objective, _shapes, enable_compilation_cache, geodesic
 
     if sys.argv[1] != "-":
         enable_compilation_cache(sys.argv[1])
     traced = []
-    objective = _solver._objective
+    objective = _objective.objective
 
     @functools.wraps(objective)  # Optax reads its signature
     def counting(*args, **kwargs):
         traced.append(1)  # Python runs the objective only while JAX traces it
         return objective(*args, **kwargs)
 
-    _solver._objective = counting
+    _objective.objective = counting
     result = geodesic(_shapes.circle(40), _shapes.square(), metric="bv2", steps=5,
                       points=32, max_iterations=60, relax_iterations=20)
     print(json.dumps({"traced": len(traced), "path": result.path.tolist(),
@@ -88,19 +89,19 @@ def test_the_saved_programs_key_sees_every_shape_and_setting():
     config = ("bv2", "midpoint", "currents", "lbfgs", 30, 25)
     leaves = [jnp.zeros((4, 8, 2)), np.int32(3)]
     tree = jnp.zeros(0)  # any structure will do for the key's own test
-    structure = _solver.jax.tree.structure((tree, tree))
-    key = _solver._export_key("run_chunk", config, structure, leaves)
-    assert key == _solver._export_key("run_chunk", config, structure, list(leaves))
+    structure = jax.tree.structure((tree, tree))
+    key = export_key("run_chunk", config, structure, leaves)
+    assert key == export_key("run_chunk", config, structure, list(leaves))
     other_shape = [jnp.zeros((4, 9, 2)), np.int32(3)]
     other_dtype = [jnp.zeros((4, 8, 2), jnp.float32), np.int32(3)]
     other_config = ("h2", *config[1:])
-    other_tree = _solver.jax.tree.structure((tree, (tree,)))
+    other_tree = jax.tree.structure((tree, (tree,)))
     keys = {
-        _solver._export_key("run_chunk", config, structure, other_shape),
-        _solver._export_key("run_chunk", config, structure, other_dtype),
-        _solver._export_key("run_chunk", other_config, structure, leaves),
-        _solver._export_key("run_chunk", config, other_tree, leaves),
-        _solver._export_key("init", config, structure, leaves),
+        export_key("run_chunk", config, structure, other_shape),
+        export_key("run_chunk", config, structure, other_dtype),
+        export_key("run_chunk", other_config, structure, leaves),
+        export_key("run_chunk", config, other_tree, leaves),
+        export_key("init", config, structure, leaves),
     }
     assert key not in keys and len(keys) == 5
 
@@ -112,10 +113,11 @@ def test_only_functions_of_plain_settings_are_kept_on_disk(tmp_path):
         """
         import sys
         import jax.numpy as jnp
-        from solver_core import _solver, enable_compilation_cache
+        from solver_core import enable_compilation_cache
+        from solver_core._jit import PersistentJit
 
         def jitted(value):
-            return _solver._PersistentJit(lambda x: x * value)
+            return PersistentJit(lambda x: x * value)
 
         enable_compilation_cache(sys.argv[1])
         by_array, by_setting = jitted(jnp.ones(3)), jitted(2.0)

@@ -5,7 +5,7 @@ import jax
 import numpy as np
 import pytest
 
-from solver_core import SolverOptions, _curves, _shapes, _solver, geodesic
+from solver_core import GeodesicSolver, SolverOptions, _curves, _shapes, geodesic
 from tests.solver.oracles import distance_to_polygon
 
 PAPER_PAIRS = ["circle-ellipse", "square-circle", "star-blob", "articulated"]
@@ -13,7 +13,7 @@ PAPER_PAIRS = ["circle-ellipse", "square-circle", "star-blob", "articulated"]
 
 @pytest.mark.parametrize("metric", ["bv2", "h2"])
 @pytest.mark.parametrize("pair", PAPER_PAIRS)
-def test_ends_are_exact_and_energy_beats_the_initial_path(solve, pair, metric):
+def test_ends_are_exact_and_energy_beats_theinitial_path(solve, pair, metric):
     result = solve(pair, metric)
     source, target = (make() for make in _shapes.PAIRS[pair])
     assert result.path.shape == (10, 256, 2)
@@ -130,14 +130,14 @@ def test_distance_is_symmetric_with_the_midpoint_rule(metric):
 
 
 def test_rotation_alignment_turns_the_initial_path_instead_of_squashing_it():
-    from solver_core._solver import _initial_path
+    from solver_core._start import initial_path
 
     source = _curves.resample_closed(_shapes.ellipse(400, 1.5, 0.5), 100)
     angle = 1.1
     target = _curves.rotate(source, angle) + np.array([2.0, 1.0])
     shift, found = _curves.best_cyclic_shift(source, target, allow_rotation=True)
     assert shift == 0 and found == pytest.approx(angle, abs=1e-9)
-    path = _initial_path(source, target, 5, "linear", found)
+    path = initial_path(source, target, 5, "linear", found)
     # Every in-between is the source turned by t·angle about its moving centre: a rigid
     # motion, so the area never shrinks (a plain blend would pass through a thinner shape).
     for t, curve in zip(np.linspace(0, 1, 5), path, strict=True):
@@ -148,7 +148,7 @@ def test_rotation_alignment_turns_the_initial_path_instead_of_squashing_it():
 @pytest.mark.parametrize("metric", ["bv2", "h2"])
 def test_start_point_is_the_cheapest_linear_path_of_all_shifts(metric):
     from solver_core import path_energy
-    from solver_core._solver import _initial_path
+    from solver_core._start import initial_path
 
     source, target = (make() for make in _shapes.PAIRS["articulated"])
     # 64 points: the energy match compares its 64 best-correlated shifts, so every shift.
@@ -160,7 +160,7 @@ def test_start_point_is_the_cheapest_linear_path_of_all_shifts(metric):
     start = _curves.resample_closed((source - offset) * scale, 64)
     end = _curves.resample_closed((target - offset) * scale, 64)
     energies = [
-        path_energy(_initial_path(start, np.roll(end, -k, 0), 6, "linear", 0.0), metric,
+        path_energy(initial_path(start, np.roll(end, -k, 0), 6, "linear", 0.0), metric,
                     normalise=False)
         for k in range(64)
     ]  # fmt: skip
@@ -172,16 +172,16 @@ def test_start_point_is_the_cheapest_linear_path_of_all_shifts(metric):
 def test_candidate_paths_in_one_stack_are_each_candidates_own_path():
     """The start-point match builds its candidates' linear paths as one stack: bit for bit
     the paths of one call per candidate (else the chosen start could change with it)."""
-    from solver_core._solver import _initial_path
+    from solver_core._start import initial_path
 
     start = _curves.resample_closed(_shapes.PAIRS["articulated"][0](), 64)
     end = _curves.resample_closed(_shapes.PAIRS["articulated"][1](), 64)
     shifts, angles = np.array([0, 5, 63]), np.array([0.0, 0.4, -2.5])
-    stack = _initial_path(start, np.stack([np.roll(end, -k, 0) for k in shifts]), 6,
+    stack = initial_path(start, np.stack([np.roll(end, -k, 0) for k in shifts]), 6,
                           "linear", angles)  # fmt: skip
     assert stack.shape == (3, 6, 64, 2)
     for path, shift, angle in zip(stack, shifts, angles, strict=True):
-        alone = _initial_path(start, np.roll(end, -shift, 0), 6, "linear", float(angle))
+        alone = initial_path(start, np.roll(end, -shift, 0), 6, "linear", float(angle))
         np.testing.assert_array_equal(path, alone)
         np.testing.assert_array_equal(path[-1], np.roll(end, -shift, 0))
 
@@ -322,9 +322,11 @@ def test_a_second_start_keeps_the_first_when_it_is_lower():
 
 
 def test_the_stages_of_each_setting():
+    from solver_core._solver import plan_stages
+
     def table(**options):
         # A continuation of two ε (the default is one), so every rule of the table shows.
-        stages = _solver._stages(SolverOptions.create(**{"eps": 1e-3, **options}))
+        stages = plan_stages(SolverOptions.create(**{"eps": 1e-3, **options}))
         return [(s.end, s.eps, s.long, s.stiffen, s.branch) for s in stages]
 
     # BV² with a sliding end: one relaxed stage, the last ε after the projection.
@@ -365,7 +367,7 @@ def test_a_failed_first_start_leaves_the_second_to_finish():
         metric="bv2", steps=5, points=32, max_iterations=60, relax_iterations=20,
         second_start=True,
     )  # fmt: skip
-    solver = _solver.GeodesicSolver(options)
+    solver = GeodesicSolver(options)
     state = solver.init(source, target)
     run_chunk = solver._run_chunk
 
@@ -394,7 +396,7 @@ def test_a_result_taken_before_the_end_is_marked_cancelled_and_keeps_the_finishe
     # without a second start returns, exact at both ends.
     source, target = _shapes.circle(40), _shapes.square()
     settings = dict(metric="bv2", steps=5, points=32, max_iterations=60, relax_iterations=20)
-    solver = _solver.GeodesicSolver(SolverOptions.create(**settings, second_start=True))
+    solver = GeodesicSolver(SolverOptions.create(**settings, second_start=True))
     state = solver.init(source, target)
     state = solver.step(state)
     early = solver.postprocess(state)

@@ -7,8 +7,23 @@ import jax
 import numpy as np
 import pytest
 
-from solver_core import SolverOptions, _shapes
-from solver_core._solver import GeodesicSolver, _free_and_path, _objective
+from solver_core import GeodesicSolver, SolverOptions, _shapes
+from solver_core._objective import assemble_path, free_and_path
+from solver_core._objective import objective as stage_objective
+from solver_core._precondition import (
+    banded_hessian,
+    end_stiffening,
+    position_curvature,
+    precondition_inverse,
+    preconditioner,
+)
+
+
+def _measured_stiffening(path, data, options):
+    """The end fidelity's stiffening of the end curve, as the relaxed stages measure it."""
+    return end_stiffening(
+        path, data.weights, data.eps, data.fidelity_weight, data.fidelity, options
+    )
 
 
 def _solve_state(pair, **options):
@@ -28,7 +43,7 @@ def test_preconditioned_hessian_is_well_conditioned(precondition, bound):
         "circle-ellipse", metric="h2", steps=steps, points=points, slide_end=False,
         precondition=precondition, max_iterations=3000, relax_iterations=3000,
     )  # fmt: skip
-    objective = functools.partial(_objective, metric="h2", rule="midpoint", kind="currents")
+    objective = functools.partial(stage_objective, metric="h2", rule="midpoint", kind="currents")
     shape = state.variables.shape
     hessian = jax.hessian(lambda x: objective(x.reshape(shape), state.data))(
         state.variables.ravel()
@@ -48,9 +63,9 @@ def test_preconditioner_follows_curves_that_grow_during_a_stage():
     # H² inflates the articulated arm's in-betweens (docs/method.md): the per-curve scale
     # the preconditioner was last built for must track each curve's edge length.
     _, state = _solve_state("articulated", metric="h2", steps=6, points=64)
-    _, path = (np.asarray(x) for x in _free_and_path(state.variables, state.data))
+    _, path = (np.asarray(x) for x in free_and_path(state.variables, state.data))
     edges = np.linalg.norm(np.roll(path[1:], -1, axis=1) - path[1:], axis=-1).mean(axis=1)
-    scale = np.asarray(state.data["edge_scale"])
+    scale = np.asarray(state.data.scales.edge_scale)
     start_edge = np.linalg.norm(np.roll(path[0], -1, axis=0) - path[0], axis=-1).mean()
     assert edges.max() > 1.5 * start_edge  # the case this is about: the curves did grow
     # Rebuilt past a 25% drift, so never further off than that (at the last check).
@@ -65,21 +80,20 @@ def test_sliding_positions_band_is_the_hessian_band(metric):
     # square target (corners pinned), at a size where the full Hessian is cheap.
     from solver_core import _curves
     from solver_core._energies import path_energy_jax
-    from solver_core._solver import _assemble_path, _banded_hessian, _position_curvature
 
     solver = GeodesicSolver(SolverOptions.create(metric=metric, steps=4, points=32))
     state = solver.init(_shapes.circle(64), _shapes.square())
     while state.stages[state.stage_index].end != "slide":
         state = solver.step(state)
-    free, path = _free_and_path(state.variables, state.data)
+    free, path = free_and_path(state.variables, state.data)
     data = state.data
-    pinned = np.asarray(data["corner_mask"])
+    pinned = np.asarray(data.corner_mask)
     assert pinned.sum() == 4  # the square's corners
 
     def energy(positions):
         slot = jax.numpy.stack([positions, jax.numpy.zeros_like(positions)], -1)
         return path_energy_jax(
-            _assemble_path(free.at[-1].set(slot), data), metric, data["weights"], data["eps"],
+            assemble_path(free.at[-1].set(slot), data), metric, data.weights, data.eps,
             "midpoint",
         )  # fmt: skip
 
@@ -87,10 +101,10 @@ def test_sliding_positions_band_is_the_hessian_band(metric):
     positions = np.asarray(free[-1][:, 0])
     tangents = _curves.tangents_at_arclength(state.target_polygon, positions)
     tangents = tangents * (1.0 - pinned)[:, None]
-    products = _position_curvature(metric, "midpoint")(
-        path, jax.numpy.asarray(tangents), data["weights"], data["eps"]
+    products = position_curvature(metric, "midpoint")(
+        path, jax.numpy.asarray(tangents), data.weights, data.eps
     )
-    band = _banded_hessian(np.asarray(products))
+    band = banded_hessian(np.asarray(products))
     scale = np.abs(exact).max()
     if metric == "h2":
         # A sum of terms coupling points at most two apart: the Hessian is the band, and
@@ -110,25 +124,24 @@ def test_bv2_slide_onto_a_smooth_target_is_scaled_by_the_hessian_band():
     # In the slide's variables the positions' Hessian, from jax.hessian in the positions
     # themselves, is then close to the identity.
     from solver_core._energies import path_energy_jax
-    from solver_core._solver import _assemble_path
 
     solver = GeodesicSolver(SolverOptions.create(metric="bv2", steps=4, points=32))
     state = solver.init(_shapes.square(), _shapes.circle(64))
     while state.stages[state.stage_index].end != "slide":
         state = solver.step(state)
-    free, _ = _free_and_path(state.variables, state.data)
+    free, _ = free_and_path(state.variables, state.data)
     data = state.data
-    assert not np.any(np.asarray(data["corner_mask"]))  # a circle: nothing pinned
+    assert not np.any(np.asarray(data.corner_mask))  # a circle: nothing pinned
 
     def energy(positions):
         slot = jax.numpy.stack([positions, jax.numpy.zeros_like(positions)], -1)
         return path_energy_jax(
-            _assemble_path(free.at[-1].set(slot), data), "bv2", data["weights"], data["eps"],
+            assemble_path(free.at[-1].set(slot), data), "bv2", data.weights, data.eps,
             "midpoint",
         )  # fmt: skip
 
     exact = np.asarray(jax.hessian(energy)(free[-1][:, 0]))
-    scale = np.asarray(data["end_matrix"])
+    scale = np.asarray(data.end_matrix)
     eigenvalues = np.linalg.eigvalsh(scale @ exact @ scale)
     # The band misses part of the squared norm's rank-one term and reads the rest by central
     # differences: 1.03 here, against 7.3e3 for the positions' Hessian itself.
@@ -138,28 +151,28 @@ def test_bv2_slide_onto_a_smooth_target_is_scaled_by_the_hessian_band():
 
 
 def test_long_curves_slide_with_the_diagonal_of_the_band(monkeypatch):
-    # Above _DENSE_SLIDE_POINTS the sliding end's change of variables is the inverse square
+    # Above DENSE_SLIDE_POINTS the sliding end's change of variables is the inverse square
     # root of its band's diagonal (an n × n matrix would be O(n²) per evaluation). Lowered
     # here so a small solve takes that path: the scale must be the band's diagonal, read
     # straight off the coloured products, and the slide must still lower the energy.
-    from solver_core import _curves, _solver
+    from solver_core import _curves, _precondition
 
-    monkeypatch.setattr(_solver, "_DENSE_SLIDE_POINTS", 16)
+    monkeypatch.setattr(_precondition, "DENSE_SLIDE_POINTS", 16)
     solver = GeodesicSolver(SolverOptions.create(metric="h2", steps=4, points=32))
     state = solver.init(_shapes.circle(64), _shapes.square())
     while state.stages[state.stage_index].end != "slide":
         state = solver.step(state)
-    scale = np.asarray(state.data["end_matrix"])
+    scale = np.asarray(state.data.end_matrix)
     assert scale.shape == (32,)
-    path = _free_and_path(state.variables, state.data)[1]
-    pinned = np.asarray(state.data["corner_mask"])
-    positions = np.asarray(state.data["corner_positions"])
+    path = free_and_path(state.variables, state.data)[1]
+    pinned = np.asarray(state.data.corner_mask)
+    positions = np.asarray(state.data.corner_positions)
     tangents = _curves.tangents_at_arclength(state.target_polygon, positions)
     tangents = tangents * (1.0 - pinned)[:, None]
-    products = _solver._position_curvature("h2", "midpoint")(
-        path, jax.numpy.asarray(tangents), state.data["weights"], state.data["eps"]
+    products = position_curvature("h2", "midpoint")(
+        path, jax.numpy.asarray(tangents), state.data.weights, state.data.eps
     )
-    diagonal = np.diag(_solver._banded_hessian(np.asarray(products)))
+    diagonal = np.diag(banded_hessian(np.asarray(products)))
     floor = 1e-4 * np.median(np.abs(diagonal))
     # The path here went through the change of variables and back (rounding ~1e-14), which
     # the central differences of the gradient amplify: measured 1.4e-11 relative.
@@ -177,7 +190,7 @@ def test_relaxed_stage_preconditioner_models_the_end_fidelity():
     # alone leaves the relaxed stage badly conditioned. Measured at 6 × 32: the largest
     # eigenvalue of the Hessian in the optimiser's variables is ~2e5 times the median
     # without the measured stiffening and ~340 times with it.
-    from solver_core._solver import _Data, _f64, _precondition_inverse, _preconditioner
+    from solver_core._jit import f64
 
     steps, points = 6, 32
     options = SolverOptions.create(metric="bv2", steps=steps, points=points, exact_ends=False)
@@ -186,14 +199,14 @@ def test_relaxed_stage_preconditioner_models_the_end_fidelity():
     last_relaxed = len(state.stages) - 1
     while not (state.stage_index == last_relaxed and state.stage_iterations >= 50):
         state = solver.step(state)
-    free, path = (np.asarray(x) for x in _free_and_path(state.variables, state.data))
-    stiffening = solver._end_stiffening(path, state.data)
+    free, path = (np.asarray(x) for x in free_and_path(state.variables, state.data))
+    stiffening = _measured_stiffening(path, state.data, options)
     assert stiffening[0] > 1e3  # translations of the end
-    objective = functools.partial(_objective, metric="bv2", rule="midpoint", kind="currents")
+    objective = functools.partial(stage_objective, metric="bv2", rule="midpoint", kind="currents")
     spread = {}
     for label, ratios in (("with", stiffening), ("without", None)):
-        data = _Data(state.data, **_preconditioner(path[1:], solver.options, False, ratios))
-        x = _f64(_precondition_inverse(free, data))
+        data = state.data._replace(scales=preconditioner(path[1:], solver.options, False, ratios))
+        x = f64(precondition_inverse(free, data))
         hessian = jax.hessian(lambda v, data=data, x=x: objective(v.reshape(x.shape), data))
         eigenvalues = np.linalg.eigvalsh(np.asarray(hessian(x.ravel())))
         spread[label] = eigenvalues.max() / np.median(eigenvalues)
@@ -204,24 +217,24 @@ def test_exact_ends_keep_the_short_warm_start():
     # With exact ends the relaxed stages are a warm start, and the end stiffening is left
     # out (docs/method.md, "Relaxed stages"): the change of variables in time must be the
     # plain second difference's, while without exact ends the end's smoothest modes get it.
-    from solver_core._solver import _preconditioner
-
     source, target = (make() for make in _shapes.PAIRS["circle-ellipse"])
     scales = {}
     for exact_ends in (True, False):
         options = SolverOptions.create(metric="bv2", steps=6, points=32, exact_ends=exact_ends)
         state = GeodesicSolver(options).init(source, target)
-        curves = np.asarray(_free_and_path(state.variables, state.data)[1])[1:]
-        plain = _preconditioner(curves, options, False, None)
-        scales[exact_ends] = (state.data, plain)
+        curves = np.asarray(free_and_path(state.variables, state.data)[1])[1:]
+        plain = preconditioner(curves, options, False, None)
+        scales[exact_ends] = (state.data.scales, plain)
     used, plain = scales[True]
     for key in ("time_scale", "time_scale_low"):
-        np.testing.assert_allclose(np.asarray(used[key]), np.asarray(plain[key]), rtol=1e-12)
+        np.testing.assert_allclose(
+            np.asarray(getattr(used, key)), np.asarray(getattr(plain, key)), rtol=1e-12
+        )
     used, plain = scales[False]
     # Modes 0 and 1 stiffened (the end's row and column change); finer modes as plain.
-    low, plain_low = np.asarray(used["time_scale_low"]), np.asarray(plain["time_scale_low"])
+    low, plain_low = np.asarray(used.time_scale_low), np.asarray(plain.time_scale_low)
     assert low.shape[0] == 2 and np.abs(low - plain_low).max() > 1e-3
-    np.testing.assert_allclose(np.asarray(used["time_scale"]), np.asarray(plain["time_scale"]))
+    np.testing.assert_allclose(np.asarray(used.time_scale), np.asarray(plain.time_scale))
 
 
 def test_end_stiffening_is_bounded_for_weights_without_an_order_zero_term():
@@ -235,11 +248,11 @@ def test_end_stiffening_is_bounded_for_weights_without_an_order_zero_term():
     )
     solver = GeodesicSolver(options)
     state = solver.init(*(make() for make in _shapes.PAIRS["circle-ellipse"]))
-    path = np.asarray(_free_and_path(state.variables, state.data)[1])
-    ratios = solver._end_stiffening(path, state.data)
+    path = np.asarray(free_and_path(state.variables, state.data)[1])
+    ratios = _measured_stiffening(path, state.data, options)
     with_order_zero = GeodesicSolver(options.replace(weights=(1.0, 1.0, 1.0)))
     reference_state = with_order_zero.init(*(make() for make in _shapes.PAIRS["circle-ellipse"]))
-    reference = with_order_zero._end_stiffening(path, reference_state.data)
+    reference = _measured_stiffening(path, reference_state.data, with_order_zero.options)
     assert np.all(np.isfinite(ratios)) and ratios[0] < 1e7
     # Mode 1 is seen by the energy with or without μ0: its stiffening is of the same order.
     assert 0.1 < ratios[1] / reference[1] < 10

@@ -1,0 +1,210 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
+r"""The objective of a stage and the jitted programs that evaluate and minimise it.
+
+Promises: :func:`objective` is ``w_H H(Γ_N, γ_1) + E_ε(Γ)`` of the path that
+:func:`assemble_path` makes from the optimiser's variables and a :class:`._problem.Problem`
+(docs/method.md, "Optimisation"); :func:`runners` gives, per configuration, the jitted
+``init`` of the optimiser's state and ``run_chunk``, which runs at most ``chunk`` iterations
+and says whether the stage converged; :func:`evaluator`, :func:`distance`,
+:func:`self_inner` and :func:`path_energy_jit` are the jitted figures of a path. Each is
+cached per configuration: a second solve of the same size compiles nothing.
+"""
+
+from __future__ import annotations
+
+import functools
+
+import jax
+import jax.numpy as jnp
+import optax
+import optax.tree_utils as otu
+
+from ._energies import fidelity_jax, kernel_inner, path_energy_jax, step_speeds
+from ._jit import PersistentJit, host_jit
+from ._precondition import precondition
+from ._problem import Fidelity, Problem
+
+
+def assemble_path(free: jax.Array, data: Problem) -> jax.Array:
+    """The full path from the free curves ``Γ_2 … Γ_N`` and the end mode of the stage.
+
+    The last slot holds the end curve itself (relaxed stages), is ignored in favour of
+    ``fixed_end`` (exact ends, fixed), or holds the end's arc-length positions along the
+    target polygon in its first column (exact ends, sliding): then the end lies on the
+    target by construction while its parametrisation is optimised, except at the points
+    pinned to the target's corners.
+    """
+    slot = free[-1]
+    pinned = data.corner_mask
+    positions = (1.0 - pinned) * slot[:, 0] + pinned * data.corner_positions
+    knots, polygon = data.end_knots, data.end_polygon
+    s = jnp.mod(positions, knots[-1])
+    slid = jnp.stack([jnp.interp(s, knots, polygon[:, 0]), jnp.interp(s, knots, polygon[:, 1])], -1)
+    fixed = 1.0 - data.end_free - data.end_slide
+    end = data.end_free * slot + data.end_slide * slid + fixed * data.fixed_end
+    return jnp.concatenate([data.start[None], free[:-1], end[None]])
+
+
+@host_jit
+def free_and_path(variables: jax.Array, data: Problem) -> tuple[jax.Array, jax.Array]:
+    """The free curves and the full path of an iterate, for the host (one compiled call)."""
+    free = precondition(variables, data)
+    return free, assemble_path(free, data)
+
+
+def objective(variables: jax.Array, data: Problem, *, metric: str, rule: str, kind: str):
+    """The stage's objective at the optimiser's ``variables``: the path energy at
+    ``data.eps`` plus, while its weight is positive, the weighted end fidelity."""
+    path = assemble_path(precondition(variables, data), data)
+    energy = path_energy_jax(path, metric, data.weights, data.eps, rule)
+    terms = data.fidelity
+
+    def with_fidelity():
+        return data.fidelity_weight * fidelity_jax(
+            path[-1], terms.target, terms.target_self, terms.sigma, terms.delta, kind
+        )
+
+    # The exact-ends stage sets the weight to 0: skip the O(n²) kernel there.
+    fidelity = jax.lax.cond(
+        data.fidelity_weight > 0, with_fidelity, lambda: jnp.zeros((), path.dtype)
+    )
+    return energy + fidelity
+
+
+# Convergence is judged over windows of this many iterations.
+WINDOW = 10
+
+
+@functools.cache
+def runners(metric: str, rule: str, kind: str, method: str, memory: int, chunk: int):
+    """Jitted ``init`` and ``run_chunk`` for one configuration (cached: no retrace).
+
+    The optimiser sees the variables as one flat vector: Optax's L-BFGS takes inner
+    products of its memory with the gradient, and over a ``[N-1, n, 2]`` array XLA's CPU
+    code for them costs 14–33% more per iteration than over the same numbers flat (three
+    runs of docs/benchmarks.md's "Optimiser overhead"). The objective reshapes them back.
+    """
+    stage_objective = functools.partial(objective, metric=metric, rule=rule, kind=kind)
+
+    if method == "lbfgs":
+        optimiser = optax.lbfgs(memory_size=memory)
+
+        def init(variables, data):
+            # Strong dtypes, as the state returned by a chunk has: else the first chunk of a
+            # stage would compile apart from the later ones.
+            return jax.tree.map(
+                lambda leaf: jax.lax.convert_element_type(leaf, leaf.dtype),
+                optimiser.init(variables.reshape(-1)),
+            )
+
+        def iterate(value_fn, variables, state, data):
+            value, grad = optax.value_and_grad_from_state(value_fn)(variables, data, state=state)
+            updates, state = optimiser.update(
+                grad, state, variables, value=value, grad=grad, value_fn=value_fn, data=data
+            )
+            variables = optax.apply_updates(variables, updates)
+            return variables, state, otu.tree_get(state, "value")
+
+    else:
+
+        def init(variables, data):
+            # Gradient descent's only state is the last accepted step size.
+            return jnp.asarray(1e-3, variables.dtype)
+
+        def iterate(value_fn, variables, step, data):
+            value, grad = jax.value_and_grad(value_fn)(variables, data)
+            slope = jnp.sum(grad * grad)
+
+            def too_long(carry):
+                trial, tries = carry
+                lowered = value_fn(variables - trial * grad, data)
+                armijo = lowered <= value - 0.5 * trial * slope
+                return (~armijo | ~jnp.isfinite(lowered)) & (tries < 40)
+
+            # Backtracking from twice the last step (Armijo), as a careful paper-style
+            # gradient descent with "an adaptive line search strategy" would.
+            step, _ = jax.lax.while_loop(
+                too_long, lambda c: (0.5 * c[0], c[1] + 1), (2.0 * step, 0)
+            )
+            variables = variables - step * grad
+            return variables, step, value_fn(variables, data)
+
+    def run_chunk(variables, state, data, window, budget, tolerance):
+        shape = variables.shape
+
+        def on_flat(flat, data):
+            return stage_objective(flat.reshape(shape), data)
+
+        history = jnp.full((chunk,), jnp.nan, variables.dtype)
+        reference, counted = window
+
+        def keep_going(carry):
+            k, _, _, _, _, _, done = carry
+            return (k < budget) & ~done
+
+        def body(carry):
+            k, variables, state, _, history, (reference, counted), _ = carry
+            variables, state, value = iterate(on_flat, variables, state, data)
+            counted = counted + 1
+            # Converged once the last WINDOW iterations together lowered the objective by
+            # less than `tolerance` each on average: one short step (a cautious line search,
+            # a fresh L-BFGS memory) does not stop a stage, a long slow creep does.
+            full = counted >= WINDOW
+            decrease = (reference - value) / jnp.maximum(jnp.abs(value), 1e-300)
+            converged = full & (decrease < WINDOW * tolerance)
+            reference = jnp.where(full, value, reference)
+            counted = jnp.where(full, 0, counted)
+            done = converged | ~jnp.isfinite(value)
+            window = (reference, counted)
+            return k + 1, variables, state, value, history.at[k].set(value), window, done
+
+        value = jnp.asarray(reference, variables.dtype)
+        flat = variables.reshape(-1)
+        carry = (0, flat, state, value, history, (reference, counted), jnp.asarray(False))
+        k, flat, state, value, history, window, done = jax.lax.while_loop(keep_going, body, carry)
+        return flat.reshape(shape), state, value, history, k, window, done & jnp.isfinite(value)
+
+    def outputs(args):
+        # run_chunk's results: variables and state shaped as given, then scalars.
+        variables, state = args[0], args[1]
+        return variables, state, 0, 0, 0, (0, 0), 0
+
+    config = (metric, rule, kind, method, memory, chunk)
+    return jax.jit(init), PersistentJit(run_chunk, config, outputs)
+
+
+@functools.cache
+def evaluator(metric: str, rule: str, kind: str):
+    """Jitted figures of a finished path: ``(step speeds, end fidelity)`` of
+    ``(path, weights, eps, fidelity)``."""
+
+    def evaluate(path, weights, eps, terms: Fidelity):
+        speeds = step_speeds(path, metric, weights, eps, rule)
+        fidelity = fidelity_jax(
+            path[-1], terms.target, terms.target_self, terms.sigma, terms.delta, kind
+        )
+        return speeds, fidelity
+
+    return host_jit(evaluate)
+
+
+@functools.cache
+def distance(kind: str):
+    """Jitted kernel distance of a curve to the problem's target: ``(curve, fidelity)``."""
+    return host_jit(
+        lambda curve, terms: fidelity_jax(
+            curve, terms.target, terms.target_self, terms.sigma, terms.delta, kind
+        )
+    )
+
+
+@functools.cache
+def self_inner(kind: str):
+    """Jitted kernel inner product of a curve with itself: ``(curve, sigma, delta)``."""
+    return host_jit(lambda curve, sigma, delta: kernel_inner(curve, curve, sigma, delta, kind))
+
+
+@functools.cache
+def path_energy_jit(metric: str, rule: str):
+    """Jitted path energy ``Δt Σ ‖v_i‖²``: ``(path, weights, eps)``."""
+    return host_jit(lambda path, weights, eps: path_energy_jax(path, metric, weights, eps, rule))
