@@ -19,11 +19,11 @@ venv: $(STAMP)
 
 # The peer benchmark's own environment: fdasrsf needs numpy 2, Blender's bpy numpy 1.26.
 PEER := .venv-peer
-PEER_STAMP := $(PEER)/.installed-$(shell sha1sum tools/peer/requirements.txt | cut -c1-12)
+PEER_STAMP := $(PEER)/.installed-$(shell sha1sum benchmarks/peer/requirements.txt | cut -c1-12)
 
-$(PEER_STAMP): tools/peer/requirements.txt
+$(PEER_STAMP): benchmarks/peer/requirements.txt
 	@test -x $(PEER)/bin/python || $(PYTHON) -m venv $(PEER)
-	$(PEER)/bin/python -m pip install -q --disable-pip-version-check -r tools/peer/requirements.txt
+	$(PEER)/bin/python -m pip install -q --disable-pip-version-check -r benchmarks/peer/requirements.txt
 	@rm -f $(PEER)/.installed-*
 	@touch $@
 
@@ -62,12 +62,12 @@ figures: $(STAMP)
 
 bench: $(STAMP)
 	$(PY) -m solver_core bench --out docs/benchmarks.json
-	$(PY) tests/addon/bench_addon.py
-	$(PY) tests/addon/bench_addon.py --render
+	$(PY) benchmarks/addon_bench.py
+	$(PY) benchmarks/addon_bench.py --render
 
 # fdasrsf's path_straightening side by side with solver_core (docs/benchmarks.md, "Peer").
 bench-peer: $(STAMP) $(PEER_STAMP)
-	$(PY) tools/peer/compare.py --out docs/peer_benchmark.json
+	$(PY) benchmarks/peer/compare.py --out docs/peer_benchmark.json
 
 extension: $(STAMP)
 	$(PY) tools/build_extension.py

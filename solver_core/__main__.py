@@ -3,7 +3,10 @@
 
 python -m solver_core solve source.csv target.json --metric h2 --out path.json
 python -m solver_core figures --out docs/figures
-python -m solver_core bench
+python -m solver_core bench [--only SECTION ...]
+
+``figures`` needs matplotlib; ``bench`` needs a source checkout, whose ``benchmarks/`` beside
+this package holds the benchmarks (the extension ships neither).
 """
 
 from __future__ import annotations
@@ -11,13 +14,13 @@ from __future__ import annotations
 import argparse
 import csv
 import dataclasses
+import importlib.util
 import json
 import sys
 from pathlib import Path
 
 import numpy as np
 
-from ._bench import SECTIONS, run
 from ._errors import InputError
 from ._options import SolverOptions
 
@@ -80,9 +83,8 @@ def main(argv: list[str] | None = None) -> int:
     bench.add_argument(
         "--only",
         nargs="+",
-        choices=SECTIONS,
         metavar="SECTION",
-        help="run only these sections, of: " + ", ".join(SECTIONS),
+        help="run only these sections (docs/benchmarks.md lists them)",
     )
     args = parser.parse_args(argv)
 
@@ -114,10 +116,32 @@ def main(argv: list[str] | None = None) -> int:
         for name in records:
             print(f"wrote {args.out / name}")
         return 0
-    report = run(repeats=args.repeats, quick=args.quick, only=args.only)
+    benchmarks = _solver_benchmarks()
+    if benchmarks is None:
+        parser.error(f"the benchmarks are not here: {_BENCHMARKS} comes with a source checkout")
+    unknown = [name for name in args.only or () if name not in benchmarks.SECTIONS]
+    if unknown:
+        parser.error(
+            f"unknown section(s) {', '.join(unknown)}; choose from {', '.join(benchmarks.SECTIONS)}"
+        )
+    report = benchmarks.run(repeats=args.repeats, quick=args.quick, only=args.only)
     if args.out:
         _write_json(args.out, report)
     return 0
+
+
+# The solver's benchmarks, in the source checkout beside this package.
+_BENCHMARKS = Path(__file__).resolve().parents[1] / "benchmarks" / "solver_bench.py"
+
+
+def _solver_benchmarks():
+    """The benchmarks module, loaded from its file; ``None`` where it is not there."""
+    if not _BENCHMARKS.is_file():
+        return None
+    spec = importlib.util.spec_from_file_location("solver_bench", _BENCHMARKS)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
 
 
 def _write_json(path: Path, data: object) -> None:

@@ -6,7 +6,7 @@ import json
 import numpy as np
 import pytest
 
-from solver_core import _bench, _shapes, geodesic
+from solver_core import _shapes, geodesic
 from solver_core.__main__ import main
 
 
@@ -41,8 +41,11 @@ def test_solve_reports_bad_input_and_writes_nothing(tmp_path, capsys):
     assert not out.exists()
 
 
-def test_bench_runs_only_the_sections_asked_for():
-    report = _bench.run(repeats=1, only=("optimiser",))
+def test_bench_runs_only_the_sections_asked_for(tmp_path):
+    # The benchmarks live in benchmarks/ beside the package, found by the command line.
+    out = tmp_path / "bench.json"
+    assert main(["bench", "--repeats", "1", "--only", "optimiser", "--out", str(out)]) == 0
+    report = json.loads(out.read_text())
     assert set(report) == {"repeats", "optimiser_ms"}
     overhead = report["optimiser_ms"]
     assert [row["memory"] for row in overhead["rows"]] == [30, 30, 10]
@@ -54,9 +57,8 @@ def test_bench_runs_only_the_sections_asked_for():
     assert all(row["ms_per_iteration"] > 0 for row in overhead["rows"])
 
 
-def test_bench_refuses_an_unknown_section_and_names_the_known_ones():
-    with pytest.raises(ValueError, match="first-call"):
-        _bench.run(only=("warmup",))
+def test_bench_refuses_an_unknown_section_and_names_the_known_ones(capsys):
     with pytest.raises(SystemExit) as exit_info:
         main(["bench", "--only", "warmup"])
     assert exit_info.value.code == 2
+    assert "first-call" in capsys.readouterr().err

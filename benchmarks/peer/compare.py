@@ -2,9 +2,9 @@
 """Side by side: fdasrsf's ``path_straightening`` and ``solver_core.geodesic`` on the same pairs.
 
 Runs in the main environment; fdasrsf runs in ``.venv-peer`` (numpy 2) as a child process
-(``tools/peer/run_fdasrsf.py``). Prints a Markdown table and writes the numbers to JSON.
+(``benchmarks/peer/run_fdasrsf.py``). Prints a Markdown table and writes the numbers to JSON.
 
-    .venv/bin/python tools/peer/compare.py [--out docs/peer_benchmark.json] [--repeats 3]
+    .venv/bin/python benchmarks/peer/compare.py [--out docs/peer_benchmark.json] [--repeats 3]
 
 Pairs: ``circle-ellipse`` and ``articulated`` of ``solver_core._shapes.PAIRS``, as in the solver
 benchmark. Our solver gets the curves as they are; fdasrsf gets the same polygons resampled to
@@ -182,7 +182,8 @@ def run_peer(python: Path, pairs: dict, points: int, repeats: int, runs: list[st
             for name, (_, _, fed) in pairs.items()
         ]
         given.write_text(json.dumps({"pairs": payload}))
-        command = [str(python), str(REPO / "tools/peer/run_fdasrsf.py"), str(given), str(written)]
+        script = REPO / "benchmarks/peer/run_fdasrsf.py"
+        command = [str(python), str(script), str(given), str(written)]
         command += ["--points", str(points), "--repeats", str(repeats)]
         for spec in runs:
             command += ["--run", spec]
@@ -266,7 +267,9 @@ def main(argv: list[str] | None = None) -> int:
 
     report = {
         "date": datetime.date.today().isoformat(),
-        "command": " ".join([".venv/bin/python tools/peer/compare.py", *(argv or sys.argv[1:])]),
+        "command": " ".join(
+            [".venv/bin/python benchmarks/peer/compare.py", *(argv or sys.argv[1:])]
+        ),
         "machine": f"{platform.machine()}, {platform.python_version()} (main env)",
         "fdasrsf_version": peer["fdasrsf_version"],
         "peer_numpy": peer["numpy_version"],

@@ -1,9 +1,12 @@
 # SPDX-License-Identifier: GPL-3.0-or-later
-"""Benchmarks of the solver (``python -m solver_core bench``); never run by the tests.
+"""Benchmarks of the solver (``python -m solver_core bench``, which loads this file from a
+source checkout: the benchmarks are not part of the extension); never run by the tests.
 
-Every number is a median over repeated warm runs in this process, next to its baseline in
-the same run, because these machines are noisy. Cold-start and memory figures come from
-fresh child processes, one per configuration.
+Each decision is compared with its alternative through the solver's options; the cost of one
+evaluation and the conditioning read the objective through ``solver_core._objective``. Every
+number is a median over repeated warm runs in this process, next to its baseline in the same
+run, because these machines are noisy. Cold-start and memory figures come from fresh child
+processes, one per configuration.
 """
 
 from __future__ import annotations
@@ -20,7 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
-from . import _shapes
+from solver_core import _shapes
 
 _CHILD = textwrap.dedent(
     """
@@ -53,7 +56,7 @@ _CHILD = textwrap.dedent(
 
 
 def _child(pair: str, options: dict, cache: str | None = None) -> dict:
-    root = Path(__file__).resolve().parents[1]
+    root = Path(__file__).resolve().parents[1]  # the checkout, where solver_core is
     config = json.dumps({"pair": pair, "options": options, "cache": cache})
     output = subprocess.run(
         [sys.executable, "-c", _CHILD, config],
@@ -66,7 +69,7 @@ def _child(pair: str, options: dict, cache: str | None = None) -> dict:
 
 
 def _median_solve(pair: str, repeats: int, **options) -> tuple[float, object]:
-    from ._solver import geodesic
+    from solver_core import geodesic
 
     source, target = (make() for make in _shapes.PAIRS[pair])
     result = geodesic(source, target, **options)  # warm-up: compile
@@ -101,15 +104,16 @@ def _interleaved_medians(calls, rounds: int) -> list[float]:
 
 
 def _fidelity_of(curve, data):
-    from ._energies import fidelity_jax
+    from solver_core._energies import fidelity_jax
 
-    return fidelity_jax(curve, data["target"], data["target_self"], data["sigma"], data["delta"])
+    terms = data.fidelity
+    return fidelity_jax(curve, terms.target, terms.target_self, terms.sigma, terms.delta)
 
 
 def _energy_of(path, data, metric):
-    from ._energies import path_energy_jax
+    from solver_core._energies import path_energy_jax
 
-    return path_energy_jax(path, metric, data["weights"], data["eps"], "midpoint")
+    return path_energy_jax(path, metric, data.weights, data.eps, "midpoint")
 
 
 def _evaluation_cost(repeats: int) -> dict:
@@ -118,8 +122,8 @@ def _evaluation_cost(repeats: int) -> dict:
 
     import jax
 
-    from ._options import SolverOptions
-    from ._solver import GeodesicSolver, _objective
+    from solver_core import GeodesicSolver, SolverOptions
+    from solver_core._objective import objective as stage_objective
 
     print("\n## Cost of one value-and-gradient at 10 x 256 (ms, median)\n")
     print("| metric | whole objective | kernel fidelity | path energy |")
@@ -132,15 +136,15 @@ def _evaluation_cost(repeats: int) -> dict:
         data = state.data
         objective = jax.jit(
             jax.value_and_grad(
-                functools.partial(_objective, metric=metric, rule="midpoint", kind="currents")
+                functools.partial(stage_objective, metric=metric, rule="midpoint", kind="currents")
             )
         )
         fidelity = jax.jit(jax.value_and_grad(_fidelity_of))
         energy = jax.jit(jax.value_and_grad(_energy_of), static_argnums=2)
-        path = jax.numpy.asarray(np.stack([data["start"]] * 10))
+        path = jax.numpy.asarray(np.stack([data.start] * 10))
         row = {
             "objective": _timed_ms(objective, state.variables, data, repeats=repeats),
-            "fidelity": _timed_ms(fidelity, data["target"] * 1.01, data, repeats=repeats),
+            "fidelity": _timed_ms(fidelity, data.fidelity.target * 1.01, data, repeats=repeats),
             "energy": _timed_ms(energy, path + 0.01, data, metric, repeats=repeats),
         }
         rows[metric] = row
@@ -152,7 +156,7 @@ def _evaluation_cost(repeats: int) -> dict:
 
 def _preconditioner_effect() -> dict:
     """H² circle-ellipse at 10 × 256 with and without the preconditioner."""
-    from ._solver import geodesic
+    from solver_core import geodesic
 
     print("\n## Preconditioner (H², circle-ellipse, 10 x 256, default limits)\n")
     print("| preconditioner | iterations | energy | converged |")
@@ -189,9 +193,10 @@ def _conditioning() -> dict:
     import jax
     import jax.numpy as jnp
 
-    from ._energies import path_energy_jax
-    from ._options import SolverOptions
-    from ._solver import GeodesicSolver, _free_and_path, _objective
+    from solver_core import GeodesicSolver, SolverOptions
+    from solver_core._energies import path_energy_jax
+    from solver_core._objective import free_and_path
+    from solver_core._objective import objective as stage_objective
 
     print("\n## Conditioning at the solution (6 x 64)\n")
     print("| pair | metric (ends fixed) | ε | iterations | optimiser's variables | blocks scaled |")
@@ -227,7 +232,9 @@ def _conditioning() -> dict:
         while not solver.terminate(state):
             state = solver.step(state)
         data, interior = state.data, (steps - 2) * points * 2
-        objective = functools.partial(_objective, metric=metric, rule="midpoint", kind="currents")
+        objective = functools.partial(
+            stage_objective, metric=metric, rule="midpoint", kind="currents"
+        )
 
         def flat(x, objective=objective, shape=state.variables.shape, data=data):
             return objective(x.reshape(shape), data)
@@ -235,13 +242,13 @@ def _conditioning() -> dict:
         in_variables = jax.hessian(flat)(state.variables.ravel())
         # The end slot is ignored once the end is fixed: the interior curves alone.
         in_variables = np.asarray(in_variables)[:interior, :interior]
-        _, path = (np.asarray(x) for x in _free_and_path(state.variables, data))
+        _, path = (np.asarray(x) for x in free_and_path(state.variables, data))
         ends = jnp.asarray(path[:1]), jnp.asarray(path[-1:])
 
         def energy(curves, ends=ends, data=data, metric=metric):
             inner = curves.reshape(steps - 2, points, 2)
             whole = jnp.concatenate([ends[0], inner, ends[1]])
-            return path_energy_jax(whole, metric, data["weights"], data["eps"], "midpoint")
+            return path_energy_jax(whole, metric, data.weights, data.eps, "midpoint")
 
         in_coordinates = np.asarray(jax.hessian(energy)(jnp.asarray(path[1:-1].ravel())))
         block = 2 * points
@@ -276,7 +283,9 @@ def _conditioning() -> dict:
         state = solver.init(source, target)
         while not solver.terminate(state):
             state = solver.step(state)
-        objective = functools.partial(_objective, metric=metric, rule="midpoint", kind="currents")
+        objective = functools.partial(
+            stage_objective, metric=metric, rule="midpoint", kind="currents"
+        )
 
         def flat(x, objective=objective, shape=state.variables.shape, data=state.data):
             return objective(x.reshape(shape), data)
@@ -302,8 +311,8 @@ def _conditioning() -> dict:
 
 def _quality(solved: dict) -> dict:
     """The figures docs/method.md quotes: symmetry, rotation invariance, BV² against H²."""
-    from ._curves import distance_to_polygon, rotate, turning_concentration
-    from ._solver import geodesic
+    from solver_core import geodesic
+    from solver_core._curves import distance_to_polygon, rotate, turning_concentration
 
     report: dict = {}
     print("\n## Symmetry d(a, b) against d(b, a) (H², circle-ellipse variant, 8 x 128)\n")
@@ -386,28 +395,23 @@ def _quality(solved: dict) -> dict:
 
 def _choices() -> dict:
     """The solver's own decisions (docs/method.md), each against its alternative."""
-    import contextlib
-    from unittest import mock
-
-    from . import _solver
+    from solver_core import geodesic
 
     print("\n## Decisions, each against its alternative (10 x 256, one warm solve each)\n")
     print(
         "| pair | metric | setting | seconds | energy | initial energy | iterations | converged |"
     )
     print("|---|---|---|---|---|---|---|---|")
-    # The relaxed BV² continuation run down to the last ε before the exact ends (the
-    # alternative to _solver._stages's default): only BV² has more than one ε.
-    to_final_eps = functools.partial(_solver._stages, relax_to_final_eps=True)
     settings = {
-        "defaults": ({}, None),
-        'match="correlation"': ({"match": "correlation"}, None),
-        "slide_end=False": ({"slide_end": False}, None),
-        "relaxed down to the last ε": ({}, to_final_eps),
-        "second_start=True": ({"second_start": True}, None),
-        "max_iterations=3000": ({"max_iterations": 3000}, None),
+        "defaults": {},
+        'match="correlation"': {"match": "correlation"},
+        "slide_end=False": {"slide_end": False},
+        # The relaxed BV² continuation run down to the last ε before the exact ends.
+        "relaxed down to the last ε": {"relax_to_final_eps": True},
+        "second_start=True": {"second_start": True},
+        "max_iterations=3000": {"max_iterations": 3000},
         # Both warm-start stages cut to one iteration: the slide starts from the linear path.
-        "relax_iterations=1": ({"relax_iterations": 1}, None),
+        "relax_iterations=1": {"relax_iterations": 1},
     }
     rows = []
     for pair in ("circle-ellipse", "articulated"):
@@ -415,17 +419,11 @@ def _choices() -> dict:
         for metric in ("bv2", "h2"):
             # Compile first (a few iterations of the same programs), so that the first row
             # times a warm solve when this section runs alone.
-            _solver.geodesic(source, target, metric=metric, max_iterations=2, relax_iterations=1)
-            for label, (options, stages) in settings.items():
-                if stages is not None and metric != "bv2":
-                    continue
-                patch = (
-                    mock.patch.object(_solver, "_stages", stages)
-                    if stages is not None
-                    else contextlib.nullcontext()
-                )
-                with patch:
-                    result = _solver.geodesic(source, target, metric=metric, **options)
+            geodesic(source, target, metric=metric, max_iterations=2, relax_iterations=1)
+            for label, options in settings.items():
+                if "relax_to_final_eps" in options and metric != "bv2":
+                    continue  # only BV² has more than one ε
+                result = geodesic(source, target, metric=metric, **options)
                 rows.append(
                     {
                         "pair": pair,
@@ -446,10 +444,9 @@ def _choices() -> dict:
 
 
 def _relaxed_problem(quick: bool = False) -> dict:
-    """The paper's own problem (``exact_ends=False``), with and without the end stiffening."""
-    from unittest import mock
-
-    from ._solver import GeodesicSolver, geodesic
+    """The paper's own problem (``exact_ends=False``), with and without the end stiffening
+    (the option ``end_stiffening``: on or off whatever the metric)."""
+    from solver_core import geodesic
 
     print("\n## The relaxed problem, exact_ends=False (10 x 256, one solve each)\n")
     print("| pair | init | metric | end stiffening | distance | energy | iterations | crossings |")
@@ -466,12 +463,10 @@ def _relaxed_problem(quick: bool = False) -> dict:
         source, target = (make() for make in _shapes.PAIRS[pair])
         for metric in ("bv2", "h2"):
             for on in (True, False):
-                # The measured stiffening whatever the metric, or none.
-                def rule(solver, path, data, stage=None, on=on):
-                    return solver._measure_end_stiffening(path, data) if on else None
-
-                with mock.patch.object(GeodesicSolver, "_end_stiffening", rule):
-                    result = geodesic(source, target, metric=metric, init=init, exact_ends=False)
+                result = geodesic(
+                    source, target, metric=metric, init=init, exact_ends=False,
+                    end_stiffening="on" if on else "off",
+                )  # fmt: skip
                 default = on == (metric == "bv2")
                 label = ("on" if on else "off") + (" (default)" if default else "")
                 crossings = int(np.sum(result.crossings))
@@ -497,8 +492,7 @@ def _relaxed_problem(quick: bool = False) -> dict:
 
 def _stage_times(repeats: int) -> dict:
     """Where a warm solve's time goes: each stage's seconds and iterations (median)."""
-    from ._options import SolverOptions
-    from ._solver import GeodesicSolver
+    from solver_core import GeodesicSolver, SolverOptions
 
     print("\n## Time per stage of a warm solve (10 x 256, median of the repeats)\n")
     print("| pair | metric | stage | seconds | iterations | ms per iteration |")
@@ -548,9 +542,9 @@ def _optimiser_overhead(repeats: int) -> dict:
     import jax.numpy as jnp
     import optax
 
-    from ._solver import _enable_x64
+    from solver_core._jit import enable_x64
 
-    _enable_x64()
+    enable_x64()
     print(
         "\n## Optimiser overhead: Optax's L-BFGS on a trivial objective of 9 x 256 x 2 variables\n"
     )

@@ -1,11 +1,11 @@
 # SPDX-License-Identifier: GPL-3.0-or-later
 """Time fdasrsf's closed-curve elastic geodesic (``path_straightening``) on given pairs.
 
-Runs in the peer environment (``.venv-peer``, numpy 2, ``tools/peer/requirements.txt``), never
-in the main one, and imports nothing from ``solver_core``. ``tools/peer/compare.py`` writes the
+Runs in the peer environment (``.venv-peer``, numpy 2, ``benchmarks/peer/requirements.txt``), never
+in the main one, and imports nothing from ``solver_core``. ``benchmarks/peer/compare.py`` writes the
 input, calls this script and scores what it writes.
 
-    .venv-peer/bin/python tools/peer/run_fdasrsf.py pairs.json out.json \\
+    .venv-peer/bin/python benchmarks/peer/run_fdasrsf.py pairs.json out.json \\
         --points 256 --repeats 3 --run rand:11 --run geod:10
 
 Input JSON: ``{"pairs": [{"name": ..., "source": [[x, y], ...], "target": [[x, y], ...]}]}``,

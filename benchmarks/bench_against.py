@@ -1,8 +1,8 @@
 # SPDX-License-Identifier: GPL-3.0-or-later
 """Warm solves of this tree against another revision, interleaved on the same machine.
 
-    python tools/bench_against.py REV [--rounds 3] [--repeats 5] [--pairs P,Q] [--metrics M]
-    python tools/bench_against.py REV [--evaluation | --relaxed | --exact]
+    python benchmarks/bench_against.py REV [--rounds 3] [--repeats 5] [--pairs P,Q] [--metrics M]
+    python benchmarks/bench_against.py REV [--evaluation | --relaxed | --exact]
 
 Checks ``REV`` out into a temporary git worktree and runs the warm-solve table of
 ``python -m solver_core bench`` (10 x 256, circle-ellipse and articulated, BV² and H², or
@@ -67,10 +67,17 @@ _CHILD = textwrap.dedent(
 
 _EVALUATION_CHILD = textwrap.dedent(
     """
-    import contextlib, io, json, sys
-    from solver_core import _bench
+    import contextlib, importlib.util, io, json, pathlib, sys
+    # The solver's bench, in benchmarks/ (or, in older revisions, inside the package).
+    path = pathlib.Path("benchmarks/solver_bench.py")
+    if path.is_file():
+        spec = importlib.util.spec_from_file_location("solver_bench", path)
+        bench = importlib.util.module_from_spec(spec)
+        spec.loader.exec_module(bench)
+    else:
+        from solver_core import _bench as bench
     with contextlib.redirect_stdout(io.StringIO()):  # the bench prints its own table
-        rows = _bench._evaluation_cost(int(sys.argv[1]))
+        rows = bench._evaluation_cost(int(sys.argv[1]))
     print(json.dumps([{"case": f"{metric} {part}", "milliseconds": value}
                       for metric, parts in rows.items() for part, value in parts.items()]))
     """
