@@ -31,6 +31,7 @@ from .morph import run_morph
 from .paths import compilation_cache_directory
 from .progress import describe
 from .render import RenderOptions, check_options, render_morph
+from .running import ProgressThrottle
 from .settings import MORPH_SETTINGS, Kind, MorphSettings, Setting, settings_from_mapping
 
 COMMAND = "curve_morph"
@@ -319,13 +320,13 @@ def main(argv: list[str]) -> int:
             f"{job.settings.points} points)"
         )
         started = time.monotonic()
-        last_print = [0.0]
+        throttle = ProgressThrottle()
 
-        def on_progress(progress: Any, label: str = label, last_print: list = last_print) -> None:
-            now = time.monotonic()
-            if now - last_print[0] >= 1.0 or progress.fraction >= 1.0:
+        def on_progress(
+            progress: Any, label: str = label, throttle: ProgressThrottle = throttle
+        ) -> None:
+            if throttle.due(progress):
                 _print(f"{label}: {describe(progress)}")
-                last_print[0] = now
 
         try:
             ob, result = run_morph(

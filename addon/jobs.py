@@ -2,9 +2,10 @@
 """The job driver's core: one solve in a worker thread, talking only through a queue.
 
 No ``bpy`` here, on purpose: the worker thread must never touch Blender data, and keeping
-this module free of ``bpy`` makes that easy to see. The operator (a modal timer in the UI,
-a blocking loop in scripts and background mode) polls :class:`SolveJob` for events and
-applies the result on the main thread.
+this module free of ``bpy`` makes that easy to see. A :class:`~.running.SolveRun` polls
+:class:`SolveJob` for events on the main thread (from the operator's modal timer in the UI,
+in a blocking loop in scripts, background mode and the batch command), where the result is
+then baked.
 
 Why a thread and not a child process (as Blender's extension manager uses): the solve is
 numpy/XLA work that releases the GIL, so the UI stays responsive; the jitted solver stays

@@ -3,9 +3,9 @@
 
 1. :func:`plan_morph` (main thread) checks everything and copies what the solve needs out
    of Blender into plain arrays: after it, the scene is never read again until the bake.
-2. A :class:`~.jobs.SolveJob` solves in a worker thread; :func:`outcome` turns its final
-   event into a result or a :class:`MorphError`. :func:`solve_blocking` is the loop for
-   scripts and background mode; the operator's modal timer is the loop in the UI. A plan
+2. A :class:`~.running.SolveRun` solves in a worker thread; :func:`outcome` turns its final
+   event into a result or a :class:`MorphError`. The operator steps the run from its modal
+   timer in the UI and waits for it elsewhere; :func:`solve_blocking` waits for it. A plan
    whose curves and solver settings were solved earlier in the session reuses that result
    (:func:`reusable_result`) and skips this step.
 3. :func:`bake_plan` (main thread) makes the object.
@@ -27,7 +27,8 @@ from .bake import bake_morph
 from .convert import check_is_curve, curve_object, read_outline
 from .errors import MorphCancelled, MorphError
 from .geometry import Outline, Plane, shared_plane
-from .jobs import JobEvent, SolveJob, SolveRequest, recent_result
+from .jobs import JobEvent, SolveRequest, recent_result
+from .running import SolveRun
 from .settings import MorphSettings
 
 SELECTION_HINT = "select the source curve, then Shift-click the target curve so it is active"
@@ -197,28 +198,16 @@ def solve_blocking(
 ) -> Any:
     """Run the solve to the end on the calling thread's behalf; return the checked result.
 
-    The same worker thread and events as the modal operator, drained in a loop: this is
-    the operator's path in scripts and background mode, and the batch command's.
+    The same worker thread and events as the modal operator (a :class:`~.running.SolveRun`),
+    waited for in a loop: the batch command's path, and the benchmark's.
 
     Raises:
         MorphCancelled: ``should_cancel`` said so, or Ctrl-C.
         MorphError: the solve failed.
     """
-    job = SolveJob(plan.request(cache_directory), solve=solve)
-    job.start()
-    try:
-        while True:
-            if should_cancel is not None and should_cancel():
-                job.cancel()
-            for event in job.wait(0.1):
-                if event.kind == "progress":
-                    if on_progress is not None:
-                        on_progress(event.progress)
-                else:
-                    return outcome(event)
-    except KeyboardInterrupt:
-        job.cancel()
-        raise MorphCancelled("the solve was interrupted; nothing was changed") from None
+    run = SolveRun(plan.describe(), plan.request(cache_directory), on_progress, solve)
+    run.start()
+    return outcome(run.wait(should_cancel))
 
 
 def bake_plan(plan: MorphPlan, result: Any) -> bpy.types.Object:

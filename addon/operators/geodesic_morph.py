@@ -1,29 +1,41 @@
 # SPDX-License-Identifier: GPL-3.0-or-later
 """``curve_morph.geodesic_morph``: the one click from two curves to a baked morph.
 
-Invoked from the UI it plans the morph, starts the solve in a worker thread and polls it
-from a 0.1 s modal timer (progress bar, status text, Esc cancels). Executed directly (a
-script, the Redo panel, background mode) it runs the same plan, worker and bake, waiting
-for the worker in a loop instead.
+A thin wrapper over the work in :mod:`..morph` (plan, bake) and :mod:`..running` (the solve
+in a worker thread): it shows progress, reports the outcome and lets Esc cancel. Every run
+goes plan → reuse or solve → bake → report along the same methods; the only choice is how
+to wait for the solve, made by :func:`waits_modally`. Invoked from a window, the run is
+stepped from a 0.1 s modal timer (Blender stays usable; progress bar, status text and
+sidebar; Esc cancels). Otherwise (a script, the Redo panel, background mode) the same steps
+are waited for in a loop.
 
 No ``from __future__ import annotations``: Blender reads properties from annotations.
 """
 
-import time
 from typing import Any, ClassVar
 
 import bpy
 from bpy.props import BoolProperty, StringProperty
 
 from ..errors import MorphCancelled, MorphError
-from ..jobs import SolveJob
-from ..morph import bake_plan, outcome, plan_morph, reusable_result, solve_blocking
+from ..jobs import JobEvent
+from ..morph import bake_plan, outcome, plan_morph, reusable_result
 from ..paths import compilation_cache_directory
 from ..progress import ProgressDisplay, describe
-from ..properties import SETTINGS_PROPERTY_NAMES, read_settings, settings_properties
+from ..properties import SETTINGS_PROPERTY_NAMES, draw_settings, read_settings, settings_properties
 
-# The solves running from the UI now, newest last: the sidebar draws their progress.
-RUNNING: list[tuple[str, SolveJob]] = []
+# The sidebar reads the running solves from ..running; they are named here too, for scripts
+# that watch a click through the operator's module.
+from ..running import RUNNING as RUNNING
+from ..running import ProgressThrottle, SolveRun
+
+TIMER_SECONDS = 0.1
+
+
+def waits_modally(context: bpy.types.Context) -> bool:
+    """Whether an invoked run is stepped from a modal timer: only with a window to run in,
+    never in background mode."""
+    return not bpy.app.background and context.window is not None
 
 
 class CURVE_MORPH_OT_geodesic_morph(bpy.types.Operator):
@@ -52,11 +64,12 @@ class CURVE_MORPH_OT_geodesic_morph(bpy.types.Operator):
         **settings_properties({"SKIP_SAVE"}),
     }
 
-    # Set by invoke for the modal run (plain attributes: annotations would be properties).
+    # The run in progress (plain attributes: annotations would be properties).
     _plan = None
-    _job = None
+    _run = None
     _timer = None
     _display = None
+    _throttle = None
 
     @classmethod
     def poll(cls, context: bpy.types.Context) -> bool:
@@ -66,8 +79,6 @@ class CURVE_MORPH_OT_geodesic_morph(bpy.types.Operator):
         return True
 
     def draw(self, context: bpy.types.Context) -> None:
-        from ..ui.panel import draw_settings
-
         layout = self.layout
         layout.use_property_split = True
         layout.use_property_decorate = False
@@ -75,103 +86,107 @@ class CURVE_MORPH_OT_geodesic_morph(bpy.types.Operator):
         draw_settings(layout, self, redo=True)
 
     def execute(self, context: bpy.types.Context) -> set[str]:
-        settings = read_settings(self)
-        printer = _BackgroundPrinter() if bpy.app.background else None
-        try:
-            plan = plan_morph(context, settings, self.source, self.target, self.swap)
-            # The Redo panel comes here for every change: one to the bake alone reuses.
-            result = reused = reusable_result(plan)
-            if result is None:
-                with ProgressDisplay(context, f"Morphing {plan.describe()}") as display:
-
-                    def on_progress(progress: Any) -> None:
-                        display.update(progress)
-                        if printer is not None:
-                            printer(plan.describe(), progress)
-
-                    result = solve_blocking(plan, compilation_cache_directory(), on_progress)
-            ob = bake_plan(plan, result)
-        except MorphError as error:
-            self.report({"ERROR"}, str(error))
-            return {"CANCELLED"}
-        self._report_result(ob, result, reused=reused is not None)
-        return {"FINISHED"}
+        return self._begin(context, modal=False)
 
     def invoke(self, context: bpy.types.Context, event: bpy.types.Event) -> set[str]:
-        if bpy.app.background or context.window is None:
+        if not waits_modally(context):
             return self.execute(context)
         # Whatever the caller did not set comes from the sidebar.
         scene_settings = context.scene.curve_morph
         for name in (*SETTINGS_PROPERTY_NAMES, "swap"):
             if not self.properties.is_property_set(name):
                 setattr(self, name, getattr(scene_settings, name))
-        try:
-            self._plan = plan_morph(
-                context, read_settings(self), self.source, self.target, self.swap
-            )
-            reused = reusable_result(self._plan)
-            if reused is not None:  # solved before in this session: bake at once
-                ob = bake_plan(self._plan, reused)
-                self._report_result(ob, reused, reused=True)
-                return {"FINISHED"}
-        except MorphError as error:
-            self.report({"ERROR"}, str(error))
-            return {"CANCELLED"}
-        self._job = SolveJob(self._plan.request(compilation_cache_directory()))
-        self._job.start()
-        RUNNING.append((self._plan.describe(), self._job))
-        window_manager = context.window_manager
-        self._timer = window_manager.event_timer_add(0.1, window=context.window)
-        self._display = ProgressDisplay(
-            context, f"Morphing {self._plan.describe()}", cancellable=True
-        )
-        self._display.begin()
-        window_manager.modal_handler_add(self)
-        return {"RUNNING_MODAL"}
+        return self._begin(context, modal=True)
 
     def modal(self, context: bpy.types.Context, event: bpy.types.Event) -> set[str]:
         if event.type == "ESC" and event.value == "PRESS":
-            self._job.cancel()
-            self._finish(context)
+            self._end(context)
             self.report({"INFO"}, "Morph cancelled; nothing was changed")
             return {"CANCELLED"}
         if event.type != "TIMER":
             # Keep Blender usable while the solve runs.
             return {"PASS_THROUGH"}
-        for job_event in self._job.poll():
-            if job_event.kind == "progress":
-                self._display.update(job_event.progress)
-                _redraw_sidebars(context)
-                continue
-            self._finish(context)
-            try:
-                ob = bake_plan(self._plan, outcome(job_event))
-            except MorphCancelled as error:
-                self.report({"INFO"}, str(error))
-                return {"CANCELLED"}
-            except MorphError as error:
-                self.report({"ERROR"}, str(error))
-                return {"CANCELLED"}
-            self._report_result(ob, job_event.result)
-            return {"FINISHED"}
-        return {"PASS_THROUGH"}
+        final = self._run.step()
+        if final is None:
+            return {"PASS_THROUGH"}
+        self._end(context)
+        return self._conclude(final)
 
     def cancel(self, context: bpy.types.Context) -> None:
         # Blender ends the modal operator itself (a file is loaded, the window closes).
-        if self._job is not None:
-            self._job.cancel()
-        self._finish(context)
+        self._end(context)
 
-    def _finish(self, context: bpy.types.Context) -> None:
+    def _begin(self, context: bpy.types.Context, modal: bool) -> set[str]:
+        """Plan; bake at once from a reused solve, or start one and follow it."""
+        try:
+            self._plan = plan_morph(
+                context, read_settings(self), self.source, self.target, self.swap
+            )
+        except MorphError as error:
+            return self._fail(error)
+        # The Redo panel comes here for every change: one to the bake alone reuses, as does
+        # a click that repeats an undone morph.
+        reused = reusable_result(self._plan)
+        if reused is not None:
+            return self._bake(reused, reused=True)
+        label = self._plan.describe()
+        self._display = ProgressDisplay(context, f"Morphing {label}", cancellable=modal)
+        self._throttle = ProgressThrottle() if bpy.app.background else None
+        self._run = SolveRun(
+            label, self._plan.request(compilation_cache_directory()), self._show_progress
+        )
+        self._run.start()
+        self._display.begin()
+        if modal:
+            window_manager = context.window_manager
+            self._timer = window_manager.event_timer_add(TIMER_SECONDS, window=context.window)
+            window_manager.modal_handler_add(self)
+            return {"RUNNING_MODAL"}
+        try:
+            final = self._run.wait()
+        finally:
+            self._end(context)
+        return self._conclude(final)
+
+    def _show_progress(self, progress: Any) -> None:
+        self._display.update(progress)
+        if self._throttle is not None and self._throttle.due(progress):
+            print(f"Curve Morph {self._run.label}: {describe(progress)}", flush=True)
+        # The callback runs on the main thread, inside modal() or the blocking wait.
+        _redraw_sidebars(bpy.context)
+
+    def _end(self, context: bpy.types.Context) -> None:
+        """Stop the timer, the progress display and the run (if still going); idempotent."""
         if self._timer is not None:
             context.window_manager.event_timer_remove(self._timer)
             self._timer = None
         if self._display is not None:
             self._display.end()
-        RUNNING[:] = [(label, job) for label, job in RUNNING if job is not self._job]
+        if self._run is not None:
+            self._run.close()
         _redraw_sidebars(context)
 
-    def _report_result(self, ob: bpy.types.Object, result: Any, reused: bool = False) -> None:
+    def _conclude(self, final: JobEvent) -> set[str]:
+        try:
+            result = outcome(final)
+        except MorphError as error:
+            return self._fail(error)
+        return self._bake(result, reused=False)
+
+    def _bake(self, result: Any, reused: bool) -> set[str]:
+        try:
+            ob = bake_plan(self._plan, result)
+        except MorphError as error:
+            return self._fail(error)
+        self._report_result(ob, result, reused)
+        return {"FINISHED"}
+
+    def _fail(self, error: MorphError) -> set[str]:
+        # A cancel is the user's choice, not an error.
+        self.report({"INFO"} if isinstance(error, MorphCancelled) else {"ERROR"}, str(error))
+        return {"CANCELLED"}
+
+    def _report_result(self, ob: bpy.types.Object, result: Any, reused: bool) -> None:
         record = ob.curve_morph
         how = (
             "reusing this session's solve of the same curves and settings"
@@ -194,20 +209,6 @@ class CURVE_MORPH_OT_geodesic_morph(bpy.types.Operator):
                 f"'{ob.name}': steps {record.self_intersections} cross themselves; try more "
                 "points or the other metric",
             )
-
-
-class _BackgroundPrinter:
-    """Progress lines on stdout in background mode, at most one a second per stage."""
-
-    def __init__(self) -> None:
-        self._last = (None, 0.0)
-
-    def __call__(self, label: str, progress: Any) -> None:
-        now = time.monotonic()
-        stage, last_time = self._last
-        if progress.stage != stage or now - last_time >= 1.0 or progress.fraction >= 1.0:
-            print(f"Curve Morph {label}: {describe(progress)}", flush=True)
-            self._last = (progress.stage, now)
 
 
 def _redraw_sidebars(context: bpy.types.Context) -> None:

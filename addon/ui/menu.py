@@ -3,13 +3,11 @@
 
 import bpy
 
-from ..operators.geodesic_morph import CURVE_MORPH_OT_geodesic_morph
-
 
 def draw_object_menu(menu: bpy.types.Menu, context: bpy.types.Context) -> None:
     layout = menu.layout
     layout.separator()
-    layout.operator(CURVE_MORPH_OT_geodesic_morph.bl_idname, icon="SHAPEKEY_DATA")
+    layout.operator("curve_morph.geodesic_morph", icon="SHAPEKEY_DATA")
 
 
 def register() -> None:

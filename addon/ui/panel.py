@@ -1,5 +1,9 @@
 # SPDX-License-Identifier: GPL-3.0-or-later
-"""The sidebar panel (View3D ▸ Sidebar ▸ Morph)."""
+"""The sidebar panel (View3D ▸ Sidebar ▸ Morph).
+
+It reads the running solves from :mod:`..running` and calls the operator by its name, so
+nothing here imports the operators.
+"""
 
 from typing import Any
 
@@ -8,8 +12,8 @@ import bpy
 from ..bake import morphs_of_pair
 from ..errors import MorphError
 from ..morph import pick_pair
-from ..operators.geodesic_morph import RUNNING, CURVE_MORPH_OT_geodesic_morph
 from ..properties import draw_settings
+from ..running import RUNNING
 from ..settings import PRESETS
 
 
@@ -54,7 +58,7 @@ class VIEW3D_PT_curve_morph(bpy.types.Panel):
         row = layout.row()
         row.scale_y = 1.4
         # The operator takes every setting from this panel when invoked.
-        row.operator(CURVE_MORPH_OT_geodesic_morph.bl_idname, text="Morph", icon="SHAPEKEY_DATA")
+        row.operator("curve_morph.geodesic_morph", text="Morph", icon="SHAPEKEY_DATA")
 
         self._draw_result(layout, context, pair)
 
