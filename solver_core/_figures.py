@@ -30,6 +30,12 @@ def draw_path(axes, path: np.ndarray, source: np.ndarray, target: np.ndarray, ti
     axes.set_title(title, fontsize=9)
 
 
+# The paper's figures are drawn at the ε continuation down to 1e-3 and the iteration limit
+# they were first made with; the add-on's defaults (docs/method.md, "Energies") converge
+# sooner to morphs that look the same, but these pictures stay the paper's problem.
+PAPER_SETTINGS = {"eps": 1e-3, "max_iterations": 1000}
+
+
 def _solve(pair: str, metric: str, **options):
     from ._solver import geodesic
 
@@ -51,7 +57,9 @@ def figure_geodesics(out: Path) -> list[dict]:
             # The paper's own problem: the relaxed end, without exact ends (docs/method.md,
             # "Optimisation"). On the arm, BV²'s relaxed solve is the articulated motion
             # (docs/method.md, "Relaxed stages").
-            source, target, result = _solve(pair, metric, init=init, exact_ends=False)
+            source, target, result = _solve(
+                pair, metric, init=init, exact_ends=False, **PAPER_SETTINGS
+            )
             title = (
                 f"{metric.upper()}, {pair}, init={init}\n"
                 f"d={result.length:.3f}, crossings={len(result.self_intersections)}"
@@ -73,7 +81,9 @@ def figure_mu2_sweep(out: Path) -> list[dict]:
     for axes, mu2 in zip(grid, (1e-5, 1e-3, 1e-2), strict=True):
         # With exact ends: the relaxed end makes small loops at the star's tips, which the
         # kernel fidelity does not see and which would hide what μ2 does.
-        source, target, result = _solve("star-blob", "bv2", weights=(1.0, 1.0, mu2))
+        source, target, result = _solve(
+            "star-blob", "bv2", weights=(1.0, 1.0, mu2), **PAPER_SETTINGS
+        )
         draw_path(axes, result.path, source, target, f"(1, 1, {mu2:g})\nd={result.length:.3f}")
         records.append(_record("star-blob", "bv2", result, weights=(1.0, 1.0, mu2)))
     figure.tight_layout()

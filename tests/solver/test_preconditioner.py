@@ -144,8 +144,9 @@ def test_bv2_slide_onto_a_smooth_target_is_scaled_by_the_hessian_band():
     scale = np.asarray(data.end_matrix)
     eigenvalues = np.linalg.eigvalsh(scale @ exact @ scale)
     # The band misses part of the squared norm's rank-one term and reads the rest by central
-    # differences: 1.03 here, against 7.3e3 for the positions' Hessian itself.
-    assert eigenvalues.min() > 0 and eigenvalues.max() / eigenvalues.min() < 1.2
+    # differences: a condition number of 1.57 here at the default ε (1.03 at ε = 1e-3),
+    # against 6.9e3 for the positions' Hessian itself.
+    assert eigenvalues.min() > 0 and eigenvalues.max() / eigenvalues.min() < 2.0
     raw = np.linalg.eigvalsh(exact)
     assert raw.max() / raw.min() > 100
 
