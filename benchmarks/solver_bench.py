@@ -38,6 +38,13 @@ _CHILD = textwrap.dedent(
     t = time.perf_counter()
     result = geodesic(source, target, **config["options"])
     solve = time.perf_counter() - t
+    # Later solves in the same process, each of its own options: the warm call of the same
+    # size, or a first call of another size after one has compiled.
+    later = []
+    for options in config.get("later", []):
+        t = time.perf_counter()
+        geodesic(source, target, **options)
+        later.append(time.perf_counter() - t)
     # The peak resident memory of this process. Linux keeps ru_maxrss across exec, so a
     # child started by fork would report the parent's peak if larger; the kernel's own
     # high-water mark of this program (VmHWM) starts afresh at exec.
@@ -50,17 +57,20 @@ _CHILD = textwrap.dedent(
     except OSError:
         pass
     print(json.dumps({"solve": solve, "process": time.perf_counter() - started,
-                      "iterations": result.iterations, "peak_mib": peak}))
+                      "iterations": result.iterations, "peak_mib": peak, "later": later}))
     """
 )
 
 
-def _child(pair: str, options: dict, cache: str | None = None) -> dict:
+def _child(
+    pair: str, options: dict, cache: str | None = None, later=(), env: dict | None = None
+) -> dict:
     root = Path(__file__).resolve().parents[1]  # the checkout, where solver_core is
-    config = json.dumps({"pair": pair, "options": options, "cache": cache})
+    config = json.dumps({"pair": pair, "options": options, "cache": cache, "later": list(later)})
     output = subprocess.run(
         [sys.executable, "-c", _CHILD, config],
         cwd=root,
+        env=env,
         capture_output=True,
         text=True,
         check=True,
@@ -407,7 +417,10 @@ def _choices() -> dict:
         'match="correlation"': {"match": "correlation"},
         "slide_end=False": {"slide_end": False},
         # The relaxed BV² continuation run down to the last ε before the exact ends.
-        "relaxed down to the last ε": {"relax_to_final_eps": True},
+        "relaxed down to the last ε (eps=1e-3)": {"relax_to_final_eps": True, "eps": 1e-3},
+        # A smaller final ε: a continuation of two stages (BV² only).
+        "eps=1e-3": {"eps": 1e-3},
+        "eps=3e-3": {"eps": 3e-3},
         "second_start=True": {"second_start": True},
         "max_iterations=3000": {"max_iterations": 3000},
         # Both warm-start stages cut to one iteration: the slide starts from the linear path.
@@ -421,8 +434,8 @@ def _choices() -> dict:
             # times a warm solve when this section runs alone.
             geodesic(source, target, metric=metric, max_iterations=2, relax_iterations=1)
             for label, options in settings.items():
-                if "relax_to_final_eps" in options and metric != "bv2":
-                    continue  # only BV² has more than one ε
+                if "eps" in options and metric != "bv2":
+                    continue  # H² has no ε
                 result = geodesic(source, target, metric=metric, **options)
                 rows.append(
                     {
@@ -642,6 +655,7 @@ _REPORT_KEYS = {
     "relaxed": "relaxed_problem",
     "gd": "gd_vs_lbfgs",
     "first-call": "first_call",
+    "machines": "machines",
     "scaling": "scaling",
 }
 SECTIONS = tuple(_REPORT_KEYS)
@@ -669,6 +683,7 @@ def run(repeats: int = 5, quick: bool = False, only: tuple[str, ...] | None = No
         "relaxed": lambda: _relaxed_problem(quick),
         "gd": lambda: _gradient_descent(repeats, quick),
         "first-call": _first_call,
+        "machines": _machines,
         "scaling": lambda: _scaling(quick),
     }
     for name in SECTIONS[1:]:  # "warm" ran above
@@ -726,16 +741,83 @@ def _gradient_descent(repeats: int, quick: bool) -> dict:
 
 
 def _first_call() -> dict:
+    """A first solve in a fresh process against the warm solve that follows it there, with
+    and without the persistent compilation cache; then a first solve of another size in a
+    process that has compiled one (what a new size costs beyond its warm solve)."""
     print("\n## First call in a fresh process (circle-ellipse, BV², 10 x 256)\n")
+    size = {"metric": "bv2"}
+    other = {"metric": "bv2", "steps": 12, "points": 200}
+    rows = {}
     with tempfile.TemporaryDirectory() as cache:
-        cold = _child("circle-ellipse", {"metric": "bv2"})
-        _child("circle-ellipse", {"metric": "bv2"}, cache=cache)  # fills the cache
-        cached = _child("circle-ellipse", {"metric": "bv2"}, cache=cache)
-    print("| compilation cache | first solve (s) | whole process (s) |")
-    print("|---|---|---|")
-    print(f"| none | {cold['solve']:.2f} | {cold['process']:.2f} |")
-    print(f"| persistent, warm | {cached['solve']:.2f} | {cached['process']:.2f} |")
-    return {"no_cache": cold, "persistent_cache": cached}
+        rows["none"] = _child("circle-ellipse", size, later=[size])
+        _child("circle-ellipse", size, cache=cache)  # fills the cache
+        rows["persistent, warm"] = _child("circle-ellipse", size, cache=cache, later=[size])
+    rows["none, then 12 x 200"] = _child("circle-ellipse", size, later=[other, other])
+    print("| compilation cache | first solve (s) | warm solve (s) | first minus warm (s) |")
+    print("|---|---|---|---|")
+    report = {}
+    for label, row in rows.items():
+        first, warm = (row["later"][0], row["later"][1]) if "then" in label else (
+            row["solve"], row["later"][0])  # fmt: skip
+        row.update(first=first, warm=warm, overhead=first - warm)
+        report[label] = row
+        print(f"| {label} | {first:.2f} | {warm:.2f} | {first - warm:.2f} |")
+    return report
+
+
+_OTHER_CPU_CHILD = textwrap.dedent(
+    """
+    import json, sys
+    from solver_core import _shapes, geodesic
+    config = json.loads(sys.argv[1])
+    source, target = (make() for make in _shapes.PAIRS[config["pair"]])
+    result = geodesic(source, target, **config["options"])
+    print(json.dumps({"path": result.path.tolist(), "status": str(result.status)}))
+    """
+)
+
+
+def _machines() -> dict:
+    """The same solve here and in a process whose XLA may use SSE4.2 alone (another CPU's
+    vector code, so other last-bit rounding): how far apart the two morphs end."""
+    import os
+
+    from solver_core import geodesic
+
+    print("\n## The same morph on another CPU's vector code (XLA limited to SSE4.2)\n")
+    print("| pair | metric | size | status here, there | largest vertex distance / size |")
+    print("|---|---|---|---|---|")
+    root = Path(__file__).resolve().parents[1]
+    env = {**os.environ, "XLA_FLAGS": "--xla_cpu_max_isa=SSE4_2"}
+    rows = []
+    for pair, metric, steps, points in (
+        ("circle-ellipse", "bv2", 10, 256),
+        ("articulated", "bv2", 10, 256),
+        ("articulated", "h2", 10, 256),
+        ("star-blob", "bv2", 9, 96),
+    ):
+        options = {"metric": metric, "steps": steps, "points": points}
+        source, target = (make() for make in _shapes.PAIRS[pair])
+        here = geodesic(source, target, **options)
+        config = json.dumps({"pair": pair, "options": options})
+        output = subprocess.run(
+            [sys.executable, "-c", _OTHER_CPU_CHILD, config],
+            cwd=root, env=env, capture_output=True, text=True, check=True,
+        ).stdout  # fmt: skip
+        there = json.loads(output.strip().splitlines()[-1])
+        path = np.asarray(there["path"])
+        ends = np.concatenate([here.path[0], here.path[-1]])
+        size = float(np.ptp(ends, axis=0).max())
+        apart = float(np.linalg.norm(path - here.path, axis=-1).max() / size)
+        rows.append(
+            {"pair": pair, "metric": metric, "steps": steps, "points": points,
+             "status": [str(here.status), there["status"]], "apart": apart}
+        )  # fmt: skip
+        print(
+            f"| {pair} | {metric} | {steps} x {points} | {here.status}, {there['status']} | "
+            f"{apart:.4%} |"
+        )
+    return {"rows": rows}
 
 
 def _scaling(quick: bool = False) -> list[dict]:
