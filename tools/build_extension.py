@@ -4,9 +4,14 @@
    from the package index, unmodified. The manifest's wheel file names are the only place the
    versions are written: each name says the distribution, version, Python, ABI and platform, and
    that is what pip is asked for.
-2. Run Blender's own extension tool (`blender_ext.py`, shipped in the `bpy` wheel) to `validate`
+2. Check the wheel set before building: for every platform and every Python of official
+   Blender (3.11 and 3.13), exactly one wheel per distribution, and every requirement of the
+   solver (`pyproject.toml`) and of each bundled wheel met by another bundled wheel or by
+   Blender's numpy. A set that does not match fails here, not in a user's Blender.
+3. Run Blender's own extension tool (`blender_ext.py`, shipped in the `bpy` wheel) to `validate`
    the repository and `build --split-platforms` one zip per platform into `dist/`.
-3. Check that each zip holds only what the extension needs, and print its size.
+4. Check that each zip holds only what the extension needs and every wheel listed for its
+   platform, and print its size.
 
     python tools/build_extension.py                  download, validate, build
     python tools/build_extension.py --download-only  only fill ./wheels/
@@ -15,6 +20,7 @@
 from __future__ import annotations
 
 import argparse
+import email.parser
 import importlib.util
 import shutil
 import subprocess
@@ -25,13 +31,36 @@ import zipfile
 from collections import defaultdict
 from pathlib import Path
 
+from packaging.markers import default_environment
+from packaging.requirements import Requirement
+from packaging.utils import canonicalize_name
+from packaging.version import Version
+
 REPO = Path(__file__).resolve().parents[1]
 MANIFEST = REPO / "blender_manifest.toml"
+PYPROJECT = REPO / "pyproject.toml"
 WHEELS = REPO / "wheels"
 DIST = REPO / "dist"
 
-# Official Blender 4.2 to 5.0 run Python 3.11; the manifest's cp311 wheels are for it.
-PYTHON_VERSION = "3.11"
+# The Pythons of official Blender: 3.11 in 4.2 to 5.0, 3.13 from 5.1 on. The manifest lists a
+# build of each compiled wheel for each of them; Blender installs only the wheels for its own
+# Python (4.2.13 and newer do; docs/packaging.md).
+PYTHONS = ("3.11", "3.13")
+
+# What the bundled wheels may need that Blender itself provides: numpy (a second copy would
+# clash with Blender's). Which numpy each Blender has is tested by the bpy tiers, not here.
+FROM_BLENDER = {"numpy"}
+
+# The marker environment of each platform the manifest may ship, for the wheels' own
+# requirement markers (`sys_platform == "win32"` and so on).
+PLATFORM_MARKERS = {
+    "linux-x64": {"sys_platform": "linux", "platform_system": "Linux", "os_name": "posix",
+                  "platform_machine": "x86_64"},
+    "windows-x64": {"sys_platform": "win32", "platform_system": "Windows", "os_name": "nt",
+                    "platform_machine": "AMD64"},
+    "macos-arm64": {"sys_platform": "darwin", "platform_system": "Darwin", "os_name": "posix",
+                    "platform_machine": "arm64"},
+}  # fmt: skip
 
 # What a zip may hold at its top level; anything else (tests, docs, caches) is a packaging bug.
 ALLOWED_TOP_LEVEL = {"__init__.py", "addon", "solver_core", "blender_manifest.toml", "LICENSE"}
@@ -44,6 +73,18 @@ def manifest_wheels(manifest: Path = MANIFEST) -> list[str]:
     return [Path(w).name for w in data.get("wheels", [])]
 
 
+def manifest_platforms(manifest: Path = MANIFEST) -> list[str]:
+    """Return the platforms that the manifest lists."""
+    with manifest.open("rb") as f:
+        return list(tomllib.load(f).get("platforms", []))
+
+
+def solver_dependencies(pyproject: Path = PYPROJECT) -> list[str]:
+    """The solver's own requirements (`[project] dependencies`): what the zip must provide."""
+    with pyproject.open("rb") as f:
+        return list(tomllib.load(f)["project"]["dependencies"])
+
+
 def wheel_tags(filename: str) -> tuple[str, str, str, str, str]:
     """Split a wheel file name into (distribution, version, python, abi, platform) tags."""
     parts = filename.removesuffix(".whl").split("-")
@@ -51,6 +92,114 @@ def wheel_tags(filename: str) -> tuple[str, str, str, str, str]:
         raise SystemExit(f"build_extension: not a wheel file name: {filename}")
     # A build tag, when present, sits between the version and the Python tag.
     return parts[0], parts[1], parts[-3], parts[-2], parts[-1]
+
+
+def wheel_pythons(filename: str) -> tuple[str, ...]:
+    """The Pythons of official Blender that a wheel is for: all of them for a pure-Python
+    `py3-none` wheel, one for a `cpXY-cpXY` wheel. Any other tag fails."""
+    _, _, python, abi, _ = wheel_tags(filename)
+    if python in ("py3", "py2.py3") and abi == "none":
+        return PYTHONS
+    version = f"{python[2]}.{python[3:]}" if python.startswith("cp") and len(python) > 3 else ""
+    if version in PYTHONS and abi == python:
+        return (version,)
+    raise SystemExit(
+        f"build_extension: {filename} is for {python}-{abi}, which no official Blender runs "
+        f"(its Pythons: {', '.join(PYTHONS)})"
+    )
+
+
+def wheel_requirements(path: Path) -> list[Requirement]:
+    """The `Requires-Dist` entries of a wheel's metadata."""
+    with zipfile.ZipFile(path) as z:
+        (metadata,) = (
+            n for n in z.namelist() if n.count("/") == 1 and n.endswith(".dist-info/METADATA")
+        )
+        message = email.parser.BytesParser().parsebytes(z.read(metadata), headersonly=True)
+    return [Requirement(r) for r in message.get_all("Requires-Dist") or []]
+
+
+def platform_compatible(platform: str, filename: str) -> bool:
+    """Whether Blender's extension tool puts this wheel into that platform's zip."""
+    tool, _ = blender_ext_tool()
+    spec = importlib.util.spec_from_file_location("blender_ext", tool)
+    module = sys.modules.get("blender_ext")
+    if module is None:
+        module = importlib.util.module_from_spec(spec)
+        spec.loader.exec_module(module)
+        sys.modules["blender_ext"] = module
+    return module.blender_platform_compatible_with_wheel_platform_from_filepath(platform, filename)
+
+
+def wheels_for(names: list[str], platform: str, python: str) -> list[str]:
+    """The wheels a Blender on that platform and Python installs from the list."""
+    return [n for n in names if platform_compatible(platform, n) and python in wheel_pythons(n)]
+
+
+def check_wheel_set(
+    names: list[str],
+    platforms: list[str],
+    dependencies: list[str],
+    wheels_dir: Path = WHEELS,
+) -> None:
+    """Fail unless, for every platform and every Python of official Blender, the listed wheels
+    are exactly one per distribution and meet every requirement of the solver and of each
+    other (markers evaluated for that platform and Python, extras not taken), with numpy left
+    to Blender; and every wheel is installed by some platform and Python."""
+    errors: list[str] = []
+    used: set[str] = set()
+    for name in names:
+        wheel_pythons(name)  # fails on a tag that no official Blender takes
+    for platform in platforms:
+        if platform not in PLATFORM_MARKERS:
+            errors.append(f"no marker environment for the platform {platform}")
+            continue
+        for python in PYTHONS:
+            where = f"{platform}, Python {python}"
+            by_dist: dict[str, list[str]] = defaultdict(list)
+            for name in wheels_for(names, platform, python):
+                by_dist[canonicalize_name(wheel_tags(name)[0])].append(name)
+            for dist, found in sorted(by_dist.items()):
+                if len(found) > 1:
+                    errors.append(f"{where}: {len(found)} wheels of {dist}: {found}")
+            environment = {
+                **default_environment(),
+                **PLATFORM_MARKERS[platform],
+                "python_version": python,
+                "python_full_version": f"{python}.0",
+                "implementation_name": "cpython",
+                "platform_python_implementation": "CPython",
+                "extra": "",
+            }
+            pending = [(Requirement(d), "pyproject.toml") for d in dependencies]
+            reached: set[str] = set()
+            while pending:
+                requirement, by = pending.pop()
+                if requirement.marker is not None and not requirement.marker.evaluate(environment):
+                    continue
+                dist = canonicalize_name(requirement.name)
+                if dist in FROM_BLENDER:
+                    continue
+                if dist not in by_dist:
+                    errors.append(f"{where}: {by} requires {requirement}, which is not bundled")
+                    continue
+                wheel = by_dist[dist][0]
+                version = Version(wheel_tags(wheel)[1])
+                if not requirement.specifier.contains(version, prereleases=True):
+                    errors.append(f"{where}: {by} requires {requirement}, but {wheel} is bundled")
+                if dist not in reached:
+                    reached.add(dist)
+                    used.add(wheel)
+                    pending += [(r, wheel) for r in wheel_requirements(wheels_dir / wheel)]
+            for dist in sorted(set(by_dist) - reached):
+                errors.append(f"{where}: {by_dist[dist][0]} is bundled but nothing requires it")
+    for name in names:
+        if name not in used and not any(name in e for e in errors):
+            errors.append(f"{name} is installed by no platform and Python of the manifest")
+    if errors:
+        raise SystemExit(
+            "build_extension: the manifest's wheels do not match:\n  " + "\n  ".join(errors)
+        )
 
 
 def blender_ext_tool() -> tuple[Path, Path]:
@@ -85,9 +234,11 @@ def download_wheels(names: list[str]) -> None:
 
     for (python, abi, platform), group in groups.items():
         requirements = [f"{wheel_tags(n)[0]}=={wheel_tags(n)[1]}" for n in group]
+        # A cpXY wheel is asked for as Python X.Y; a pure one for the first of them.
+        python_version = wheel_pythons(group[0])[0]
         command = [
             sys.executable, "-m", "pip", "download", "--quiet", "--disable-pip-version-check",
-            "--no-deps", "--only-binary=:all:", "--python-version", PYTHON_VERSION,
+            "--no-deps", "--only-binary=:all:", "--python-version", python_version,
         ]  # fmt: skip
         if abi != "none":
             command += ["--implementation", python[:2], "--abi", abi]
@@ -119,8 +270,14 @@ def zip_wheels(path: Path) -> list[str]:
         )
 
 
-def check_zip(path: Path, names: list[str]) -> None:
-    """Fail if a built zip holds anything besides the add-on and the manifest's wheels."""
+def zip_platform(path: Path) -> str:
+    """The platform of a zip that `--split-platforms` built: `..._linux_x64.zip` -> `linux-x64`."""
+    return "-".join(path.stem.rsplit("-", 1)[-1].split("_", 1))
+
+
+def check_zip(path: Path, names: list[str], platform: str | None = None) -> None:
+    """Fail if a built zip holds anything besides the add-on and the manifest's wheels, or,
+    given its platform, lacks any wheel that the manifest lists for that platform."""
     with zipfile.ZipFile(path) as z:
         members = z.namelist()
     top = {m.split("/", 1)[0] for m in members}
@@ -132,6 +289,10 @@ def check_zip(path: Path, names: list[str]) -> None:
     bad += sorted(f"wheels/{w}" for w in wheels - set(names))
     if bad:
         raise SystemExit(f"build_extension: {path.name} holds files it should not: {bad}")
+    if platform is not None:
+        expected = {n for n in names if platform_compatible(platform, n)}
+        if missing := sorted(expected - wheels):
+            raise SystemExit(f"build_extension: {path.name} lacks the wheels {missing}")
 
 
 def main() -> int:
@@ -144,6 +305,7 @@ def main() -> int:
     if args.download_only:
         return 0
 
+    check_wheel_set(names, manifest_platforms(), solver_dependencies())
     tool, valid_tags = blender_ext_tool()
     subprocess.run(
         [sys.executable, str(tool), "validate", str(REPO), "--valid-tags", str(valid_tags)],
@@ -164,8 +326,12 @@ def main() -> int:
     zips = sorted(DIST.glob("curve_morph-*.zip"))
     if not zips:
         raise SystemExit("build_extension: the build made no zip")
+    if sorted(zip_platform(p) for p in zips) != sorted(manifest_platforms()):
+        raise SystemExit(
+            f"build_extension: the zips {[p.name for p in zips]} are not one per platform"
+        )
     for path in zips:
-        check_zip(path, names)
+        check_zip(path, names, zip_platform(path))
         print(f"{path.relative_to(REPO)}: {path.stat().st_size / 2**20:.1f} MiB")
     return 0
 
