@@ -305,9 +305,15 @@ def _build_scene(
     return scene
 
 
+def _use_nodes(idblock: bpy.types.Material | bpy.types.World) -> None:
+    """Give a material or world its node tree. From Blender 5.0 on it always has one, and
+    `use_nodes` is deprecated (a DeprecationWarning when read), so it is left alone there."""
+    if bpy.app.version < (5, 0, 0) and not idblock.use_nodes:
+        idblock.use_nodes = True
+
+
 def _emission_nodes(material: bpy.types.Material, colour: tuple[float, ...]) -> None:
-    if hasattr(material, "use_nodes") and not material.use_nodes:
-        material.use_nodes = True
+    _use_nodes(material)
     nodes = material.node_tree.nodes
     nodes.clear()
     emission = nodes.new("ShaderNodeEmission")
@@ -318,8 +324,7 @@ def _emission_nodes(material: bpy.types.Material, colour: tuple[float, ...]) -> 
 
 
 def _world_nodes(world: bpy.types.World) -> None:
-    if hasattr(world, "use_nodes") and not world.use_nodes:
-        world.use_nodes = True
+    _use_nodes(world)
     nodes = world.node_tree.nodes
     background = next((n for n in nodes if n.type == "BACKGROUND"), None)
     if background is None:
