@@ -497,7 +497,7 @@ PRESETS: dict[str, Preset] = {
         label="Articulated (BV²)",
         description=(
             "BV² metric with Second Start: turns jointed parts about their joints and keeps "
-            "corners sharp, at three to five times the time; poly output so corners stay corners"
+            "corners sharp, at three to eight times the time; poly output so corners stay corners"
         ),
         values={"metric": "bv2", "output_type": "poly", "second_start": True},
     ),

@@ -55,8 +55,9 @@ class SolverOptions:
         second_start: with ``exact_ends``, also solve from a second warm start, the paper's
             own (relaxed) problem solved to ``max_iterations``, and keep whichever of the
             two exact-ends paths has the lower energy (one that does not cross itself before
-            one that does). Three to five times the time; on the articulated arm at 10 × 256
-            it finds the arm turning about its elbow at half the energy (docs/method.md).
+            one that does). Three to eight times the time; on the articulated arm at 10 × 256
+            it finds the arm turning about its elbow at 0.58 times the energy
+            (docs/method.md).
             Ignored without ``exact_ends`` (the paper's problem is then the whole solve).
         method: ``"lbfgs"`` (Optax L-BFGS, default) or ``"gd"`` (the paper's gradient
             descent, with a backtracking line search).
