@@ -12,6 +12,13 @@ links to the repository's ``__init__.py``, ``addon/`` and ``solver_core/`` with 
 the manifest minus its ``wheels`` (the test venv already has JAX; Blender would otherwise try
 to install wheels on enable). ``preferences.addon_enable`` then imports it as
 ``bl_ext.user_default.curve_morph`` and runs its real ``register()``.
+
+With ``CURVE_MORPH_ZIP`` set to a built extension zip (`make test-bpy`), that zip is installed
+instead, the way a user installs it: ``bpy.ops.extensions.package_install_files`` unpacks it
+into the scratch folder, with the wheels it bundles for this Python, and enables it. The
+add-on then runs from the installed copy and JAX comes from its wheels (the environments of
+those tiers have no JAX of their own). Blender's bundled Python modules (OpenImageIO) are
+made importable, as they are in the Blender executable.
 """
 
 from __future__ import annotations
@@ -24,6 +31,9 @@ from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[2]
 MODULE = "bl_ext.user_default.curve_morph"
+
+# A built zip to install and test instead of this checkout's files, or None.
+ZIP = Path(os.environ["CURVE_MORPH_ZIP"]).resolve() if os.environ.get("CURVE_MORPH_ZIP") else None
 
 USER_RESOURCES = Path(tempfile.mkdtemp(prefix="curve_morph_user_"))
 EXTENSION_DIR = USER_RESOURCES / "extensions" / "user_default" / "curve_morph"
@@ -57,8 +67,19 @@ def _install_extension_links() -> None:
 if "bpy" in sys.modules:
     raise RuntimeError("bpy was imported before addon_env could isolate it")
 os.environ["BLENDER_USER_RESOURCES"] = str(USER_RESOURCES)
-_install_extension_links()
+if ZIP is None:
+    _install_extension_links()
 import bpy  # noqa: E402
+
+if ZIP is not None:
+    if not ZIP.is_file():
+        raise RuntimeError(f"CURVE_MORPH_ZIP: no such file {ZIP} (run `make extension`)")
+    _result = bpy.ops.extensions.package_install_files(
+        filepath=str(ZIP), repo="user_default", enable_on_install=True
+    )
+    assert _result == {"FINISHED"} and MODULE in bpy.context.preferences.addons, _result
+    if hasattr(bpy.utils, "expose_bundled_modules"):  # from Blender 5.0 on
+        bpy.utils.expose_bundled_modules()
 
 
 def enable() -> object:

@@ -154,8 +154,11 @@ def eval_time_keyframes(ob: bpy.types.Object) -> list[tuple[float, float, str]]:
     animation = key.animation_data
     from bpy_extras import anim_utils
 
-    bag = anim_utils.action_get_channelbag_for_slot(animation.action, animation.action_slot)
-    fcurve = bag.fcurves.find("eval_time")
+    if hasattr(anim_utils, "action_get_channelbag_for_slot"):
+        bag = anim_utils.action_get_channelbag_for_slot(animation.action, animation.action_slot)
+        fcurve = bag.fcurves.find("eval_time")
+    else:  # Blender before 4.4: actions hold their F-curves directly
+        fcurve = animation.action.fcurves.find("eval_time")
     return [(k.co[0], k.co[1], k.interpolation) for k in fcurve.keyframe_points]
 
 
