@@ -304,11 +304,13 @@ def test_a_second_start_finds_the_articulated_motion_with_exact_ends(solve):
 
 
 def test_a_second_start_keeps_the_first_when_it_is_lower():
-    # Star → blob at 8 × 64: the relaxed problem's warm start ends higher (measured 292.2
-    # against 291.2), so the first branch's path is returned, bit for bit the path of a
-    # solve without the second start.
+    # Star → blob under H² at 8 × 64: both starts converge and the relaxed problem's ends
+    # higher (measured 117.804 against 117.756 on Python 3.13 with numpy 2.5.5, 117.803
+    # against 117.753 on 3.11 with numpy 1.26.4), so the first branch's path is returned, bit
+    # for bit the path of a solve without the second start. (Under BV² the two end within
+    # 0.1% of each other at the iteration limit, and which is lower depends on the stack.)
     source, target = (make() for make in _shapes.PAIRS["star-blob"])
-    options = {"metric": "bv2", "steps": 8, "points": 64}
+    options = {"metric": "h2", "steps": 8, "points": 64}
     alone = geodesic(source, target, **options)
     both = geodesic(source, target, second_start=True, **options)
     assert both.iterations > alone.iterations
