@@ -1,10 +1,10 @@
 #!/usr/bin/env bash
 # Sets up a real Blender for the tests/blender tier: Debian trixie's `blender` 4.3.2 (system
-# Python 3.13, numpy 2.2) in a chroot at .blender/root, with Xvfb for a window and JAX installed
-# offline from wheels that the host's pip downloads (pip inside the chroot cannot reach the
-# index). Run as root (`make blender`). A stamp makes a second run return at once; a failed run
-# resumes at the step that failed. Nothing stays mounted: every command inside the chroot runs in
-# its own mount namespace (`unshare --mount`), whose bind mounts vanish with it.
+# Python 3.13, numpy 2.2) in a chroot at .blender/root, with Xvfb for a window. No JAX is
+# installed there: the tier installs the official zip, whose cp313 wheels bring it, as a user's
+# Blender would. Run as root (`make blender`). A stamp makes a second run return at once; a
+# failed run resumes at the step that failed. Nothing stays mounted: every command inside the
+# chroot runs in its own mount namespace (`unshare --mount`), whose bind mounts vanish with it.
 #
 #   bash tools/setup_blender.sh          set up (or check the stamp and return)
 #   bash tools/setup_blender.sh --force  set up again from scratch
@@ -13,22 +13,16 @@ set -euo pipefail
 REPO="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 BASE="$REPO/.blender"
 ROOT="$BASE/root"
-WHEELS="$BASE/wheels-cp313"
 SUITE=trixie
 
-# The chroot's JAX. Debian's Blender runs on Python 3.13 with numpy 2.2, so it needs JAX 0.7.2 or
-# newer (0.7.2 is the first with cp313 wheels built for numpy 2); stay as close as that allows to
-# the 0.7.1 that the extension bundles for official Blender, and to the rest of its wheels.
-# numpy is Debian's (python3-numpy), so it is not among these.
-PIP_PINS=(jax==0.7.2 jaxlib==0.7.2 optax==0.2.9 ml_dtypes==0.5.4 opt_einsum==3.4.0
-  scipy==1.17.1 absl-py==2.5.1 flatbuffers==26.12.11)
+# numpy is Debian's (python3-numpy): Blender's numpy, which the extension does not bundle.
 APT_PACKAGES=(blender python3-numpy xvfb xauth x11-apps)
-# Done once per set of pins: a changed pin downloads and installs the wheels again.
-WHEELS_STAMP="$BASE/done-wheels-$(printf '%s\n' "${PIP_PINS[@]}" | sha1sum | cut -c1-12)"
+# Where earlier versions of this script installed JAX 0.7.2 for Debian's Blender; emptied, so
+# that the only JAX in the chroot is the one the installed zip brings.
 SITE=/usr/local/lib/python3.13/dist-packages
 
-# The stamp names everything that decides the result, so editing a pin sets up again.
-STAMP="$BASE/ready-$(printf '%s\n' "$SUITE" "${APT_PACKAGES[*]}" "${PIP_PINS[*]}" | sha1sum | cut -c1-12)"
+# The stamp names everything that decides the result, so editing the packages sets up again.
+STAMP="$BASE/ready-$(printf '%s\n' "$SUITE" "${APT_PACKAGES[*]}" no-pip-wheels | sha1sum | cut -c1-12)"
 
 if [[ "${1:-}" != "--force" && -f "$STAMP" ]]; then
   echo "setup_blender: ready ($ROOT; stamp $(basename "$STAMP"))"
@@ -130,35 +124,16 @@ if [[ ! -f "$BASE/done-apt" ]]; then
   done_step
 fi
 
-if [[ ! -f "$WHEELS_STAMP" ]]; then
-  step "downloading cp313 wheels with the host's pip: ${PIP_PINS[*]}"
-  host_python="$(command -v python3.11 || command -v python3)"
-  mkdir -p "$WHEELS"
-  "$host_python" -m pip download -q --disable-pip-version-check --no-deps --only-binary=:all: \
-    --python-version 3.13 --implementation cp --abi cp313 \
-    --platform manylinux_2_28_x86_64 --platform manylinux_2_27_x86_64 \
-    --platform manylinux_2_17_x86_64 --platform manylinux2014_x86_64 \
-    -d "$WHEELS" "${PIP_PINS[@]}"
-  done_step
-
-  step "installing them offline into the chroot's $SITE"
-  rm -rf "$ROOT$SITE"
+if [[ -d "$ROOT$SITE" && -n "$(ls -A "$ROOT$SITE")" ]]; then
+  step "removing the JAX that an earlier set-up installed into the chroot's $SITE"
+  rm -rf "$ROOT$SITE" "$BASE/wheels-cp313" "$BASE"/done-wheels-*
   mkdir -p "$ROOT$SITE"
-  # The host's pip only unpacks here (--target, --no-deps, no byte-compiling with the host's
-  # Python 3.11); the wheels were chosen for the chroot's Python above.
-  "$host_python" -m pip install -q --disable-pip-version-check --root-user-action=ignore --no-index --find-links "$WHEELS" \
-    --no-deps --no-compile --only-binary=:all: \
-    --python-version 3.13 --implementation cp --abi cp313 \
-    --platform manylinux_2_28_x86_64 --platform manylinux_2_27_x86_64 \
-    --platform manylinux_2_17_x86_64 --platform manylinux2014_x86_64 \
-    --target "$ROOT$SITE" "${PIP_PINS[@]}"
-  touch "$WHEELS_STAMP"
   done_step
 fi
 
-step "smoke test: Blender's version, and JAX inside Blender"
+step "smoke test: Blender's version, Python and numpy, and no JAX of its own"
 smoke="$(in_root blender -b --factory-startup --python-exit-code 1 --python-expr \
-  'import sys, bpy, numpy, jax, optax; print("smoke:", bpy.app.version_string, "python", sys.version.split()[0], "numpy", numpy.__version__, "jax", jax.__version__, float(jax.numpy.ones(3).sum()))' \
+  'import sys, importlib.util, bpy, numpy; assert importlib.util.find_spec("jax") is None, "a JAX outside the zip"; print("smoke:", bpy.app.version_string, "python", sys.version.split()[0], "numpy", numpy.__version__)' \
   2>&1)" || { echo "$smoke" >&2; echo "setup_blender: smoke test failed" >&2; exit 1; }
 grep '^smoke:' <<<"$smoke"
 done_step

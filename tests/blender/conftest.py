@@ -1,4 +1,5 @@
-"""The real-Blender tier: Debian's Blender 4.3.2 in the chroot that `make blender` sets up.
+"""The real-Blender tier: Debian's Blender 4.3.2 (Python 3.13, numpy 2.2) in the chroot that
+`make blender` sets up, with the official zip installed into it.
 
 The `bpy` module cannot run `invoke`, modal operators or timers, nor Blender's own command line,
 so these tests drive a real Blender, headless and in a window under Xvfb. Each Blender runs
@@ -12,8 +13,6 @@ from __future__ import annotations
 
 import importlib.util
 import os
-import re
-import shutil
 import subprocess
 import sys
 from dataclasses import dataclass
@@ -178,50 +177,14 @@ def official_zips(chroot: Chroot, wheels: list[str]) -> dict[str, Path]:
 
 
 @pytest.fixture(scope="session")
-def py313_zip(chroot: Chroot, wheels: list[str]) -> Path:
-    """The Linux zip rebuilt for this Blender's Python 3.13: the same add-on and manifest with
-    the chroot's cp313 JAX wheels in place of the cp311 ones.
-
-    Blender refuses the official cp311 zip on Python 3.13 (test_official_zip_refused_on_py313),
-    so this is the zip that can be installed here; it is what docs/packaging.md tells users of
-    a Blender on Python 3.13 to build.
-    """
-    source = chroot.scratch / "src313"
-    source.mkdir()
-    ignore = shutil.ignore_patterns("__pycache__", "*.pyc")
-    for name in ("__init__.py", "LICENSE"):
-        shutil.copy2(REPO / name, source / name)
-    for name in ("addon", "solver_core"):
-        shutil.copytree(REPO / name, source / name, ignore=ignore)
-    shutil.copytree(BASE / "wheels-cp313", source / "wheels")
-    local = sorted(p.name for p in (source / "wheels").glob("*.whl"))
-    manifest = (REPO / "blender_manifest.toml").read_text()
-    listed = "\n".join(f'  "./wheels/{n}",' for n in local)
-    manifest, n_wheels = re.subn(r"(?ms)^wheels = \[.*?^\]", f"wheels = [\n{listed}\n]", manifest)
-    manifest, n_platforms = re.subn(r"(?m)^platforms = .*$", 'platforms = ["linux-x64"]', manifest)
-    assert n_wheels == 1 and n_platforms == 1, "the manifest's wheels/platforms lines moved"
-    (source / "blender_manifest.toml").write_text(manifest)
-    (chroot.scratch / "dist313").mkdir()
-    chroot.run(
-        [
-            *BACKGROUND,
-            *"-c extension build --source-dir /scratch/src313".split(),
-            *"--output-dir /scratch/dist313".split(),
-        ],
-        timeout=300,
-    )
-    (path,) = (chroot.scratch / "dist313").glob("*.zip")
-    return path
-
-
-@pytest.fixture(scope="session")
-def installed(chroot: Chroot, py313_zip: Path) -> str:
-    """Installs and enables the Python 3.13 zip in the scratch user resources, as a user would
-    from Blender's command line; returns the add-on's module name."""
+def installed(chroot: Chroot, official_zips: dict[str, Path]) -> str:
+    """Installs and enables the official Linux zip in the scratch user resources, as a user
+    would from Blender's command line; returns the add-on's module name. The chroot has no JAX
+    of its own: the zip's cp313 wheels bring it."""
     result = chroot.run(
         [
             *"blender -b -c extension install-file -r user_default -e".split(),
-            f"/scratch/dist313/{py313_zip.name}",
+            f"/scratch/dist/{official_zips['linux-x64'].name}",
         ],
         timeout=300,
     )

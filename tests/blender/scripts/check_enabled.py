@@ -1,4 +1,5 @@
-"""Enable the installed extension in a fresh Blender and report what it registered, as JSON.
+"""Enable the installed extension in a fresh Blender and report what it registered, and where
+JAX then imports from, as JSON.
 
 Arguments: the add-on module, the JSON report to write.
 """
@@ -23,6 +24,11 @@ try:
     operator = True
 except (AttributeError, KeyError):
     operator = False
+jax_loaded_on_enable = "jax" in sys.modules
+# Then where JAX and numpy come from once the solver needs them.
+import jax  # noqa: E402
+import numpy  # noqa: E402
+
 with open(report, "w") as f:
     json.dump(
         {
@@ -30,8 +36,11 @@ with open(report, "w") as f:
             "enable_seconds": seconds,
             "operator": operator,
             "morph_panels": panels,
-            "jax_loaded_on_enable": "jax" in sys.modules,
+            "jax_loaded_on_enable": jax_loaded_on_enable,
             "blender": bpy.app.version_string,
+            "python": sys.version.split()[0],
+            "numpy": numpy.__version__,
+            "jax_file": jax.__file__,
         },
         f,
         indent=1,
