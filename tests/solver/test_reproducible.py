@@ -27,7 +27,8 @@ from tests.solver.oracles import distance_to_polygon
 REPO = Path(__file__).resolve().parents[2]
 # Largest distance between corresponding vertices of two machines' converged morphs, as a
 # share of the curves' size. Measured at the defaults: up to 0.35% at 8 × 64 (these tests'
-# size) and 0.9% at 9 × 96 (the demo's circle → star); 1% of a 256-pixel frame is 2.5 pixels.
+# size), up to 0.27% at 10 × 256 (bench section "machines"); 1% of a 256-pixel frame is 2.5
+# pixels.
 AGREE = 0.01
 SIZE = {"steps": 8, "points": 64}
 
