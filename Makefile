@@ -23,8 +23,8 @@ BPY51 := .venv-bpy5.1
 BPY51_STAMP := $(BPY51)/.installed-$(shell sha1sum requirements-bpy5.1.txt | cut -c1-12)
 LINUX_ZIP = dist/curve_morph-$(shell sed -n 's/^version = "\(.*\)"/\1/p' blender_manifest.toml)-linux_x64.zip
 
-.PHONY: venv test test-fast lint format demo figures bench bench-peer extension blender \
-	test-blender test-py313 test-bpy test-bpy5.2 test-bpy5.1 clean clean-blender
+.PHONY: venv test test-fast lint format demo figures bench bench-peer bench-quality extension \
+	blender test-blender test-py313 test-bpy test-bpy5.2 test-bpy5.1 clean clean-blender
 
 $(STAMP): requirements.txt
 	@test -x $(PY) || $(PYTHON) -m venv $(VENV)
@@ -107,6 +107,12 @@ bench: $(STAMP)
 # fdasrsf's path_straightening side by side with solver_core (docs/benchmarks.md, "Peer").
 bench-peer: $(STAMP) $(PEER_STAMP)
 	$(PY) benchmarks/peer/compare.py --out docs/peer_benchmark.json
+
+# The morph-quality suite (letters, a horse silhouette, the star and the arm): crossings,
+# swelling and bunching of the solved morphs beside the linear blend, and a contact sheet.
+bench-quality: $(STAMP)
+	$(PY) benchmarks/quality_bench.py --markdown --out docs/quality.json \
+		--sheet docs/images/quality_suite.png
 
 # Deprecations of the newer stacks fail these runs: they are fixed, not silenced.
 STRICT := -W error::DeprecationWarning -W error::FutureWarning
