@@ -351,10 +351,12 @@ def _draw_path(axes, path: np.ndarray, limits: tuple[np.ndarray, np.ndarray]) ->
 
 
 def _row_limits(paths: list[np.ndarray], aspect: float) -> tuple[np.ndarray, np.ndarray]:
-    """Limits holding every path of a row, widened to the cells' width / height.
+    """Limits holding all the given paths, widened to the cells' width / height.
 
-    Every cell of a row gets the same limits in boxes of the same size, so one scale, equal
-    in x and y: the ends look alike across the row and a morph that swells shows it.
+    The solved cells of a row share these limits in boxes of the same size, so one scale,
+    equal in x and y: the ends look alike across them and a morph that swells shows it. The
+    linear blend gets its own (it stays about the ends' size), or beside a morph that swells
+    tenfold its folds would be too small to see.
     """
     if not paths:  # every solve of the row failed: any limits do
         return np.zeros(2), np.ones(2)
@@ -384,7 +386,7 @@ def contact_sheet(records: list[dict], paths: dict, args, path: Path) -> None:
 
     columns = [(name, metric) for name, _ in args.config for metric in args.metrics]
     single = len(args.config) == 1
-    headers = ["linear blend"] + [
+    headers = ["linear blend (own scale)"] + [
         metric if single else f"{name} · {metric}" for name, metric in columns
     ]
     # Inches: 16 wide at 100 dpi is 1600 px; a band for the pair names on the left, a title
@@ -404,7 +406,8 @@ def contact_sheet(records: list[dict], paths: dict, args, path: Path) -> None:
         cells += [
             (paths[(pair, *key)]["solved"], by_key[(pair, *key)]["solved"]) for key in columns
         ]
-        limits = _row_limits([p for p, _ in cells if p is not None], cell / (row_height - title))
+        aspect = cell / (row_height - title)
+        solved_limits = _row_limits([p for p, _ in cells[1:] if p is not None], aspect)
         top = height - header - row * row_height
         for column, (curves, figures) in enumerate(cells):
             box = [
@@ -418,6 +421,7 @@ def contact_sheet(records: list[dict], paths: dict, args, path: Path) -> None:
                 axes.set_axis_off()
                 axes.set_title(f"error: {figures.get('message', '')[:50]}", fontsize=9)
                 continue
+            limits = _row_limits([curves], aspect) if column == 0 else solved_limits
             _draw_path(axes, curves, limits)
             axes.set_title(
                 _cell_title(figures, inbetweens),
