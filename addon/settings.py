@@ -292,6 +292,15 @@ SETTINGS: tuple[Setting, ...] = (
         section=SOLVER,
     ),
     _solver_option(
+        "self_avoid",
+        Kind.BOOLEAN,
+        "Avoid Crossings",
+        "When the geodesic's in-betweens (or the blends Blender plays between them) cross "
+        "themselves, solve again from a path that does not cross and keep it from crossing: "
+        "slower on such pairs, never a tangled in-between",
+        section=SOLVER,
+    ),
+    _solver_option(
         "method",
         Kind.CHOICE,
         "Method",

@@ -33,7 +33,7 @@ def draw_path(axes, path: np.ndarray, source: np.ndarray, target: np.ndarray, ti
 # The paper's figures are drawn at the ε continuation down to 1e-3 and the iteration limit
 # they were first made with; the add-on's defaults (docs/method.md, "Energies") converge
 # sooner to morphs that look the same, but these pictures stay the paper's problem.
-PAPER_SETTINGS = {"eps": 1e-3, "max_iterations": 1000}
+PAPER_SETTINGS = {"eps": 1e-3, "max_iterations": 1000, "self_avoid": False}
 
 
 def _solve(pair: str, metric: str, **options):

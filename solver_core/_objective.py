@@ -19,6 +19,13 @@ import jax.numpy as jnp
 import optax
 import optax.tree_utils as otu
 
+from ._contact import (
+    barrier,
+    candidates_cross,
+    contact_curves,
+    displacement_sq,
+    outside_trust,
+)
 from ._energies import fidelity_jax, kernel_inner, path_energy_jax, step_speeds
 from ._jit import PersistentJit, host_jit
 from ._precondition import precondition
@@ -52,9 +59,18 @@ def free_and_path(variables: jax.Array, data: Problem) -> tuple[jax.Array, jax.A
     return free, assemble_path(free, data)
 
 
-def objective(variables: jax.Array, data: Problem, *, metric: str, rule: str, kind: str):
+def objective(
+    variables: jax.Array, data: Problem, *, metric: str, rule: str, kind: str, avoid: bool = False
+):
     """The stage's objective at the optimiser's ``variables``: the path energy at
-    ``data.eps`` plus, while its weight is positive, the weighted end fidelity."""
+    ``data.eps`` plus, while its weight is positive, the weighted end fidelity.
+
+    ``avoid`` adds the self-avoidance barrier on the path's contact curves
+    (:mod:`._contact`) and makes the objective infinite at any path whose contact curves
+    cross, or that moved beyond the trust radius within which the crossing test's
+    candidates are complete, so no line search accepts one: the barrier keeps the curves
+    apart, the test makes sure of it (a step can jump over a contact).
+    """
     path = assemble_path(precondition(variables, data), data)
     energy = path_energy_jax(path, metric, data.weights, data.eps, rule)
     terms = data.fidelity
@@ -68,7 +84,23 @@ def objective(variables: jax.Array, data: Problem, *, metric: str, rule: str, ki
     fidelity = jax.lax.cond(
         data.fidelity_weight > 0, with_fidelity, lambda: jnp.zeros((), path.dtype)
     )
-    return energy + fidelity
+    value = energy + fidelity
+    if not avoid:
+        return value
+    curves = contact_curves(path)
+    value = value + data.contact.weight * barrier(curves, data.contact)
+    rejected = outside_trust(curves, data.contact) | candidates_cross(curves, data.contact)
+    return jnp.where(rejected, jnp.inf, value)
+
+
+def forget_value(optimiser_state):
+    """The optimiser's state with its stored objective value marked unknown, so the next
+    iteration evaluates the objective afresh (after the objective itself changed, as when
+    the barrier's candidate pairs are rebuilt), keeping L-BFGS's memory."""
+    value = otu.tree_get(optimiser_state, "value")
+    if value is None:
+        return optimiser_state
+    return otu.tree_set(optimiser_state, value=jnp.full_like(value, jnp.inf))
 
 
 # Convergence is judged over windows of this many iterations.
@@ -76,7 +108,9 @@ WINDOW = 10
 
 
 @functools.cache
-def runners(metric: str, rule: str, kind: str, method: str, memory: int, chunk: int):
+def runners(
+    metric: str, rule: str, kind: str, method: str, memory: int, chunk: int, avoid: bool = False
+):
     """Jitted ``init`` and ``run_chunk`` for one configuration (cached: no retrace).
 
     The optimiser sees the variables as one flat vector: Optax's L-BFGS takes inner
@@ -84,10 +118,22 @@ def runners(metric: str, rule: str, kind: str, method: str, memory: int, chunk: 
     code for them costs 14–33% more per iteration than over the same numbers flat (three
     runs of docs/benchmarks.md's "Optimiser overhead"). The objective reshapes them back.
     """
-    stage_objective = functools.partial(objective, metric=metric, rule=rule, kind=kind)
+    stage_objective = functools.partial(objective, metric=metric, rule=rule, kind=kind, avoid=avoid)
 
     if method == "lbfgs":
-        optimiser = optax.lbfgs(memory_size=memory)
+        linesearch = None
+        if avoid:
+            # Backtracking: a trial path that crosses is infinite, and halving the step is
+            # the one answer to that; the zoom search's interpolation of an infinite value
+            # spends tens of evaluations per iteration there.
+            linesearch = optax.scale_by_backtracking_linesearch(
+                max_backtracking_steps=30, decrease_factor=0.5, store_grad=True
+            )
+        optimiser = (
+            optax.lbfgs(memory_size=memory)
+            if linesearch is None
+            else optax.lbfgs(memory_size=memory, linesearch=linesearch)
+        )
 
         def init(variables, data):
             # Strong dtypes, as the state returned by a chunk has: else the first chunk of a
@@ -139,8 +185,8 @@ def runners(metric: str, rule: str, kind: str, method: str, memory: int, chunk: 
         reference, counted = window
 
         def keep_going(carry):
-            k, _, _, _, _, _, done = carry
-            return (k < budget) & ~done
+            k, _, _, _, _, _, (stop, _) = carry
+            return (k < budget) & ~stop
 
         def body(carry):
             k, variables, state, _, history, (reference, counted), _ = carry
@@ -154,22 +200,30 @@ def runners(metric: str, rule: str, kind: str, method: str, memory: int, chunk: 
             converged = full & (decrease < WINDOW * tolerance)
             reference = jnp.where(full, value, reference)
             counted = jnp.where(full, 0, counted)
-            done = converged | ~jnp.isfinite(value)
+            stop = converged | ~jnp.isfinite(value)
+            if avoid:
+                # Half way to the trust radius: back to the host for new candidates.
+                path = assemble_path(precondition(variables.reshape(shape), data), data)
+                moved = displacement_sq(contact_curves(path), data.contact)
+                stop = stop | (moved > 0.25 * data.contact.trust_sq)
             window = (reference, counted)
-            return k + 1, variables, state, value, history.at[k].set(value), window, done
+            ends = (stop, converged)
+            return k + 1, variables, state, value, history.at[k].set(value), window, ends
 
         value = jnp.asarray(reference, variables.dtype)
         flat = variables.reshape(-1)
-        carry = (0, flat, state, value, history, (reference, counted), jnp.asarray(False))
-        k, flat, state, value, history, window, done = jax.lax.while_loop(keep_going, body, carry)
-        return flat.reshape(shape), state, value, history, k, window, done & jnp.isfinite(value)
+        ends = (jnp.asarray(False), jnp.asarray(False))
+        carry = (0, flat, state, value, history, (reference, counted), ends)
+        k, flat, state, value, history, window, ends = jax.lax.while_loop(keep_going, body, carry)
+        met = ends[1] & jnp.isfinite(value)
+        return flat.reshape(shape), state, value, history, k, window, met
 
     def outputs(args):
         # run_chunk's results: variables and state shaped as given, then scalars.
         variables, state = args[0], args[1]
         return variables, state, 0, 0, 0, (0, 0), 0
 
-    config = (metric, rule, kind, method, memory, chunk)
+    config = (metric, rule, kind, method, memory, chunk, avoid)
     return jax.jit(init), PersistentJit(run_chunk, config, outputs)
 
 

@@ -83,6 +83,14 @@ class SolverOptions:
             or ``second_start``'s), model the end fidelity's stiffening of the end curve in
             the preconditioner: ``"auto"`` for BV² only (docs/method.md, "Relaxed stages"),
             ``"on"`` for either metric, ``"off"`` never (for comparison only).
+        self_avoid: with ``exact_ends``, when the geodesic's curves or the blends between
+            them cross themselves, solve again from a path that does not cross, with a
+            barrier that keeps it so, and keep that morph (docs/method.md,
+            "Self-avoidance"). ``False`` is the paper's problem, crossings and all.
+        clearance: the barrier acts on points of a curve closer than this many mean edge
+            lengths (of the two ends) that are not neighbours along it.
+        barrier_weight: the barrier's weight, relative to the energy of the path it starts
+            from.
         relax_to_final_eps: with ``exact_ends`` and ``slide_end``, run the relaxed BV²
             continuation down to ``eps`` before the exact ends; ``False`` reaches the last ε
             in the exact-ends stages, whose iterations skip the kernel (docs/method.md;
@@ -116,6 +124,9 @@ class SolverOptions:
     precondition: bool = True
     end_stiffening: str = "auto"
     relax_to_final_eps: bool = False
+    self_avoid: bool = True
+    clearance: float = 1.0
+    barrier_weight: float = 1e-3
 
     @classmethod
     def defaults(cls, metric: str = "bv2") -> SolverOptions:
@@ -200,6 +211,8 @@ class SolverOptions:
         _positive("kernel_sigma", self.kernel_sigma)
         _positive("kernel_delta", self.kernel_delta)
         _non_negative("fidelity_weight", self.fidelity_weight)
+        _positive("clearance", self.clearance)
+        _positive("barrier_weight", self.barrier_weight)
         if not 0 < float(self.corner_angle) < 180:
             raise InputError(f"corner_angle must be in (0, 180) degrees, got {self.corner_angle}")
         for name in (
@@ -209,6 +222,7 @@ class SolverOptions:
             "second_start",
             "precondition",
             "relax_to_final_eps",
+            "self_avoid",
         ):
             if not isinstance(getattr(self, name), bool):
                 raise InputError(f"{name} must be True or False, got {getattr(self, name)!r}")

@@ -45,6 +45,34 @@ class Scales(NamedTuple):
     edge_scale: jax.Array
 
 
+class Contact(NamedTuple):
+    """The self-avoidance data of a stage (:mod:`._contact`), built at ``reference`` (the
+    contact curves' points, flattened to ``[C·n, 2]``) and valid while no point has moved
+    more than ``sqrt(trust_sq)`` from there.
+
+    Candidates are edge pairs (``first``, ``second``: edge start indices into the flattened
+    points, ``first_end``, ``second_end`` their ends, ``[K]``; ``pair_valid`` 0/1 marks the
+    real ones) for the crossing test; the barrier's are the edge pairs ``near``, ``other``
+    (ends and validity likewise), acting below the squared clearance ``margin_sq`` with
+    weight ``weight``.
+    """
+
+    first: jax.Array
+    first_end: jax.Array
+    second: jax.Array
+    second_end: jax.Array
+    pair_valid: jax.Array
+    near: jax.Array
+    near_end: jax.Array
+    other: jax.Array
+    other_end: jax.Array
+    near_valid: jax.Array
+    reference: jax.Array
+    trust_sq: jax.Array
+    margin_sq: jax.Array
+    weight: jax.Array
+
+
 class Problem(NamedTuple):
     """Everything the objective reads besides the optimiser's variables.
 
@@ -71,9 +99,10 @@ class Problem(NamedTuple):
     fidelity_weight: jax.Array
     fidelity: Fidelity
     scales: Scales
+    contact: Contact
 
 
-for _record in (Fidelity, Scales, Problem):
+for _record in (Fidelity, Scales, Contact, Problem):
     # Named by this module's own name: a second copy of the package (another version
     # loaded beside this one to compare them) registers names of its own.
     jax.export.register_namedtuple_serialization(

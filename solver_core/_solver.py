@@ -32,10 +32,19 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from . import _curves
+from . import _contact, _curves
+from ._embedded import embedded_path
 from ._errors import InputError
 from ._jit import enable_compilation_cache, enable_x64, f64
-from ._objective import distance, evaluator, free_and_path, path_energy_jit, runners, self_inner
+from ._objective import (
+    distance,
+    evaluator,
+    forget_value,
+    free_and_path,
+    path_energy_jit,
+    runners,
+    self_inner,
+)
 from ._options import SolverOptions
 from ._precondition import (
     end_identity,
@@ -50,6 +59,16 @@ from ._result import GeodesicResult, Progress, Status
 from ._start import initial_path, match_ends
 
 ProgressCallback = Callable[[Progress], object]
+
+# Self-avoidance (docs/method.md, "Self-avoidance"): the trust radius in clearances, points
+# this many steps apart along a curve or fewer are neighbours (no barrier between them), room
+# for this many candidate edge pairs per point of the contact curves, and the most
+# iterations between two rebuilds of the candidates.
+_TRUST = 1.0
+_NEIGHBOURS = 4
+_PAIRS_PER_POINT = 6
+_BARRIER_PAIRS_PER_POINT = 1
+_AVOID_CHUNK = 10
 
 
 @dataclass(frozen=True)
@@ -66,6 +85,9 @@ class Stage:
             (:func:`._precondition.end_stiffening`).
         branch: which warm start the stage belongs to; a new branch restarts from the
             initial path.
+        avoid: a self-avoiding stage (the barrier of :mod:`._contact`); its branch starts
+            from a path whose curves and blends do not cross, and runs only when the
+            branches before it ended in a path that crosses.
     """
 
     name: str
@@ -74,6 +96,7 @@ class Stage:
     long: bool = False
     stiffen: bool = False
     branch: int = 0
+    avoid: bool = False
 
 
 class FinishedBranch(NamedTuple):
@@ -116,6 +139,9 @@ class SolverState:
     # With a second warm start: each finished branch, and why earlier branches failed.
     finished: tuple[FinishedBranch, ...] = ()
     branch_failures: tuple[str, ...] = ()
+    # The branch the current variables belong to (the self-avoiding one is skipped when
+    # the geodesic does not cross).
+    branch: int = 0
 
 
 class GeodesicSolver:
@@ -134,7 +160,7 @@ class GeodesicSolver:
 
     def __init__(self, options: SolverOptions | None = None) -> None:
         self.options = options if options is not None else SolverOptions()
-        self._init, self._run_chunk = runners(
+        config = (
             self.options.metric,
             self.options.rule,
             self.options.fidelity,
@@ -142,6 +168,9 @@ class GeodesicSolver:
             self.options.lbfgs_memory,
             self.options.chunk,
         )
+        self._init, self._run_chunk = runners(*config)
+        # The self-avoiding stages' loop (compiled only when a solve needs it).
+        self._init_avoiding, self._run_avoiding = runners(*config, True)
 
     def init(self, source: object, target: object) -> SolverState:
         """Validate and normalise the inputs, build the initial path and the first stage."""
@@ -208,6 +237,7 @@ class GeodesicSolver:
             fidelity_weight=fidelity_weight,
             fidelity=terms,
             scales=preconditioner(initial[1:], opts, False, stiffening),
+            contact=_contact.no_contact(),
         )
         variables = f64(precondition_inverse(initial[1:], data))
         return SolverState(
@@ -238,8 +268,21 @@ class GeodesicSolver:
             return state
         opts = self.options
         limit = self._stage_limit(state)
-        budget = min(opts.chunk, limit - state.stage_iterations)
-        variables, optimiser_state, value, history, done, window, met = self._run_chunk(
+        stage = state.stages[state.stage_index]
+        # A self-avoiding stage rebuilds the barrier's candidates every few iterations.
+        chunk = min(opts.chunk, _AVOID_CHUNK) if stage.avoid else opts.chunk
+        budget = min(chunk, limit - state.stage_iterations)
+        run = self._run_chunk
+        if stage.avoid:
+            # The objective changed with the candidates: a fresh value, and a fresh window.
+            state = dataclasses.replace(
+                state,
+                data=self._with_contact(state),
+                optimiser_state=forget_value(state.optimiser_state),
+                window=(math.inf, 0),
+            )
+            run = self._run_avoiding
+        arguments = (
             state.variables,
             state.optimiser_state,
             state.data,
@@ -249,6 +292,7 @@ class GeodesicSolver:
             np.int32(budget),
             np.float64(opts.tolerance),
         )
+        variables, optimiser_state, value, history, done, window, met = run(*arguments)
         done = int(done)
         value = float(value)
         state = dataclasses.replace(
@@ -290,6 +334,28 @@ class GeodesicSolver:
             return self._rescale_if_needed(state)
         return state
 
+    def _with_contact(self, state: SolverState) -> Problem:
+        """The problem with the self-avoidance data rebuilt at the current path."""
+        path = np.asarray(free_and_path(state.variables, state.data)[1])
+        margin = math.sqrt(float(state.data.contact.margin_sq))
+        points = path.shape[1] * 2 * (path.shape[0] - 1)
+        return state.data._replace(
+            contact=_contact.build_contact(
+                _contact.contact_curves(path),
+                margin=margin,
+                trust=_TRUST * margin,
+                exclude=_NEIGHBOURS,
+                capacity=_PAIRS_PER_POINT * points,
+                barrier_capacity=_BARRIER_PAIRS_PER_POINT * points,
+                weight=state.data.contact.weight,
+            )
+        )
+
+    @staticmethod
+    def _crosses(variables, data: Problem) -> bool:
+        path = np.asarray(free_and_path(variables, data)[1])
+        return any(_curves.segment_crossings(curve) for curve in _contact.contact_curves(path))
+
     def _stage_limit(self, state: SolverState) -> int:
         # Relaxed stages before a branch's last are warm starts: a short budget is enough.
         limit = self.options.max_iterations
@@ -305,7 +371,14 @@ class GeodesicSolver:
             return state
         stage = state.stages[state.stage_index]
         if stage.branch != branch:
+            if stage.avoid and not self._crosses(state.variables, state.data):
+                # The geodesic found crosses nowhere: it is the answer.
+                return dataclasses.replace(state, stage_index=len(state.stages))
             return self._start_branch(state, stage)
+        return self._enter_stage(state, stage)
+
+    def _enter_stage(self, state: SolverState, stage: Stage) -> SolverState:
+        """The state set up for ``stage``: its ε and end mode, and fresh variables."""
         data = state.data._replace(eps=f64(stage.eps))
         free, path = (np.array(x) for x in free_and_path(state.variables, state.data))
         curves = path[1:]  # what each slot stands for (the end slot may hold positions)
@@ -347,9 +420,34 @@ class GeodesicSolver:
             finished=finished,
             final_stage_met_tolerance=False,
             data=state.initial_data._replace(eps=f64(stage.eps)),
+            branch=stage.branch,
         )
+        if stage.avoid:
+            return self._start_avoiding(state, stage)
         curves = state.initial_path[1:]
         return self._reset_variables(state, curves.copy(), curves)
+
+    def _start_avoiding(self, state: SolverState, stage: Stage) -> SolverState:
+        """The self-avoiding branch's start: a path whose curves and blends do not cross
+        (the linear one if it qualifies), its end on the target, and the barrier's scale."""
+        initial = state.initial_path
+        if any(_curves.segment_crossings(c) for c in _contact.contact_curves(initial)):
+            initial = embedded_path(initial[0], initial[-1], self.options.steps)
+        spacing = 0.5 * (mean_edges(initial[[0, -1]]).sum())
+        data = state.data
+        energy = _energy(initial, data.weights, data.eps, data.fidelity, self.options)
+        contact = _contact.no_contact()._replace(
+            margin_sq=f64((self.options.clearance * spacing) ** 2),
+            weight=f64(self.options.barrier_weight * energy),
+        )
+        # The relaxed slot holds the end curve itself: entering the fixed-end stage lands it
+        # on the target polygon, as after a relaxed stage.
+        state = dataclasses.replace(
+            state,
+            data=data._replace(contact=contact),
+            variables=f64(precondition_inverse(initial[1:], data)),
+        )
+        return self._enter_stage(state, stage)
 
     def _end_stiffening(
         self, stage: Stage, path: np.ndarray, weights, eps, fidelity_weight, terms: Fidelity
@@ -389,11 +487,12 @@ class GeodesicSolver:
             )
         data = data._replace(scales=preconditioner(curves, self.options, not relaxed, stiffening))
         variables = f64(precondition_inverse(free, data))
+        init = self._init_avoiding if stage.avoid else self._init
         return dataclasses.replace(
             state,
             data=data,
             variables=variables,
-            optimiser_state=self._init(variables, data),
+            optimiser_state=init(variables, data),
             window=(math.inf, 0),
         )
 
@@ -440,7 +539,7 @@ class GeodesicSolver:
         branch, the first branch's finished path.
         """
         opts = self.options
-        branch = state.stages[min(state.stage_index, len(state.stages) - 1)].branch
+        branch = state.branch
         stopped_early = not self.terminate(state)
         ended_well = not state.finished or (
             state.failure is None and state.stage_index >= len(state.stages)
@@ -451,7 +550,11 @@ class GeodesicSolver:
             candidates.append(FinishedBranch(branch, state.variables, state.data, met))
         figures = [self._figures(state, variables, data) for _, variables, data, _ in candidates]
         ranks = [
-            (not figure["finite"], bool(np.any(figure["crossings"])), figure["energy"])
+            (
+                not figure["finite"],
+                bool(np.any(figure["crossings"]) or figure["blend_crossings"]),
+                figure["energy"],
+            )
             for figure in figures
         ]
         best = min(range(len(candidates)), key=ranks.__getitem__)
@@ -480,15 +583,15 @@ class GeodesicSolver:
             )
         else:
             message, status = f"converged in {state.iterations} iterations", Status.CONVERGED
-        if opts.second_start and opts.exact_ends:
-            starts = ("the default start", "the paper's relaxed problem")
+        if len(candidates) > 1 or (opts.second_start and opts.exact_ends):
             energies = ", ".join(
-                f"{starts[candidate[0]]} {figure['energy']:.6g}"
-                for candidate, figure in zip(candidates, figures, strict=True)
+                f"{self._start_name(candidate.branch)} {figure['energy']:.6g}"
+                + (" (crosses)" if rank[1] else "")
+                for candidate, figure, rank in zip(candidates, figures, ranks, strict=True)
             )
             message += (
-                f"; of the warm starts, {starts[candidates[best][0]]} gave the path kept "
-                f"(energies: {energies})"
+                f"; of the warm starts, {self._start_name(candidates[best].branch)} gave the "
+                f"path kept (energies: {energies})"
             )
             failures = [*state.branch_failures, *([state.failure] if state.failure else [])]
             message += "".join(
@@ -516,6 +619,12 @@ class GeodesicSolver:
             options=opts,
         )
 
+    def _start_name(self, branch: int) -> str:
+        stages = [stage for stage in plan_stages(self.options) if stage.branch == branch]
+        if stages and stages[0].avoid:
+            return "the crossing-free start"
+        return "the paper's relaxed problem" if branch else "the default start"
+
     def _figures(self, state: SolverState, variables, data: Problem) -> dict:
         """A branch's path (normalised) and its figures, at the final ε."""
         opts = self.options
@@ -529,6 +638,10 @@ class GeodesicSolver:
             "fidelity": float(fidelity),
             "energy": float(np.sum(speeds**2) / (opts.steps - 1)),
             "crossings": np.array([_curves.segment_crossings(curve) for curve in path]),
+            "blend_crossings": sum(
+                _curves.segment_crossings(curve) > 0
+                for curve in _contact.contact_curves(path)[opts.steps - 1 :]
+            ),
             "finite": bool(np.all(np.isfinite(path)) and np.all(np.isfinite(speeds))),
         }
 
@@ -555,6 +668,13 @@ def plan_stages(opts: SolverOptions) -> tuple[Stage, ...]:
     stages = _branch(opts, relaxed, paper=False, branch=0)
     if opts.second_start:
         stages += _branch(opts, schedule, paper=True, branch=1)
+    if opts.self_avoid:
+        branch = stages[-1].branch + 1
+        final = schedule[-1]
+        stages += (
+            Stage("untangle", final, "fixed", avoid=True, branch=branch),
+            Stage("untangle: slide ends", final, "slide", long=True, avoid=True, branch=branch),
+        )
     return stages
 
 

@@ -327,9 +327,24 @@ def test_the_stages_of_each_setting():
     from solver_core._solver import plan_stages
 
     def table(**options):
-        # A continuation of two ε (the default is one), so every rule of the table shows.
-        stages = plan_stages(SolverOptions.create(**{"eps": 1e-3, **options}))
+        # A continuation of two ε (the default is one), so every rule of the table shows;
+        # the self-avoiding branch apart (below).
+        settings = {"eps": 1e-3, "self_avoid": False, **options}
+        stages = plan_stages(SolverOptions.create(**settings))
         return [(s.end, s.eps, s.long, s.stiffen, s.branch) for s in stages]
+
+    # Self-avoidance appends a branch of its own, after any second start: exact ends only.
+    avoiding = [
+        (s.end, s.eps, s.long, s.branch, s.avoid)
+        for s in plan_stages(SolverOptions.create(eps=1e-3, second_start=True))
+    ]
+    assert avoiding[-2:] == [("fixed", 1e-3, False, 2, True), ("slide", 1e-3, True, 2, True)]
+    assert not any(stage[-1] for stage in avoiding[:-2])
+    assert table(self_avoid=True)[3:] == [
+        ("fixed", 1e-3, False, False, 1),
+        ("slide", 1e-3, True, False, 1),
+    ]
+    assert table(self_avoid=True, exact_ends=False) == table(exact_ends=False)
 
     # BV² with a sliding end: one relaxed stage, the last ε after the projection.
     assert table(metric="bv2") == [

@@ -1,0 +1,154 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
+"""The self-avoidance pieces: the dense crossing test, the candidate test within its trust
+radius, and the barrier's values."""
+
+from __future__ import annotations
+
+import itertools
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from solver_core import _contact, _curves
+from solver_core._jit import enable_x64
+
+enable_x64()
+crossings = jax.jit(_contact.crossings)
+candidates_cross = jax.jit(_contact.candidates_cross)
+barrier = jax.jit(_contact.barrier)
+
+
+def _contact_at(curves, margin, trust, exclude=4, capacity=4096, barrier_capacity=1024):
+    return _contact.build_contact(
+        np.asarray(curves), margin, trust, exclude, capacity, barrier_capacity, weight=1.0
+    )
+
+
+def _hairpin(gap: float, points_per_side: int = 40) -> np.ndarray:
+    """A thin closed U: two long straight sides ``gap`` apart joined by short caps, with many
+    collinear points along each side (the case where side values are pure rounding)."""
+    x = np.linspace(0.0, 1.0, points_per_side)
+    lower = np.stack([x, np.zeros_like(x)], -1)
+    upper = np.stack([x[::-1], np.full_like(x, gap)], -1)
+    return np.concatenate([lower, upper])
+
+
+def test_dense_count_matches_the_sweep_count_on_random_polygons():
+    # Random vertices make polygons with many crossings, none of them degenerate (touching
+    # has probability zero), so both tests must count exactly the same pairs.
+    rng = np.random.default_rng(3)
+    curves = rng.normal(size=(12, 40, 2))
+    dense = np.asarray(crossings(jnp.asarray(curves)))
+    sweep = [_curves.segment_crossings(curve) for curve in curves]
+    assert dense.tolist() == sweep
+    assert min(sweep) > 0
+
+
+def test_straight_stretches_with_collinear_points_do_not_cross():
+    # Along a straight side every side value of a non-adjacent edge is rounding around 0;
+    # such edges must not count as crossing (they neither straddle nor overlap).
+    for gap in (0.3, 0.01):
+        hairpin = _hairpin(gap)
+        rotated = _curves.rotate(hairpin, 0.7) + np.array([3.1, -2.2])
+        assert np.asarray(crossings(jnp.asarray(np.stack([hairpin, rotated])))).tolist() == [0, 0]
+
+
+def test_a_folded_side_crosses_and_touching_counts():
+    hairpin = _hairpin(0.05)
+    pushed = hairpin.copy()
+    pushed[55] = [pushed[55, 0], -0.02]  # one point of the upper side pushed through the lower
+    touching = hairpin.copy()
+    touching[55, 1] = 0.0  # on the lower side's line, between two of its points
+    counts = np.asarray(crossings(jnp.asarray(np.stack([pushed, touching]))))
+    assert counts[0] == _curves.segment_crossings(pushed) == 2
+    # Touching is not crossing for the sweep, but the guard counts it (the barrier keeps
+    # curves far from touching, so nothing legitimate is refused).
+    assert _curves.segment_crossings(touching) == 0
+    assert counts[1] >= 1
+
+
+def test_candidate_test_agrees_with_the_dense_test_within_the_trust_radius():
+    # Two sides 0.04 apart; every point moved by at most the trust radius in a random
+    # direction. Inside the radius the candidates hold every pair that can cross, so the
+    # candidate test must say exactly what the dense test says, crossing or not.
+    rng = np.random.default_rng(7)
+    hairpin = _hairpin(0.04, points_per_side=60)
+    trust = 0.025
+    contact = _contact_at(hairpin[None], margin=0.01, trust=trust)
+    assert float(contact.trust_sq) == pytest.approx(trust**2)  # nothing was halved
+    agree = crossed = 0
+    for _ in range(60):
+        direction = rng.normal(size=hairpin.shape)
+        direction /= np.linalg.norm(direction, axis=1, keepdims=True)
+        moved = hairpin + direction * rng.uniform(0, trust, size=(len(hairpin), 1))
+        dense = int(np.asarray(crossings(jnp.asarray(moved[None])))[0]) > 0
+        candidate = bool(candidates_cross(jnp.asarray(moved[None]), contact))
+        assert not bool(_contact.outside_trust(jnp.asarray(moved[None]), contact))
+        agree += dense == candidate
+        crossed += dense
+    assert agree == 60
+    assert 0 < crossed < 60  # the moves do cross sometimes, and not always
+
+
+def test_candidates_are_halved_until_they_fit():
+    hairpin = _hairpin(0.04, points_per_side=60)
+    roomy = _contact_at(hairpin[None], margin=0.01, trust=0.2, capacity=100_000)
+    used = int(roomy.pair_valid.sum())
+    tight = _contact_at(hairpin[None], margin=0.01, trust=0.2, capacity=used // 3)
+    assert int(tight.pair_valid.sum()) <= used // 3
+    assert float(tight.trust_sq) < float(roomy.trust_sq)
+
+
+def test_barrier_is_zero_beyond_the_margin_and_phi_of_the_distance_inside():
+    margin = 0.02
+    for gap, expected_r in ((0.05, None), (0.01, (0.01 / margin) ** 2)):
+        hairpin = _hairpin(gap, points_per_side=40)
+        contact = _contact_at(hairpin[None], margin=margin, trust=0.01)
+        value = float(barrier(jnp.asarray(hairpin[None]), contact))
+        if expected_r is None:
+            assert value == 0.0
+            continue
+        # Every point of each side is at the gap from the other side; each candidate pair
+        # contributes its four vertex-edge distances, the ones that are the gap (the vertex
+        # over the edge or at its end) give φ(r) exactly, none is nearer than the gap.
+        phi = (1 - expected_r) ** 3 / expected_r
+        assert value > 0
+        assert value / phi == pytest.approx(round(value / phi), abs=1e-6)
+
+
+def test_barrier_grows_without_bound_as_two_sides_meet():
+    values = []
+    for gap in (0.015, 0.005, 1e-4, 1e-6):
+        hairpin = _hairpin(gap, points_per_side=40)
+        contact = _contact_at(hairpin[None], margin=0.02, trust=0.005)
+        values.append(float(barrier(jnp.asarray(hairpin[None]), contact)))
+    assert all(later > earlier for earlier, later in itertools.pairwise(values))
+    assert values[-1] > 1e6 * values[0]
+
+
+def test_barrier_gradient_matches_finite_differences():
+    rng = np.random.default_rng(11)
+    hairpin = _hairpin(0.012, points_per_side=30) + rng.normal(scale=1e-3, size=(60, 2))
+    contact = _contact_at(hairpin[None], margin=0.02, trust=0.005)
+    value, gradient = jax.value_and_grad(lambda c: _contact.barrier(c, contact))(
+        jnp.asarray(hairpin[None])
+    )
+    assert float(value) > 0
+    direction = rng.normal(size=(1, 60, 2))
+    step = 1e-7
+    plus = float(barrier(jnp.asarray(hairpin[None] + step * direction), contact))
+    minus = float(barrier(jnp.asarray(hairpin[None] - step * direction), contact))
+    # Central differences: error O(step²) relative to the function's curvature.
+    assert (plus - minus) / (2 * step) == pytest.approx(
+        float(jnp.sum(gradient * direction)), rel=1e-5
+    )
+
+
+def test_contact_curves_are_the_free_curves_and_the_mid_blends():
+    path = np.arange(4 * 5 * 2, dtype=float).reshape(4, 5, 2)
+    curves = _contact.contact_curves(path)
+    assert curves.shape == (6, 5, 2)
+    np.testing.assert_array_equal(curves[:3], path[1:])
+    np.testing.assert_array_equal(curves[3:], 0.5 * (path[1:] + path[:-1]))
