@@ -69,14 +69,14 @@ def test_the_names_users_rely_on_stay(extension) -> None:
     assert extension.addon.properties.SETTINGS_PROPERTY_NAMES == (
         "metric", "steps", "points", "output_type", "timing", "use_scene_frame_range",
         "frame_start", "frame_end", "output_name", "weights", "eps", "init", "align_rotation",
-        "second_start", "method", "max_iterations", "tolerance_exponent", "rule",
+        "second_start", "self_avoid", "method", "max_iterations", "tolerance_exponent", "rule",
         "kernel_sigma", "kernel_delta", "fidelity_weight",
     )  # fmt: skip
     keys = {s.name for s in settings.MORPH_SETTINGS}
     assert keys == {
         "metric", "steps", "points", "weights", "eps", "init", "align_rotation",
-        "second_start", "method", "max_iterations", "tolerance", "rule", "kernel_sigma",
-        "kernel_delta", "fidelity_weight", "frame_start", "frame_end", "timing",
+        "second_start", "self_avoid", "method", "max_iterations", "tolerance", "rule",
+        "kernel_sigma", "kernel_delta", "fidelity_weight", "frame_start", "frame_end", "timing",
         "output_type", "name",
     }  # fmt: skip
     assert {s.flag for s in settings.MORPH_SETTINGS} == {
