@@ -220,49 +220,42 @@ def _crosses(figures: dict) -> bool:
     return bool(figures.get("crossing_inbetweens") or figures.get("subframe_crossings"))
 
 
-def _summary(records: list[dict], metric: str, name: str) -> dict:
-    """Per metric and config: the solved paths' worst figures, and the linear blend's."""
-    rows = [r for r in records if r["metric"] == metric and r["config"] == name]
-    solved = [r for r in rows if r["solved"]["status"] != "error"]
-    blended = [r for r in rows if r["linear"].get("status") != "error"]
+def _figures_of(kind: str, items: list[dict]) -> dict:
+    """The crossing and swelling figures of the ``kind`` paths ("solved" or "linear")."""
 
-    def worst(kind: str, key: str, items) -> dict | None:
-        items = list(items)
+    def worst(key: str) -> dict | None:
         if not items:
             return None
         top = max(items, key=lambda r: r[kind][key])
         return {"pair": top["pair"], "value": top[kind][key]}
 
-    summary = {
+    return {
+        "pairs_with_crossing_inbetweens": sum(bool(r[kind]["crossing_inbetweens"]) for r in items),
+        "pairs_with_subframe_crossings": sum(bool(r[kind]["subframe_crossings"]) for r in items),
+        "pairs_with_any_crossing": sum(_crosses(r[kind]) for r in items),
+        "subframe_crossings": sum(r[kind]["subframe_crossings"] for r in items),
+        "worst_area_ratio": worst("area_ratio"),
+        "worst_diameter_ratio": worst("diameter_ratio"),
+    }
+
+
+def _summary(records: list[dict], metric: str, name: str) -> dict:
+    """Per metric and config: the solved paths' worst figures, and the linear blend's."""
+    rows = [r for r in records if r["metric"] == metric and r["config"] == name]
+    solved = [r for r in rows if r["solved"]["status"] != "error"]
+    blended = [r for r in rows if r["linear"].get("status") != "error"]
+    return {
         "metric": metric,
         "config": name,
         "pairs": len(rows),
         "errors": len(rows) - len(solved),
-        "pairs_with_crossing_inbetweens": sum(
-            bool(r["solved"]["crossing_inbetweens"]) for r in solved
-        ),
-        "pairs_with_subframe_crossings": sum(
-            bool(r["solved"]["subframe_crossings"]) for r in solved
-        ),
-        "pairs_with_any_crossing": sum(_crosses(r["solved"]) for r in solved),
-        "subframe_crossings": sum(r["solved"]["subframe_crossings"] for r in solved),
-        "worst_area_ratio": worst("solved", "area_ratio", solved),
-        "worst_diameter_ratio": worst("solved", "diameter_ratio", solved),
+        **_figures_of("solved", solved),
         "converged": sum(r["solved"]["status"] == "converged" for r in solved),
         "median_seconds": statistics.median(r["solved"]["seconds"] for r in solved)
         if solved
         else None,
-        "linear": {
-            "pairs_with_crossing_inbetweens": sum(
-                bool(r["linear"]["crossing_inbetweens"]) for r in blended
-            ),
-            "pairs_with_any_crossing": sum(_crosses(r["linear"]) for r in blended),
-            "subframe_crossings": sum(r["linear"]["subframe_crossings"] for r in blended),
-            "worst_area_ratio": worst("linear", "area_ratio", blended),
-            "worst_diameter_ratio": worst("linear", "diameter_ratio", blended),
-        },
+        "linear": _figures_of("linear", blended),
     }
-    return summary
 
 
 def _summary_line(summary: dict) -> str:

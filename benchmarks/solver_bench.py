@@ -511,9 +511,19 @@ def _stage_times(repeats: int) -> dict:
     print("| pair | metric | stage | seconds | iterations | ms per iteration |")
     print("|---|---|---|---|---|---|")
     rows = []
-    cases = (("circle-ellipse", "bv2"), ("circle-ellipse", "h2"), ("articulated", "bv2"))
+    # S → Z's geodesic crosses itself: its solve shows the self-avoiding ("untangle") stages.
+    sys.path.insert(0, str(Path(__file__).resolve().parent))
+    from suite import SUITE
+
+    pairs = {**_shapes.PAIRS, "S-Z": SUITE["S-Z"]}
+    cases = (
+        ("circle-ellipse", "bv2"),
+        ("circle-ellipse", "h2"),
+        ("articulated", "bv2"),
+        ("S-Z", "bv2"),
+    )
     for pair, metric in cases:
-        source, target = (make() for make in _shapes.PAIRS[pair])
+        source, target = (make() for make in pairs[pair])
         solver = GeodesicSolver(SolverOptions.create(metric=metric))
         runs = []
         for _ in range(repeats + 1):  # the first compiles

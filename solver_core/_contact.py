@@ -6,11 +6,11 @@ plays neighbouring shape keys). :func:`contact_curves` gives the curves a self-a
 stage keeps simple: every free curve ``Γ_2 … Γ_N`` and the mid-blend
 ``(Γ_k + Γ_{k+1})/2`` of every step (docs/method.md, "Self-avoidance").
 
-Promises: :func:`crossings` counts the crossing (or touching) pairs of non-adjacent edges of
-each curve, every pair tested (``O(n²)`` per curve); :func:`candidates_cross` makes the same
-test on the candidate edge pairs of :func:`build_contact` only, as exact while no point has
-moved more than the contact's trust radius from where they were built
-(:func:`outside_trust`). :func:`barrier` is ``Σ φ(d²/d̂²)`` over the barrier's vertex–edge
+Promises: :func:`contact_crossings` counts the crossing edge pairs of each contact curve (every
+pair, on the host). :func:`candidates_cross` says whether any candidate edge pair of
+:func:`build_contact` crosses or touches, which is as exact as testing every pair while no
+point has moved more than the contact's trust radius from where the candidates were built
+(:func:`displacement_sq`). :func:`barrier` is ``Σ φ(d²/d̂²)`` over the barrier's vertex–edge
 candidates, ``d`` the distance from the vertex to the edge and ``φ(r) = (1 − r)³/r`` for
 ``r < 1``, 0 beyond: twice continuously differentiable, zero while the curves keep a
 clearance of ``d̂`` between points that are not neighbours along them, infinite at contact.
@@ -23,6 +23,7 @@ import jax.numpy as jnp
 import numpy as np
 from scipy.spatial import cKDTree
 
+from . import _curves
 from ._problem import Contact
 
 # Relative size of a side value that is rounding, not a side (f64 rounding is 1e-16).
@@ -36,48 +37,16 @@ def contact_curves(path):
     return xp.concatenate([path[1:], 0.5 * (path[1:] + path[:-1])])
 
 
-def crossings(curves: jax.Array) -> jax.Array:
-    """Pairs of non-adjacent edges of each closed curve ``[..., n, 2]`` that cross or touch.
-
-    With ``O[i, j]`` the side of vertex ``j`` from edge ``i`` (a 2D cross product), edge
-    ``j``'s endpoints are not both strictly on one side of edge ``i`` when
-    ``O[i, j] O[i, j+1] <= 0``, and the converse is the same test transposed: one ``n × n``
-    product per curve. Sides within rounding of zero count as zero, so touching counts
-    (the barrier keeps curves well apart, so nothing legitimate touches); collinear edges
-    along a straight stretch, whose sides are all zero, count only if their bounding boxes
-    meet, which on a line means they overlap.
-    """
-    n = curves.shape[-2]
-    index = np.arange(n)
-    gap = np.abs(index[:, None] - index[None, :])
-    apart = jnp.asarray(np.minimum(gap, n - gap) > 1)
-    following = jnp.roll(curves, -1, axis=-2)
-    edge = following - curves
-    own = edge[..., 0] * curves[..., 1] - edge[..., 1] * curves[..., 0]
-    side = (
-        edge[..., :, None, 0] * curves[..., None, :, 1]
-        - edge[..., :, None, 1] * curves[..., None, :, 0]
-        - own[..., :, None]
-    )
-    length = jnp.sqrt(jnp.sum(edge * edge, axis=-1))
-    size = 1.0 + jnp.abs(curves).max(axis=(-1, -2))
-    tiny = _ROUNDING * length[..., :, None] * size[..., None, None]
-    sign = jnp.where(jnp.abs(side) > tiny, jnp.sign(side), 0.0)
-    straddles = sign * jnp.roll(sign, -1, axis=-1) <= 0
-    low, high = jnp.minimum(curves, following), jnp.maximum(curves, following)
-    boxes_meet = jnp.all(
-        (low[..., :, None, :] <= high[..., None, :, :])
-        & (low[..., None, :, :] <= high[..., :, None, :]),
-        axis=-1,
-    )
-    hit = straddles & jnp.swapaxes(straddles, -1, -2) & boxes_meet & apart
-    return jnp.sum(hit, axis=(-1, -2)) // 2
+def contact_crossings(path: np.ndarray) -> np.ndarray:
+    """Crossing edge pairs of each contact curve of a path (NumPy, on the host: the check
+    that decides whether the self-avoiding branch runs, and the final figures)."""
+    return np.array([_curves.segment_crossings(curve) for curve in contact_curves(path)])
 
 
 def _segment_distances(points, first, second, following):
     """Distances between edges ``first → following(first)`` and ``second → …`` of
-    ``points`` (NumPy; the edges are known not to cross, so the nearest pair of points
-    involves an endpoint)."""
+    ``points`` (NumPy): 0 for edges that cross, else the nearest of an endpoint to the other
+    edge."""
 
     def to_segment(point, start, end):
         edge = end - start
@@ -85,11 +54,18 @@ def _segment_distances(points, first, second, following):
         offset = point - start - np.clip(along, 0.0, 1.0)[:, None] * edge
         return np.linalg.norm(offset, axis=-1)
 
+    def side(p, q, r):
+        return np.sign(
+            (q[:, 0] - p[:, 0]) * (r[:, 1] - p[:, 1]) - (q[:, 1] - p[:, 1]) * (r[:, 0] - p[:, 0])
+        )
+
     a, b = points[first], points[following(first)]
     c, d = points[second], points[following(second)]
-    return np.minimum.reduce(
+    crossing = (side(a, b, c) * side(a, b, d) < 0) & (side(c, d, a) * side(c, d, b) < 0)
+    nearest = np.minimum.reduce(
         [to_segment(a, c, d), to_segment(b, c, d), to_segment(c, a, b), to_segment(d, a, b)]
     )
+    return np.where(crossing, 0.0, nearest)
 
 
 def build_contact(
@@ -186,12 +162,6 @@ def no_contact() -> Contact:
     )
 
 
-def outside_trust(curves: jax.Array, contact: Contact) -> jax.Array:
-    """Whether any point of ``curves`` moved farther than the candidates allow."""
-    moved = curves.reshape(-1, 2) - contact.reference
-    return jnp.max(jnp.sum(moved * moved, -1)) > contact.trust_sq
-
-
 def displacement_sq(curves: jax.Array, contact: Contact) -> jax.Array:
     """The largest squared distance a point of ``curves`` moved from the reference."""
     moved = curves.reshape(-1, 2) - contact.reference
@@ -199,8 +169,14 @@ def displacement_sq(curves: jax.Array, contact: Contact) -> jax.Array:
 
 
 def candidates_cross(curves: jax.Array, contact: Contact) -> jax.Array:
-    """Whether any candidate edge pair of ``contact`` crosses or touches (the test of
-    :func:`crossings`, on the candidates only)."""
+    """Whether any candidate edge pair of ``contact`` crosses or touches.
+
+    Edges cross or touch when neither lies strictly on one side of the other's line and their
+    bounding boxes meet. Side values within rounding of zero count as zero, so touching counts
+    (the barrier keeps curves well apart, so nothing legitimate touches), while collinear edges
+    along a straight stretch, all of whose sides are rounding, count only if their boxes meet,
+    which on a line means they overlap.
+    """
     points = curves.reshape(-1, 2)
     a, b = points[contact.first], points[contact.first_end]
     c, d = points[contact.second], points[contact.second_end]

@@ -24,7 +24,6 @@ from ._contact import (
     candidates_cross,
     contact_curves,
     displacement_sq,
-    outside_trust,
 )
 from ._energies import fidelity_jax, kernel_inner, path_energy_jax, step_speeds
 from ._jit import PersistentJit, host_jit
@@ -89,7 +88,8 @@ def objective(
         return value
     curves = contact_curves(path)
     value = value + data.contact.weight * barrier(curves, data.contact)
-    rejected = outside_trust(curves, data.contact) | candidates_cross(curves, data.contact)
+    moved_too_far = displacement_sq(curves, data.contact) > data.contact.trust_sq
+    rejected = moved_too_far | candidates_cross(curves, data.contact)
     return jnp.where(rejected, jnp.inf, value)
 
 
@@ -121,18 +121,14 @@ def runners(
     stage_objective = functools.partial(objective, metric=metric, rule=rule, kind=kind, avoid=avoid)
 
     if method == "lbfgs":
-        linesearch = None
-        if avoid:
-            # Backtracking: a trial path that crosses is infinite, and halving the step is
-            # the one answer to that; the zoom search's interpolation of an infinite value
-            # spends tens of evaluations per iteration there.
-            linesearch = optax.scale_by_backtracking_linesearch(
-                max_backtracking_steps=30, decrease_factor=0.5, store_grad=True
-            )
-        optimiser = (
-            optax.lbfgs(memory_size=memory)
-            if linesearch is None
-            else optax.lbfgs(memory_size=memory, linesearch=linesearch)
+        # Backtracking where a trial path may cross: such a path is infinite, and halving the
+        # step is the one answer to that; the zoom search's interpolation of an infinite value
+        # spends tens of evaluations per iteration there.
+        backtracking = optax.scale_by_backtracking_linesearch(
+            max_backtracking_steps=30, decrease_factor=0.5, store_grad=True
+        )
+        optimiser = optax.lbfgs(
+            memory_size=memory, **({"linesearch": backtracking} if avoid else {})
         )
 
         def init(variables, data):

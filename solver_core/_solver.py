@@ -354,7 +354,7 @@ class GeodesicSolver:
     @staticmethod
     def _crosses(variables, data: Problem) -> bool:
         path = np.asarray(free_and_path(variables, data)[1])
-        return any(_curves.segment_crossings(curve) for curve in _contact.contact_curves(path))
+        return bool(np.any(_contact.contact_crossings(path)))
 
     def _stage_limit(self, state: SolverState) -> int:
         # Relaxed stages before a branch's last are warm starts: a short budget is enough.
@@ -431,7 +431,7 @@ class GeodesicSolver:
         """The self-avoiding branch's start: a path whose curves and blends do not cross
         (the linear one if it qualifies), its end on the target, and the barrier's scale."""
         initial = state.initial_path
-        if any(_curves.segment_crossings(c) for c in _contact.contact_curves(initial)):
+        if np.any(_contact.contact_crossings(initial)):
             initial = embedded_path(initial[0], initial[-1], self.options.steps)
         spacing = 0.5 * (mean_edges(initial[[0, -1]]).sum())
         data = state.data
@@ -638,10 +638,7 @@ class GeodesicSolver:
             "fidelity": float(fidelity),
             "energy": float(np.sum(speeds**2) / (opts.steps - 1)),
             "crossings": np.array([_curves.segment_crossings(curve) for curve in path]),
-            "blend_crossings": sum(
-                _curves.segment_crossings(curve) > 0
-                for curve in _contact.contact_curves(path)[opts.steps - 1 :]
-            ),
+            "blend_crossings": np.count_nonzero(_contact.contact_crossings(path)[opts.steps - 1 :]),
             "finite": bool(np.all(np.isfinite(path)) and np.all(np.isfinite(speeds))),
         }
 

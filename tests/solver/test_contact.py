@@ -1,6 +1,6 @@
 # SPDX-License-Identifier: GPL-3.0-or-later
-"""The self-avoidance pieces: the dense crossing test, the candidate test within its trust
-radius, and the barrier's values."""
+"""The self-avoidance pieces: the candidate crossing test against the test of every pair,
+within its trust radius, and the barrier's values."""
 
 from __future__ import annotations
 
@@ -15,7 +15,6 @@ from solver_core import _contact, _curves
 from solver_core._jit import enable_x64
 
 enable_x64()
-crossings = jax.jit(_contact.crossings)
 candidates_cross = jax.jit(_contact.candidates_cross)
 barrier = jax.jit(_contact.barrier)
 
@@ -35,15 +34,25 @@ def _hairpin(gap: float, points_per_side: int = 40) -> np.ndarray:
     return np.concatenate([lower, upper])
 
 
-def test_dense_count_matches_the_sweep_count_on_random_polygons():
-    # Random vertices make polygons with many crossings, none of them degenerate (touching
-    # has probability zero), so both tests must count exactly the same pairs.
+def _crosses_at_itself(curve, trust=1e-3) -> bool:
+    """The candidate test on candidates built at the curve itself (every pair that touches
+    or crosses is within any trust radius of itself)."""
+    contact = _contact_at(curve[None], margin=0.01, trust=trust, capacity=20_000)
+    return bool(candidates_cross(jnp.asarray(curve[None]), contact))
+
+
+def test_candidate_test_matches_the_sweep_on_random_polygons():
+    # Random vertices make polygons with many crossings; random star-shaped ones have none.
+    # Touching has probability zero in both, so the two tests must agree on every one.
     rng = np.random.default_rng(3)
-    curves = rng.normal(size=(12, 40, 2))
-    dense = np.asarray(crossings(jnp.asarray(curves)))
-    sweep = [_curves.segment_crossings(curve) for curve in curves]
-    assert dense.tolist() == sweep
-    assert min(sweep) > 0
+    tangled = list(rng.normal(size=(6, 40, 2)))
+    angles = np.sort(rng.uniform(0, 2 * np.pi, size=(6, 40)), axis=1)
+    radii = rng.uniform(0.5, 1.5, size=(6, 40))
+    simple = list(np.stack([radii * np.cos(angles), radii * np.sin(angles)], -1))
+    for curve in tangled + simple:
+        assert _crosses_at_itself(curve) == (_curves.segment_crossings(curve) > 0)
+    assert all(_curves.segment_crossings(curve) > 0 for curve in tangled)
+    assert not any(_curves.segment_crossings(curve) for curve in simple)
 
 
 def test_straight_stretches_with_collinear_points_do_not_cross():
@@ -52,7 +61,8 @@ def test_straight_stretches_with_collinear_points_do_not_cross():
     for gap in (0.3, 0.01):
         hairpin = _hairpin(gap)
         rotated = _curves.rotate(hairpin, 0.7) + np.array([3.1, -2.2])
-        assert np.asarray(crossings(jnp.asarray(np.stack([hairpin, rotated])))).tolist() == [0, 0]
+        assert not _crosses_at_itself(hairpin, trust=0.02)
+        assert not _crosses_at_itself(rotated, trust=0.02)
 
 
 def test_a_folded_side_crosses_and_touching_counts():
@@ -61,18 +71,22 @@ def test_a_folded_side_crosses_and_touching_counts():
     pushed[55] = [pushed[55, 0], -0.02]  # one point of the upper side pushed through the lower
     touching = hairpin.copy()
     touching[55, 1] = 0.0  # on the lower side's line, between two of its points
-    counts = np.asarray(crossings(jnp.asarray(np.stack([pushed, touching]))))
-    assert counts[0] == _curves.segment_crossings(pushed) == 2
+    # Candidates built before the push, with a trust radius the push stays within.
+    contact = _contact_at(hairpin[None], margin=0.01, trust=0.08, capacity=20_000)
+    assert _curves.segment_crossings(pushed) == 2
+    assert bool(candidates_cross(jnp.asarray(pushed[None]), contact))
     # Touching is not crossing for the sweep, but the guard counts it (the barrier keeps
     # curves far from touching, so nothing legitimate is refused).
     assert _curves.segment_crossings(touching) == 0
-    assert counts[1] >= 1
+    assert bool(candidates_cross(jnp.asarray(touching[None]), contact))
+    assert not bool(candidates_cross(jnp.asarray(hairpin[None]), contact))
 
 
-def test_candidate_test_agrees_with_the_dense_test_within_the_trust_radius():
+def test_candidate_test_agrees_with_every_pair_within_the_trust_radius():
     # Two sides 0.04 apart; every point moved by at most the trust radius in a random
     # direction. Inside the radius the candidates hold every pair that can cross, so the
-    # candidate test must say exactly what the dense test says, crossing or not.
+    # candidate test must say what the test of every pair says, crossing or not (random
+    # moves touch with probability zero, so the sweep's strict test is the reference).
     rng = np.random.default_rng(7)
     hairpin = _hairpin(0.04, points_per_side=60)
     trust = 0.025
@@ -83,11 +97,11 @@ def test_candidate_test_agrees_with_the_dense_test_within_the_trust_radius():
         direction = rng.normal(size=hairpin.shape)
         direction /= np.linalg.norm(direction, axis=1, keepdims=True)
         moved = hairpin + direction * rng.uniform(0, trust, size=(len(hairpin), 1))
-        dense = int(np.asarray(crossings(jnp.asarray(moved[None])))[0]) > 0
+        every_pair = _curves.segment_crossings(moved) > 0
         candidate = bool(candidates_cross(jnp.asarray(moved[None]), contact))
-        assert not bool(_contact.outside_trust(jnp.asarray(moved[None]), contact))
-        agree += dense == candidate
-        crossed += dense
+        assert float(_contact.displacement_sq(jnp.asarray(moved[None]), contact)) <= trust**2
+        agree += every_pair == candidate
+        crossed += every_pair
     assert agree == 60
     assert 0 < crossed < 60  # the moves do cross sometimes, and not always
 
@@ -152,3 +166,15 @@ def test_contact_curves_are_the_free_curves_and_the_mid_blends():
     assert curves.shape == (6, 5, 2)
     np.testing.assert_array_equal(curves[:3], path[1:])
     np.testing.assert_array_equal(curves[3:], 0.5 * (path[1:] + path[:-1]))
+
+
+def test_contact_crossings_count_each_contact_curve():
+    # A path whose middle curve is a figure eight: it and both mid-blends next to it cross.
+    t = 2 * np.pi * np.arange(64) / 64
+    circle = np.stack([np.cos(t), np.sin(t)], -1)
+    eight = np.stack([np.sin(t), np.sin(t) * np.cos(t)], -1)
+    counts = _contact.contact_crossings(np.stack([circle, eight, 1.01 * circle]))
+    assert counts.shape == (4,)  # the two free curves, the two mid-blends
+    assert counts[0] > 0 and counts[1] == 0
+    expected = [_curves.segment_crossings(0.5 * (eight + end)) for end in (circle, 1.01 * circle)]
+    assert counts[2:].tolist() == expected

@@ -8,35 +8,17 @@ import numpy as np
 import pytest
 
 from solver_core import _curves, _quality, geodesic
-
-
-def _stroke(polyline, width: float) -> np.ndarray:
-    """The closed outline of a stroke of ``width`` along ``polyline`` (mitred, square ends)."""
-    line = np.asarray(polyline, dtype=float)
-    direction = np.diff(line, axis=0)
-    direction /= np.linalg.norm(direction, axis=1)[:, None]
-    normal = np.stack([-direction[:, 1], direction[:, 0]], axis=1)
-    offset = np.empty_like(line)
-    offset[0], offset[-1] = normal[0], normal[-1]
-    bisector = normal[:-1] + normal[1:]
-    bisector /= np.linalg.norm(bisector, axis=1)[:, None]
-    offset[1:-1] = bisector / np.sum(bisector * normal[1:], axis=1)[:, None]
-    return np.concatenate([line - 0.5 * width * offset, (line + 0.5 * width * offset)[::-1]])
-
-
-def _arc(centre, radius, start, stop, count):
-    angles = np.linspace(start, stop, count)
-    return np.asarray(centre) + radius * np.stack([np.cos(angles), np.sin(angles)], axis=1)
+from tests.solver.letters import arc, outline
 
 
 def _letter_s() -> np.ndarray:
-    upper = _arc((0.0, 0.5), 0.5, 0.2 * np.pi, 1.5 * np.pi, 12)
-    lower = _arc((0.0, -0.5), 0.5, 0.5 * np.pi, -0.8 * np.pi, 12)
-    return _stroke(np.concatenate([upper, lower[1:]]), 0.22)
+    upper = arc((0.0, 0.5), 0.5, 0.2 * np.pi, 1.5 * np.pi, 12)
+    lower = arc((0.0, -0.5), 0.5, 0.5 * np.pi, -0.8 * np.pi, 12)
+    return outline(np.concatenate([upper, lower[1:]]), 0.22, cap=1)
 
 
 def _letter_z() -> np.ndarray:
-    return _stroke([(-1, 1), (1, 1), (-1, -1), (1, -1)], 0.3)
+    return outline([(-1, 1), (1, 1), (-1, -1), (1, -1)], 0.3, cap=1)
 
 
 # Small, and a short iteration budget: the guarantee (no crossing anywhere) holds at every
