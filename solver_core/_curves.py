@@ -374,35 +374,43 @@ def subdivide_to(polygon: np.ndarray, size: int) -> np.ndarray:
     return np.concatenate(parts)
 
 
+def overlapping_edge_pairs(low: np.ndarray, high: np.ndarray, n: int):
+    """Pairs ``(i, j)`` of edges whose boxes overlap, of ``m`` closed curves of ``n`` edges
+    each (``low``, ``high``: ``[m·n, 2]``, the boxes' corners, curve by curve), within one
+    curve and not neighbours along it.
+
+    Sweep and prune on x: only edges whose x-ranges overlap are paired, ``O(n)`` pairs for a
+    curve rather than ``n²``; the curves are moved apart along x so one sweep does them all.
+    """
+    count = len(low) // n
+    spacing = 2.0 * (high[:, 0].max() - low[:, 0].min() + 1.0)
+    shift = np.repeat(np.arange(count) * spacing, n)
+    xmin, xmax = low[:, 0] + shift, high[:, 0] + shift
+    order = np.argsort(xmin, kind="stable")
+    # For the edge at sorted position k, candidates are the later sorted edges whose xmin
+    # is at most this edge's xmax.
+    upper = np.searchsorted(xmin[order], xmax[order], side="right")
+    counts = np.maximum(upper - np.arange(len(low)) - 1, 0)
+    total = int(counts.sum())
+    earlier = np.repeat(np.arange(len(low)), counts)
+    later = earlier + 1 + np.arange(total) - np.repeat(np.cumsum(counts) - counts, counts)
+    i, j = order[earlier], order[later]
+    gap = np.abs(i - j)
+    keep = (gap > 1) & (gap != n - 1)  # the shift keeps curves apart; neighbours share a point
+    i, j = i[keep], j[keep]
+    keep = (low[i, 1] <= high[j, 1]) & (low[j, 1] <= high[i, 1])
+    return i[keep], j[keep]
+
+
 def segment_crossings(curve: np.ndarray) -> int:
     """Number of pairs of non-adjacent edges of a closed polygon that cross.
 
-    Sweep and prune on x: only edge pairs whose x-ranges overlap are tested, which for a
-    curve is ``O(n)`` pairs rather than ``n²``. Touching without crossing does not count.
+    Only edge pairs whose boxes overlap are tested (:func:`overlapping_edge_pairs`).
+    Touching without crossing does not count.
     """
-    n = len(curve)
     a = curve
     b = np.roll(curve, -1, axis=0)
-    xmin, xmax = np.minimum(a[:, 0], b[:, 0]), np.maximum(a[:, 0], b[:, 0])
-    order = np.argsort(xmin, kind="stable")
-    sorted_min, sorted_max = xmin[order], xmax[order]
-    # For the edge at sorted position k, candidates are the later sorted edges whose xmin
-    # is at most this edge's xmax.
-    upper = np.searchsorted(sorted_min, sorted_max, side="right")
-    counts = np.maximum(upper - np.arange(n) - 1, 0)
-    if counts.sum() == 0:
-        return 0
-    first = np.repeat(np.arange(n), counts)
-    offsets = np.arange(counts.sum()) - np.repeat(np.cumsum(counts) - counts, counts)
-    second = first + 1 + offsets
-    i, j = order[first], order[second]
-    gap = np.abs(i - j)
-    adjacent = (gap <= 1) | (gap == n - 1)
-    i, j = i[~adjacent], j[~adjacent]
-    ymin_i, ymax_i = np.minimum(a[i, 1], b[i, 1]), np.maximum(a[i, 1], b[i, 1])
-    ymin_j, ymax_j = np.minimum(a[j, 1], b[j, 1]), np.maximum(a[j, 1], b[j, 1])
-    overlap = (ymin_i <= ymax_j) & (ymin_j <= ymax_i)
-    i, j = i[overlap], j[overlap]
+    i, j = overlapping_edge_pairs(np.minimum(a, b), np.maximum(a, b), len(curve))
 
     def orientation(p: np.ndarray, q: np.ndarray, r: np.ndarray) -> np.ndarray:
         return (q[:, 0] - p[:, 0]) * (r[:, 1] - p[:, 1]) - (q[:, 1] - p[:, 1]) * (r[:, 0] - p[:, 0])

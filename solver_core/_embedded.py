@@ -445,6 +445,9 @@ def _bv2_lengths(nodes: np.ndarray) -> np.ndarray:
     energy rewards. On letter pairs at 256 points and 10 curves it about halved the starting
     path's energy under the BV² metric and more under H² (S → Z: 16 800 → 8 900 and 34 900
     → 14 600).
+
+    NumPy rather than the solver's own :func:`~solver_core._energies.step_speeds`: the number
+    of nodes differs from pair to pair, and a jitted function would compile anew for each.
     """
     base = 0.5 * (nodes[1:] + nodes[:-1])
     field = np.diff(nodes, axis=0)
@@ -506,13 +509,13 @@ def _crossing_blends(first: np.ndarray, second: np.ndarray) -> np.ndarray:
     """Whether ``(1 − s) first[k] + s second[k]`` crosses itself for some ``s`` in ``[0, 1]``.
 
     ``first`` and ``second`` are ``shape=[m, n, 2]``; the answer is ``shape=[m]``. Candidate
-    edge pairs are those whose boxes over the whole blend overlap (swept and pruned on x, as
-    in :func:`~solver_core._curves.segment_crossings`, all blends at once). For a pair, the four
-    orientation tests are quadratics in ``s``; their signs are constant between consecutive
+    edge pairs are those whose boxes over the whole blend overlap
+    (:func:`~solver_core._curves.overlapping_edge_pairs`, all blends at once). For a pair,
+    the four orientation tests are quadratics in ``s``; their signs are constant between consecutive
     roots, so testing the middle of each such interval finds every ``s`` at which the pair
     crosses (a crossing is strict, so it lasts over an interval).
     """
-    m, n, _ = first.shape
+    n = first.shape[1]
     crossing = ~(np.isfinite(first).all(axis=(1, 2)) & np.isfinite(second).all(axis=(1, 2)))
     if crossing.any():
         # Not a curve at all: counted as crossing, and the rest checked without it.
@@ -523,24 +526,7 @@ def _crossing_blends(first: np.ndarray, second: np.ndarray) -> np.ndarray:
     ends = np.roll(starts, -1, axis=2)
     low = np.minimum(starts, ends).min(axis=0).reshape(-1, 2)
     high = np.maximum(starts, ends).max(axis=0).reshape(-1, 2)
-    # Each blend's edges are moved along x clear of the others' so that one sweep does all.
-    spacing = 2.0 * (high[:, 0].max() - low[:, 0].min() + 1.0)
-    shift = np.repeat(np.arange(m) * spacing, n)
-    xmin, xmax = low[:, 0] + shift, high[:, 0] + shift
-    order = np.argsort(xmin, kind="stable")
-    upper = np.searchsorted(xmin[order], xmax[order], side="right")
-    counts = np.maximum(upper - np.arange(m * n) - 1, 0)
-    total = int(counts.sum())
-    if total == 0:
-        return crossing
-    earlier = np.repeat(np.arange(m * n), counts)
-    later = earlier + 1 + np.arange(total) - np.repeat(np.cumsum(counts) - counts, counts)
-    e, f = order[earlier], order[later]
-    gap = np.abs(e - f)
-    keep = (gap > 1) & (gap != n - 1)  # same blend (the shift), and not neighbours
-    e, f = e[keep], f[keep]
-    keep = (low[e, 1] <= high[f, 1]) & (low[f, 1] <= high[e, 1])
-    e, f = e[keep], f[keep]
+    e, f = _curves.overlapping_edge_pairs(low, high, n)
     if len(e) == 0:
         return crossing
     at_0, at_1 = starts[0].reshape(-1, 2), starts[1].reshape(-1, 2)
