@@ -88,6 +88,12 @@ def _arguments(argv: list[str] | None) -> argparse.Namespace:
         "--sheet", type=Path, default=ROOT / "docs" / "images" / "quality_suite.png"
     )
     parser.add_argument("--markdown", action="store_true", help="print a table per metric")
+    parser.add_argument(
+        "--table",
+        type=Path,
+        metavar="REPORT",
+        help="solve nothing: print a saved report's configs side by side, a table per metric",
+    )
     args = parser.parse_args(argv)
     if args.pairs and args.quick:
         parser.error("--pairs and --quick: give one")
@@ -312,6 +318,40 @@ def _markdown(records: list[dict], metric: str, inbetweens: int, blends: int) ->
     return "\n".join(lines)
 
 
+def _side_by_side(records: list[dict], metric: str) -> str:
+    """One row per pair: the linear blend, then each config, as ``crossing keys / crossing
+    blends, area ×, diameter ×`` (and, solved, ``energy, status, seconds``)."""
+    rows = [r for r in records if r["metric"] == metric]
+    configs = list(dict.fromkeys(r["config"] for r in rows))
+    lines = [
+        f"### {metric}",
+        "",
+        "| pair | linear blend | " + " | ".join(configs) + " |",
+        "|" + "---|" * (2 + len(configs)),
+    ]
+
+    def figures(f: dict) -> str:
+        return (
+            f"{f['crossing_inbetweens']} / {f['subframe_crossings']}, {f['area_ratio']:.2f}, "
+            f"{f['diameter_ratio']:.2f}"
+        )
+
+    for pair in dict.fromkeys(r["pair"] for r in rows):
+        entries = {r["config"]: r for r in rows if r["pair"] == pair}
+        cells = [figures(entries[configs[0]]["linear"])]
+        for config in configs:
+            solved = entries[config]["solved"] if config in entries else {"status": "error"}
+            if solved["status"] == "error":
+                cells.append("error")
+                continue
+            cells.append(
+                f"{figures(solved)}, {solved['energy']:.4g}, {solved['status']}, "
+                f"{solved['seconds']:.1f} s"
+            )
+        lines.append(f"| {pair} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
 def _rows(pair: str, rows) -> list[str]:
     return [
         f"| {pair} | {label} | {f['crossing_inbetweens']} | {f['subframe_crossings']} | "
@@ -458,6 +498,16 @@ def contact_sheet(records: list[dict], paths: dict, args, path: Path) -> None:
 
 def main(argv: list[str] | None = None) -> int:
     args = _arguments(argv)
+    if args.table is not None:
+        report = json.loads(args.table.read_text())
+        print(f"{report['date']} · commit {report['commit']} · {report['machine']}")
+        for metric in dict.fromkeys(r["metric"] for r in report["records"]):
+            print()
+            print(_side_by_side(report["records"], metric))
+        print()
+        for summary in report.get("summaries", []):
+            print(_summary_line(summary))
+        return 0
     for metric in args.metrics:  # bad option names or values fail before any solve
         for _, config in args.config:
             _options(metric, args, config)
