@@ -1,0 +1,911 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
+"""Morphs between two *sets* of closed curves: text and logos, islands with holes.
+
+A word in Blender's font is several closed splines: islands (the letters' outlines) and holes
+(the counters of A, B, O, P, 8, e). :func:`morph_parts` finds which curve is an island and
+which a hole of which island (even-odd containment, as Blender fills 2D curves), pairs the
+parts of the source with those of the target, solves one :func:`solver_core.geodesic` per
+pair, lets an unpaired part grow from a point or shrink into one, and reports the figures of
+the whole morph in one :class:`MorphResult`.
+
+Everything here but :func:`morph_parts`' solves is NumPy (and SciPy's assignment solver,
+imported when a pairing is made): the module imports no JAX, so ``import solver_core`` stays
+cheap for a host application that only reads the result type.
+
+Not yet done: parts are solved one after another (a batched solve of the parts of equal size
+is the next lever for speed), and parts may cross *each other* on the way; such crossings
+are counted (:attr:`MorphResult.crossings`), not prevented.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from . import _curves
+from ._errors import InputError
+from ._options import SolverOptions
+from ._result import GeodesicResult, Progress, Status
+
+# A part that grows or shrinks is never baked at zero size (a curve of zero area fills
+# nothing and its shape key would be degenerate): its smallest copy is this fraction of it.
+TINY_SCALE = 1e-3
+# Points per part: halvings of ``points`` allowed (a word then compiles at most this many
+# program sizes plus one), and the smallest count a part gets that way.
+POINT_HALVINGS = 2
+MIN_PART_POINTS = 32
+
+# A vertex closer than this (relative to the curve's size) to another curve's outline is on
+# it: it cannot tell inside from outside.
+_TOUCH_RTOL = 1e-9
+
+KINDS = ("island", "hole")
+HOWS = ("geodesic", "grow", "shrink")
+# Worst first: the status of a morph is the worst of its parts'.
+_SEVERITY = {
+    Status.CONVERGED: 0,
+    Status.ITERATION_LIMIT: 1,
+    Status.CANCELLED: 2,
+    Status.FAILED: 3,
+}
+
+ProgressCallback = Callable[[Progress], object]
+
+
+@dataclass(frozen=True)
+class PartPair:
+    """One output spline of a morph: which input curves it joins and how.
+
+    Attributes:
+        source: index of the source curve (input order), or ``None`` for a part that grows.
+        target: index of the target curve, or ``None`` for a part that shrinks.
+        kind: ``"island"`` or ``"hole"``.
+        island: index into :attr:`MorphResult.pairs` of the island this part belongs to (its
+            own index for an island).
+        how: ``"geodesic"`` (both ends exist: a solve), ``"grow"`` (target only) or
+            ``"shrink"`` (source only).
+    """
+
+    source: int | None
+    target: int | None
+    kind: str
+    island: int
+    how: str
+
+
+@dataclass(frozen=True)
+class MorphResult:
+    """A morph of several parts: one path per output spline and the figures of the whole.
+
+    The fields the add-on reads from a :class:`GeodesicResult` mean the same here, so both
+    can be handled alike.
+
+    Attributes:
+        paths: one ``shape=[N, n_k, 2]`` float64 array per pair, in :attr:`pairs` order, in
+            the caller's coordinates; every curve counter-clockwise (as ``geodesic``'s).
+        pairs: the :class:`PartPair` of each path: islands, each followed by its holes.
+        parts: the :class:`GeodesicResult` of each pair solved as a geodesic, ``None`` for a
+            part that grows or shrinks (or that a cancel left unsolved).
+        energy: sum of the solved parts' energies (each in its own normalised units).
+        length: ``sqrt(Σ length_k²)``: the length of the product of constant-speed geodesics
+            (a path in the product of the parts' shape spaces); growing and shrinking parts
+            add nothing.
+        iterations: optimiser iterations, all parts together.
+        converged: every solved part converged.
+        status: the worst of the solved parts' (``failed`` > ``cancelled`` >
+            ``iteration_limit`` > ``converged``).
+        cancelled: the progress callback asked to stop; the parts after the one it stopped
+            were not solved (their paths are straight blends of their resampled ends).
+        message: a sentence on the parts and how their solves ended.
+        seconds: wall time of the whole job.
+        crossings: ``shape=[N]``, per step: self-crossing edge pairs of every part plus edge
+            pairs of *different* parts that cross (:func:`morph_crossings`).
+        holes_outside: ``shape=[N]``, per step: holes whose first vertex lies outside their
+            island's curve (a hole that crosses its island shows in ``crossings`` too).
+        min_edge_ratio: smallest edge over mean edge, over every curve of every part.
+        options: the options of the job (``points`` the count of the longest part).
+    """
+
+    paths: tuple[np.ndarray, ...]
+    pairs: tuple[PartPair, ...]
+    parts: tuple[GeodesicResult | None, ...]
+    energy: float
+    length: float
+    iterations: int
+    converged: bool
+    status: Status
+    cancelled: bool
+    message: str
+    seconds: float
+    crossings: np.ndarray
+    holes_outside: np.ndarray
+    min_edge_ratio: float
+    options: SolverOptions
+
+    @property
+    def path(self) -> np.ndarray:
+        """The one path of a single-part morph (code written for :class:`GeodesicResult`).
+
+        Raises:
+            ValueError: the morph has several parts.
+        """
+        if len(self.paths) != 1:
+            count = len(self.paths)
+            raise ValueError(f"a morph of {count} parts has {count} paths: use .paths")
+        return self.paths[0]
+
+    @property
+    def self_intersections(self) -> tuple[int, ...]:
+        """Indices of the steps where some part crosses itself or another part."""
+        return tuple(int(i) for i in np.flatnonzero(self.crossings))
+
+    def to_dict(self, include_path: bool = False) -> dict:
+        """A JSON-ready summary, with the pairs and each solved part's summary (the paths
+        themselves only if asked)."""
+        summary = {
+            "energy": self.energy,
+            "length": self.length,
+            "iterations": self.iterations,
+            "converged": self.converged,
+            "status": str(self.status),
+            "cancelled": self.cancelled,
+            "message": self.message,
+            "seconds": self.seconds,
+            "self_intersections": list(self.self_intersections),
+            "crossings": self.crossings.tolist(),
+            "holes_outside": self.holes_outside.tolist(),
+            "min_edge_ratio": self.min_edge_ratio,
+            "options": dataclasses.asdict(self.options),
+            "pairs": [dataclasses.asdict(pair) for pair in self.pairs],
+            "parts": [
+                None if part is None else part.to_dict(include_path=False) for part in self.parts
+            ],
+        }
+        if include_path:
+            summary["paths"] = [path.tolist() for path in self.paths]
+        return summary
+
+
+# ---------------------------------------------------------------------------------------
+# Geometry of sets of curves
+
+
+def centroid(curve: np.ndarray) -> np.ndarray:
+    """Area centroid of a closed polygon (either orientation), ``shape=[2]``."""
+    x, y = curve[:, 0], curve[:, 1]
+    xn, yn = np.roll(x, -1), np.roll(y, -1)
+    cross = x * yn - xn * y
+    area = 0.5 * np.sum(cross)
+    return np.array([np.sum((x + xn) * cross), np.sum((y + yn) * cross)]) / (6.0 * area)
+
+
+def points_inside(points: np.ndarray, polygon: np.ndarray, chunk: int = 256) -> np.ndarray:
+    """Even-odd test of each point against a closed polygon, ``shape=[p]`` bool.
+
+    A horizontal ray to the right of each point crosses the polygon's edges an odd number of
+    times when the point is inside. Points are processed in chunks so memory stays
+    ``O(chunk · m)``.
+    """
+    a, b = polygon, np.roll(polygon, -1, axis=0)
+    inside = np.empty(len(points), dtype=bool)
+    for first in range(0, len(points), chunk):
+        block = points[first : first + chunk]
+        y = block[:, 1:2]
+        straddles = (a[None, :, 1] > y) != (b[None, :, 1] > y)
+        # Where an edge straddles the ray's height it is not horizontal: no division by 0.
+        rise = np.where(straddles, b[None, :, 1] - a[None, :, 1], 1.0)
+        x_at = a[None, :, 0] + (y - a[None, :, 1]) * (b[None, :, 0] - a[None, :, 0]) / rise
+        hits = straddles & (block[:, 0:1] < x_at)
+        inside[first : first + chunk] = np.count_nonzero(hits, axis=1) % 2 == 1
+    return inside
+
+
+def crossing_edge_pairs(curves: Sequence[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+    """Which curves cross which: one entry per pair of edges of *different* curves that
+    cross, ``(first, second)`` the two curves' indices, ``first < second``.
+
+    Sweep and prune on x over all edges at once (as :func:`_curves.overlapping_edge_pairs`
+    does within one curve): only edges whose boxes overlap are tested. Touching without
+    crossing does not count, as in :func:`_curves.segment_crossings`.
+    """
+    if len(curves) < 2:
+        empty = np.zeros(0, dtype=int)
+        return empty, empty
+    a = np.concatenate(curves)
+    b = np.concatenate([np.roll(curve, -1, axis=0) for curve in curves])
+    owner = np.repeat(np.arange(len(curves)), [len(curve) for curve in curves])
+    low, high = np.minimum(a, b), np.maximum(a, b)
+    order = np.argsort(low[:, 0], kind="stable")
+    upper = np.searchsorted(low[order, 0], high[order, 0], side="right")
+    counts = np.maximum(upper - np.arange(len(a)) - 1, 0)
+    earlier = np.repeat(np.arange(len(a)), counts)
+    before = np.repeat(np.cumsum(counts) - counts, counts)
+    later = earlier + 1 + np.arange(int(counts.sum())) - before
+    i, j = order[earlier], order[later]
+    keep = (owner[i] != owner[j]) & (low[i, 1] <= high[j, 1]) & (low[j, 1] <= high[i, 1])
+    i, j = i[keep], j[keep]
+
+    def orientation(p: np.ndarray, q: np.ndarray, r: np.ndarray) -> np.ndarray:
+        return (q[:, 0] - p[:, 0]) * (r[:, 1] - p[:, 1]) - (q[:, 1] - p[:, 1]) * (r[:, 0] - p[:, 0])
+
+    crosses = (orientation(a[i], b[i], a[j]) * orientation(a[i], b[i], b[j]) < 0) & (
+        orientation(a[j], b[j], a[i]) * orientation(a[j], b[j], b[i]) < 0
+    )
+    first, second = owner[i[crosses]], owner[j[crosses]]
+    return np.minimum(first, second), np.maximum(first, second)
+
+
+def morph_crossings(
+    paths: Sequence[np.ndarray], self_crossings: Sequence[np.ndarray | None] | None = None
+) -> np.ndarray:
+    """Crossings of a morph at each step, ``shape=[N]`` int.
+
+    Args:
+        paths: one ``shape=[N, n_k, 2]`` path per part, all with the same ``N``.
+        self_crossings: optionally, per part, its self-crossing counts ``shape=[N]``
+            already known (a solved part's :attr:`GeodesicResult.crossings`), or ``None``
+            to count them here.
+
+    Returns:
+        Per step, the self-crossing edge pairs of every part's curve plus the edge pairs of
+        two different parts' curves that cross.
+    """
+    steps = len(paths[0])
+    known = self_crossings if self_crossings is not None else [None] * len(paths)
+    counts = np.zeros(steps, dtype=int)
+    for path, crossings in zip(paths, known, strict=True):
+        if crossings is None:
+            crossings = [_curves.segment_crossings(curve) for curve in path]
+        counts += np.asarray(crossings, dtype=int)
+    for step in range(steps):
+        counts[step] += len(crossing_edge_pairs([path[step] for path in paths])[0])
+    return counts
+
+
+def holes_outside(paths: Sequence[np.ndarray], pairs: Sequence[PartPair]) -> np.ndarray:
+    """Per step, the holes whose first vertex is outside their island's curve, ``shape=[N]``.
+
+    One vertex is enough: a hole that crosses its island's outline is counted by
+    :func:`morph_crossings`; this catches a hole that has drifted out whole.
+    """
+    counts = np.zeros(len(paths[0]), dtype=int)
+    for index, pair in enumerate(pairs):
+        if pair.kind != "hole":
+            continue
+        hole, island = paths[index], paths[pair.island]
+        for step in range(len(hole)):
+            counts[step] += not points_inside(hole[step, :1], island[step])[0]
+    return counts
+
+
+def interior_point(curve: np.ndarray) -> np.ndarray:
+    """A point well inside a closed polygon, ``shape=[2]``: where a part grows from.
+
+    The area centroid when it is inside and not much closer to the outline than the best of
+    a 16 × 16 grid of points in the curve's box (so a convex shape grows from its centroid);
+    otherwise that best grid point (the centroid of a C or a U lies outside it).
+    """
+    centre = centroid(curve)
+    low, high = curve.min(axis=0), curve.max(axis=0)
+    u = (np.arange(16) + 0.5) / 16
+    grid = low + (high - low) * np.stack(np.meshgrid(u, u), axis=-1).reshape(-1, 2)
+    grid = grid[points_inside(grid, curve)]
+    if len(grid) == 0:
+        return centre
+    clearance = _curves.distance_to_polygon(grid, curve)
+    best = int(np.argmax(clearance))
+    if points_inside(centre[None], curve)[0]:
+        if _curves.distance_to_polygon(centre[None], curve)[0] >= 0.5 * clearance[best]:
+            return centre
+    return grid[best]
+
+
+# ---------------------------------------------------------------------------------------
+# Structure: islands and holes
+
+
+@dataclass(frozen=True)
+class Structure:
+    """Islands and holes of one set of curves (even-odd containment).
+
+    Attributes:
+        kinds: ``"island"`` or ``"hole"`` per curve, input order.
+        islands: per curve, the index of its island (itself for an island).
+        depth: per curve, how many of the other curves contain it.
+    """
+
+    kinds: tuple[str, ...]
+    islands: tuple[int, ...]
+    depth: tuple[int, ...]
+
+
+def validated_curves(curves: object, name: str) -> list[np.ndarray]:
+    """Each curve checked by :func:`_curves.as_curve` and made counter-clockwise.
+
+    Raises:
+        InputError: not a sequence of curves, no curve, or a bad curve (named by index).
+    """
+    if isinstance(curves, np.ndarray) and curves.ndim == 2:
+        raise InputError(
+            f"{name} curves: got one array of shape {curves.shape}; pass a sequence of curves "
+            "(for one curve, [curve])"
+        )
+    try:
+        items = list(curves)  # type: ignore[call-overload]
+    except TypeError:
+        raise InputError(f"{name} curves: expected a sequence of (m, 2) arrays") from None
+    if not items:
+        raise InputError(f"{name} curves: no curve given; a morph needs at least one each side")
+    return [
+        _curves.orient_counter_clockwise(_curves.as_curve(curve, f"{name} curve {index}"))
+        for index, curve in enumerate(items)
+    ]
+
+
+def find_structure(curves: Sequence[np.ndarray], name: str = "curves") -> Structure:
+    """Islands and holes by containment, as Blender fills a 2D curve (even-odd).
+
+    A curve inside an odd number of the others is a hole of the innermost curve containing
+    it (an island); inside an even number (0, or inside a hole) it is an island.
+
+    Args:
+        curves: validated closed curves (:func:`validated_curves`), ``shape=[m_i, 2]`` each.
+        name: ``"source"`` or ``"target"``, for error messages.
+
+    Raises:
+        InputError: two curves cross each other, or coincide, naming their indices.
+    """
+    first, second = crossing_edge_pairs(curves)
+    if len(first):
+        pairs = sorted({(int(i), int(j)) for i, j in zip(first, second, strict=True)})
+        listed = ", ".join(f"{i} and {j}" for i, j in pairs)
+        raise InputError(
+            f"{name} curves {listed} cross each other; the parts of a morph must be disjoint "
+            "outlines (islands and holes), so separate or join the overlapping curves"
+        )
+    count = len(curves)
+    low = np.array([curve.min(axis=0) for curve in curves])
+    high = np.array([curve.max(axis=0) for curve in curves])
+    areas = np.array([abs(_curves.signed_area(curve)) for curve in curves])
+    inside = np.zeros((count, count), dtype=bool)  # inside[a, b]: curve a lies in curve b
+    for a in range(count):
+        for b in range(count):
+            if a == b or np.any(low[a] < low[b]) or np.any(high[a] > high[b]):
+                continue
+            # Without crossings every vertex off the other outline agrees; those on it (a
+            # curve that touches another) say nothing.
+            size = max(float(np.max(high[b] - low[b])), np.finfo(float).tiny)
+            off = _curves.distance_to_polygon(curves[a], curves[b]) > _TOUCH_RTOL * size
+            if not np.any(off):
+                raise InputError(
+                    f"{name} curves {min(a, b)} and {max(a, b)} coincide (every point of one "
+                    "lies on the other); remove the duplicate"
+                )
+            inside[a, b] = np.mean(points_inside(curves[a][off], curves[b])) > 0.5
+    for a, b in zip(*np.nonzero(inside), strict=True):
+        if inside[b, a] or areas[a] >= areas[b]:
+            raise InputError(
+                f"{name} curves {min(a, b)} and {max(a, b)} overlap (they coincide or touch "
+                "along their outlines); remove the duplicate or separate them"
+            )
+    depth = inside.sum(axis=1)
+    kinds, islands = [], []
+    for a in range(count):
+        if depth[a] % 2 == 0:
+            kinds.append("island")
+            islands.append(a)
+        else:
+            containers = np.flatnonzero(inside[a])
+            # The innermost container is the one the most curves contain.
+            islands.append(int(containers[np.argmax(depth[containers])]))
+            kinds.append("hole")
+    return Structure(tuple(kinds), tuple(islands), tuple(int(d) for d in depth))
+
+
+# ---------------------------------------------------------------------------------------
+# Pairing
+
+
+def _features(curves: Sequence[np.ndarray], members: Sequence[int], frame: np.ndarray):
+    """Centroid and size (sqrt area) of the member curves in the frame that maps the box
+    ``frame = [low, high]`` to the unit square, ``shape=[len(members), 3]``."""
+    low, high = frame
+    extent = np.maximum(high - low, np.finfo(float).tiny)
+    rows = []
+    for index in members:
+        curve = curves[index]
+        position = (centroid(curve) - low) / extent
+        size = math.sqrt(abs(_curves.signed_area(curve)) / (extent[0] * extent[1]))
+        rows.append([*position, size])
+    return np.array(rows).reshape(-1, 3)
+
+
+def _box(curves: Sequence[np.ndarray]) -> np.ndarray:
+    union = np.concatenate(curves)
+    return np.stack([union.min(axis=0), union.max(axis=0)])
+
+
+def _assign(source_features: np.ndarray, target_features: np.ndarray) -> list[tuple]:
+    """Pairs of row indices minimising the summed squared feature distance; the rows of the
+    larger side left over come back paired with ``None``."""
+    from scipy.optimize import linear_sum_assignment
+
+    pairs: list[tuple] = []
+    if len(source_features) and len(target_features):
+        differences = source_features[:, None, :] - target_features[None, :, :]
+        rows, columns = linear_sum_assignment(np.sum(differences**2, axis=-1))
+        pairs = [(int(r), int(c)) for r, c in zip(rows, columns, strict=True)]
+    paired_s = {r for r, _ in pairs}
+    paired_t = {c for _, c in pairs}
+    pairs += [(r, None) for r in range(len(source_features)) if r not in paired_s]
+    pairs += [(None, c) for c in range(len(target_features)) if c not in paired_t]
+    return pairs
+
+
+def pair_parts(
+    source: Sequence[np.ndarray],
+    target: Sequence[np.ndarray],
+    source_structure: Structure,
+    target_structure: Structure,
+) -> list[tuple[int | None, int | None]]:
+    """The automatic pairing, as ``(source_index | None, target_index | None)``.
+
+    Islands pair with islands: each set's bounding box is mapped to the unit square (so two
+    words of different widths line up letter by letter), and the cost of a pair is the
+    squared distance between the islands' centroids plus the squared difference of their
+    sizes (sqrt area), both in those frames; :func:`scipy.optimize.linear_sum_assignment`
+    minimises the total (rectangular: the extra islands of the larger set are left
+    unpaired). The holes of two paired islands pair the same way, in the frames of the two
+    islands' boxes.
+    """
+    s_islands = [i for i, kind in enumerate(source_structure.kinds) if kind == "island"]
+    t_islands = [i for i, kind in enumerate(target_structure.kinds) if kind == "island"]
+    island_pairs = _assign(
+        _features(source, s_islands, _box(source)), _features(target, t_islands, _box(target))
+    )
+    result: list[tuple[int | None, int | None]] = []
+    for r, c in island_pairs:
+        s = None if r is None else s_islands[r]
+        t = None if c is None else t_islands[c]
+        result.append((s, t))
+        s_holes = [] if s is None else _holes_of(source_structure, s)
+        t_holes = [] if t is None else _holes_of(target_structure, t)
+        if s is None or t is None:
+            result += [(h, None) for h in s_holes] + [(None, h) for h in t_holes]
+            continue
+        hole_pairs = _assign(
+            _features(source, s_holes, _box([source[s]])),
+            _features(target, t_holes, _box([target[t]])),
+        )
+        result += [
+            (None if r2 is None else s_holes[r2], None if c2 is None else t_holes[c2])
+            for r2, c2 in hole_pairs
+        ]
+    return result
+
+
+def _holes_of(structure: Structure, island: int) -> list[int]:
+    return [
+        i
+        for i, (kind, owner) in enumerate(zip(structure.kinds, structure.islands, strict=True))
+        if kind == "hole" and owner == island
+    ]
+
+
+def check_pairing(
+    pairing: object, source_structure: Structure, target_structure: Structure
+) -> list[tuple[int | None, int | None]]:
+    """Validate a pairing given by the caller.
+
+    Raises:
+        InputError: naming the bad entry: not a ``(source, target)`` pair, an index out of
+            range or used twice, a curve left out, ``(None, None)``, a hole with an island,
+            or a hole pair whose islands are not paired together.
+    """
+    sizes = {"source": len(source_structure.kinds), "target": len(target_structure.kinds)}
+    seen: dict[str, dict[int, int]] = {"source": {}, "target": {}}
+    entries: list[tuple[int | None, int | None]] = []
+    try:
+        items = list(pairing)  # type: ignore[call-overload]
+    except TypeError:
+        raise InputError("pairing: expected a sequence of (source, target) index pairs") from None
+    for position, entry in enumerate(items):
+        try:
+            s, t = entry
+        except (TypeError, ValueError):
+            raise InputError(
+                f"pairing entry {position} ({entry!r}): expected a (source, target) pair"
+            ) from None
+        checked = []
+        for side, index in (("source", s), ("target", t)):
+            if index is None:
+                checked.append(None)
+                continue
+            if isinstance(index, bool) or not isinstance(index, (int, np.integer)):
+                raise InputError(
+                    f"pairing entry {position} ({entry!r}): {side} index {index!r} is not an "
+                    "integer or None"
+                )
+            if not 0 <= index < sizes[side]:
+                raise InputError(
+                    f"pairing entry {position} ({entry!r}): {side} index {index} is out of "
+                    f"range (there are {sizes[side]} {side} curves)"
+                )
+            if int(index) in seen[side]:
+                raise InputError(
+                    f"pairing entry {position} ({entry!r}): {side} curve {index} is already "
+                    f"in entry {seen[side][int(index)]}"
+                )
+            seen[side][int(index)] = position
+            checked.append(int(index))
+        s, t = checked
+        if s is None and t is None:
+            raise InputError(f"pairing entry {position}: (None, None) pairs nothing")
+        if s is not None and t is not None:
+            s_kind, t_kind = source_structure.kinds[s], target_structure.kinds[t]
+            if s_kind != t_kind:
+                raise InputError(
+                    f"pairing entry {position} ({entry!r}): source curve {s} is {_a(s_kind)} "
+                    f"and target curve {t} is {_a(t_kind)}; islands pair with islands, holes "
+                    "with holes"
+                )
+        entries.append((s, t))
+    for side, structure in (("source", source_structure), ("target", target_structure)):
+        missing = [i for i in range(len(structure.kinds)) if i not in seen[side]]
+        if missing:
+            raise InputError(
+                f"pairing: {side} curve(s) {', '.join(map(str, missing))} are in no entry; "
+                "every curve needs one (pair it with None to grow or shrink it)"
+            )
+    partner = {s: t for s, t in entries if s is not None}
+    for position, (s, t) in enumerate(entries):
+        if s is None or t is None or source_structure.kinds[s] != "hole":
+            continue
+        s_island, t_island = source_structure.islands[s], target_structure.islands[t]
+        if partner[s_island] != t_island:
+            raise InputError(
+                f"pairing entry {position} ({s}, {t}): source hole {s} lies in source island "
+                f"{s_island} and target hole {t} in target island {t_island}, but those "
+                "islands are not paired together; a hole pairs only within paired islands"
+            )
+    return entries
+
+
+def _a(kind: str) -> str:
+    return "an island" if kind == "island" else "a hole"
+
+
+def ordered_pairs(
+    entries: Sequence[tuple[int | None, int | None]],
+    source_structure: Structure,
+    target_structure: Structure,
+) -> tuple[PartPair, ...]:
+    """The pairs in output order: islands by source index (grown ones after, by target
+    index), each followed by its holes in the same order."""
+
+    def kind_of(s: int | None, t: int | None) -> str:
+        return source_structure.kinds[s] if s is not None else target_structure.kinds[t]
+
+    def key(entry: tuple[int | None, int | None]) -> tuple[int, int]:
+        s, t = entry
+        return (0, s) if s is not None else (1, t)  # type: ignore[return-value]
+
+    def island_entry(entry) -> tuple[int | None, int | None]:
+        s, t = entry
+        if s is not None:
+            owner = source_structure.islands[s]
+            return next(e for e in entries if e[0] == owner)
+        owner = target_structure.islands[t]
+        return next(e for e in entries if e[1] == owner)
+
+    islands = sorted((e for e in entries if kind_of(*e) == "island"), key=key)
+    holes = [e for e in entries if kind_of(*e) == "hole"]
+    pairs: list[PartPair] = []
+    for island in islands:
+        index = len(pairs)
+        pairs.append(PartPair(*island, "island", index, _how(*island)))
+        for hole in sorted((h for h in holes if island_entry(h) == island), key=key):
+            pairs.append(PartPair(*hole, "hole", index, _how(*hole)))
+    return tuple(pairs)
+
+
+def _how(source: int | None, target: int | None) -> str:
+    if source is None:
+        return "grow"
+    return "shrink" if target is None else "geodesic"
+
+
+# ---------------------------------------------------------------------------------------
+# Points per part
+
+
+def part_points(lengths: Sequence[float], points: int) -> list[int]:
+    """Vertex count of each part: ``points`` for the longest outline, others by length.
+
+    A part of perimeter ``L`` wants ``points · L / L_max`` vertices; that is rounded *up* to
+    the nearest of ``points``, ``points / 2``, ``points / 4`` (those that are whole numbers
+    and at least 32), so a word compiles the solver for at most three sizes.
+    """
+    sizes = [points]
+    for k in range(1, POINT_HALVINGS + 1):
+        if points % 2**k == 0 and points // 2**k >= MIN_PART_POINTS:
+            sizes.append(points // 2**k)
+    longest = max(lengths)
+    counts = []
+    for length in lengths:
+        wanted = points * length / longest
+        # A hair of slack so a length exactly half the longest gets exactly half.
+        counts.append(min(size for size in sizes if size >= wanted * (1 - 1e-12)))
+    return counts
+
+
+# ---------------------------------------------------------------------------------------
+# Paths that grow or shrink
+
+
+def scale_schedule(steps: int, grow: bool) -> np.ndarray:
+    """Scale of a growing (or shrinking) part at each step, ``shape=[N]``: smoothstep-eased
+    from ``TINY_SCALE`` to exactly 1 (reversed to shrink), so the part neither pops in nor
+    stops abruptly."""
+    t = np.linspace(0.0, 1.0, steps)
+    eased = t * t * (3.0 - 2.0 * t)
+    scale = TINY_SCALE + (1.0 - TINY_SCALE) * eased
+    return scale if grow else scale[::-1]
+
+
+def scaled_path(curve: np.ndarray, centres: np.ndarray, anchor: np.ndarray, grow: bool):
+    """The path of a part that grows into ``curve`` (or shrinks from it),
+    ``shape=[N, n, 2]``.
+
+    Args:
+        curve: ``shape=[n, 2]``, the end that exists.
+        centres: ``shape=[N, 2]``, where the part is at each step: curve ``k`` is
+            ``centres[k] + s_k (curve − anchor)``.
+        anchor: ``shape=[2]``, the point of ``curve`` that sits on the centres.
+        grow: the end is the last curve (else the first).
+    """
+    scale = scale_schedule(len(centres), grow)
+    path = centres[:, None, :] + scale[:, None, None] * (curve - anchor)[None]
+    # The end that exists is the end itself, not a rounding of it.
+    path[-1 if grow else 0] = curve
+    return path
+
+
+def _straight_path(source, target, points: int, steps: int, corner_angle: float):
+    """A straight blend of the two ends resampled: the stand-in path of a part that a
+    cancel left unsolved."""
+    start = _curves.resample_closed(source, points, corner_angle)
+    end = _curves.resample_closed(target, points, corner_angle)
+    shift, _ = _curves.best_cyclic_shift(start, end)
+    end = np.roll(end, -shift, axis=0)
+    t = np.linspace(0.0, 1.0, steps)[:, None, None]
+    return (1.0 - t) * start[None] + t * end[None]
+
+
+# ---------------------------------------------------------------------------------------
+# The morph
+
+
+def morph_parts(
+    source_curves: Sequence[object],
+    target_curves: Sequence[object],
+    *,
+    pairing: Sequence[tuple[int | None, int | None]] | None = None,
+    progress: ProgressCallback | None = None,
+    **geodesic_options: object,
+) -> MorphResult:
+    """Morph a set of closed curves (islands with holes) into another.
+
+    1. **Structure**: islands and holes by even-odd containment (:func:`find_structure`).
+    2. **Pairing**: islands with islands, holes with holes of paired islands, by position
+       and size in each set's normalised frame (:func:`pair_parts`), or as ``pairing`` says.
+    3. **Points per part**: ``points`` (default 256) for the part with the longest outline
+       (the longer of its two ends); every other part by its length, rounded up to
+       ``points``, ``points/2`` or ``points/4`` (whole, and at least 32), so that a word
+       compiles the solver for a few sizes only (:func:`part_points`).
+    4. **Solve**: one :func:`solver_core.geodesic` per pair with both ends, one after the
+       other, all with the same options but ``points``, so every path has ``steps`` curves.
+    5. **Grow and shrink**: a part with one end only is scaled about a point by
+       :func:`scale_schedule` (``1e-3`` to 1, smoothstep-eased; never 0, and the end that
+       exists exactly). An island, and the holes of an island that grows or shrinks,
+       scale about the island's :func:`interior_point` (one similarity for the island and
+       its holes, so they stay inside it). A hole whose island is paired scales about its
+       own interior point carried along the island's path by the island's bounding box at
+       each step, so it moves with the island.
+
+    Parts may cross each other on the way: such crossings are reported in
+    :attr:`MorphResult.crossings`, not avoided (each part's own self-avoidance works as in
+    ``geodesic``). A single curve each side gives exactly ``geodesic``'s path.
+
+    Args:
+        source_curves: closed planar curves, ``shape=[m_i, 2]`` each (last point not
+            repeated, either orientation), in one plane's coordinates shared with the
+            target's.
+        target_curves: likewise.
+        pairing: optional ``(source_index | None, target_index | None)`` per output part,
+            over the curves' input indices; ``None`` on one side grows or shrinks the other.
+        progress: called as ``progress(Progress(...))`` during each solve: ``fraction``
+            over the whole job (each solved part's share by its points), ``iteration`` the
+            job's total, ``energy`` the running part's objective, ``stage`` prefixed
+            ``"part k/K: "`` (``K`` the number of solved parts). A true return value stops
+            the job at once; the result then has ``cancelled=True``.
+        **geodesic_options: options of :func:`solver_core.geodesic` (any
+            :class:`SolverOptions` field).
+
+    Returns:
+        A :class:`MorphResult`.
+
+    Raises:
+        InputError: bad curves (fewer than 3 points, non-finite, zero area; named by side
+            and index), curves that cross each other or coincide, a bad ``pairing`` entry,
+            or bad options. Nothing is solved.
+    """
+    started = time.perf_counter()
+    options = SolverOptions.create(**geodesic_options)
+    source = validated_curves(source_curves, "source")
+    target = validated_curves(target_curves, "target")
+    source_structure = find_structure(source, "source")
+    target_structure = find_structure(target, "target")
+    if pairing is None:
+        entries = pair_parts(source, target, source_structure, target_structure)
+    else:
+        entries = check_pairing(pairing, source_structure, target_structure)
+    pairs = ordered_pairs(entries, source_structure, target_structure)
+    lengths = [
+        max(_curves.curve_length(source[p.source]) if p.source is not None else 0.0,
+            _curves.curve_length(target[p.target]) if p.target is not None else 0.0)
+        for p in pairs
+    ]  # fmt: skip
+    counts = part_points(lengths, options.points)
+
+    from ._solver import geodesic
+
+    solved = [index for index, pair in enumerate(pairs) if pair.how == "geodesic"]
+    total_points = sum(counts[index] for index in solved)
+    paths: list[np.ndarray | None] = [None] * len(pairs)
+    parts: list[GeodesicResult | None] = [None] * len(pairs)
+    done_share, done_iterations, reported = 0.0, 0, 0.0
+    cancelled_in: int | None = None
+    for number, index in enumerate(solved, start=1):
+        pair, share = pairs[index], counts[index] / total_points
+        label = f"part {number}/{len(solved)}"
+
+        def forward(
+            report: Progress, share=share, label=label, base=done_share, done=done_iterations
+        ) -> bool:
+            nonlocal reported
+            # Clamped: a part's own fraction may jump, the job's never goes back.
+            reported = min(max(reported, base + share * report.fraction), 1.0)
+            stop = progress(
+                Progress(
+                    done + report.iteration,
+                    report.energy,
+                    reported,
+                    f"{label}: {report.stage}",
+                )
+            )
+            return bool(stop)
+
+        settings = dict(geodesic_options)
+        if counts[index] != options.points:
+            settings["points"] = counts[index]
+        # The validated curves: ``geodesic``'s own checks leave them as they are, so one
+        # curve each side gives exactly what ``geodesic`` gives for the caller's arrays.
+        result = geodesic(
+            source[pair.source],
+            target[pair.target],
+            progress=None if progress is None else forward,
+            **settings,
+        )
+        parts[index], paths[index] = result, result.path
+        done_share += share
+        done_iterations += result.iterations
+        if result.cancelled:
+            cancelled_in = number
+            break
+
+    for index, pair in enumerate(pairs):
+        if paths[index] is None and pair.how == "geodesic":
+            paths[index] = _straight_path(
+                source[pair.source], target[pair.target], counts[index], options.steps,
+                options.corner_angle,
+            )  # fmt: skip
+    # Islands first: a hole that grows or shrinks may follow its island's path.
+    anchors: dict[int, np.ndarray] = {}
+    for index in sorted(range(len(pairs)), key=lambda i: pairs[i].kind != "island"):
+        pair = pairs[index]
+        if pair.how == "geodesic":
+            continue
+        grow = pair.how == "grow"
+        end = target[pair.target] if grow else source[pair.source]
+        curve = _curves.resample_closed(end, counts[index], options.corner_angle)
+        island = pairs[pair.island]
+        if pair.kind == "island" or island.how != "geodesic":
+            # One similarity for an island and its holes: they stay inside it.
+            if pair.kind == "island":
+                anchors[index] = interior_point(curve)
+            anchor = anchors[pair.island]
+            centres = np.repeat(anchor[None], options.steps, axis=0)
+        else:
+            anchor = interior_point(curve)
+            centres = _carried(anchor, paths[pair.island], -1 if grow else 0)
+        paths[index] = scaled_path(curve, centres, anchor, grow)
+
+    finished = tuple(paths)  # type: ignore[arg-type]
+    return _summary(finished, pairs, tuple(parts), options, started, cancelled_in, len(solved))
+
+
+def _carried(point: np.ndarray, path: np.ndarray, end: int) -> np.ndarray:
+    """Where ``point`` (given at the path's curve ``end``) goes at each step, carried by the
+    bounding box of the path's curves, ``shape=[N, 2]``."""
+    low, high = path.min(axis=1), path.max(axis=1)
+    relative = (point - low[end]) / np.maximum(high[end] - low[end], np.finfo(float).tiny)
+    return low + relative * (high - low)
+
+
+def _summary(
+    paths: tuple[np.ndarray, ...],
+    pairs: tuple[PartPair, ...],
+    parts: tuple[GeodesicResult | None, ...],
+    options: SolverOptions,
+    started: float,
+    cancelled_in: int | None,
+    solved_count: int,
+) -> MorphResult:
+    solved = [(i, part) for i, part in enumerate(parts) if part is not None]
+    worst = max((part.status for _, part in solved), key=_SEVERITY.__getitem__,
+                default=Status.CONVERGED)  # fmt: skip
+    cancelled = cancelled_in is not None
+    if cancelled and _SEVERITY[worst] < _SEVERITY[Status.CANCELLED]:
+        worst = Status.CANCELLED
+    hows = [pair.how for pair in pairs]
+    counts = [
+        f"{hows.count(how)} {word}"
+        for how, word in (("geodesic", "paired"), ("grow", "grown"), ("shrink", "shrunk"))
+        if hows.count(how)
+    ]
+    message = f"{len(pairs)} part{'s' if len(pairs) != 1 else ''}: {', '.join(counts)}"
+    numbers = {index: n for n, (index, _) in enumerate(solved, start=1)}
+    if cancelled:
+        message += (
+            f"; cancelled in part {cancelled_in}/{solved_count}, the parts after it not solved"
+        )
+    elif worst is Status.CONVERGED:
+        message += "; all converged"
+    else:
+        index, part = max(solved, key=lambda item: _SEVERITY[item[1].status])
+        bad = sum(part.status is not Status.CONVERGED for _, part in solved)
+        message += (
+            f"; {bad} of {solved_count} solved parts did not converge, the worst part "
+            f"{numbers[index]}/{solved_count}: {part.message}"
+        )
+    return MorphResult(
+        paths=paths,
+        pairs=pairs,
+        parts=parts,
+        energy=float(sum(part.energy for _, part in solved)),
+        length=float(math.sqrt(sum(part.length**2 for _, part in solved))),
+        iterations=int(sum(part.iterations for _, part in solved)),
+        converged=not cancelled and all(part.converged for _, part in solved),
+        status=worst,
+        cancelled=cancelled,
+        message=message,
+        seconds=time.perf_counter() - started,
+        # A solved part's own figures, so one part gives exactly geodesic's.
+        crossings=morph_crossings(
+            paths, [None if part is None else part.crossings for part in parts]
+        ),
+        holes_outside=holes_outside(paths, pairs),
+        min_edge_ratio=min(
+            min(_curves.min_edge_ratio(curve) for curve in path)
+            if part is None
+            else part.min_edge_ratio
+            for path, part in zip(paths, parts, strict=True)
+        ),
+        options=options,
+    )

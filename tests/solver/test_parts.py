@@ -1,0 +1,515 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
+"""Morphs of several parts (`solver_core._parts`): islands and holes, pairing, points per
+part, growing and shrinking parts, progress and cancel, crossings between parts.
+
+The solves are tiny (4 steps, 32 or 64 points, a few iterations): what is tested is how the
+parts are found, paired, sized, solved and put together, not how good each geodesic is
+(the other files test that). Each solve is made once per module by a fixture.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from solver_core import InputError, MorphResult, PartPair, _curves, _parts, _shapes
+from solver_core._result import Status
+
+# Small solves: the tests check the bookkeeping, not convergence.
+FAST = {"steps": 4, "max_iterations": 10, "relax_iterations": 5}
+
+
+def ring(centre, outer=1.0, inner=0.4, points=48):
+    """An island with one hole: the hole traversed clockwise, as fonts store it."""
+    return [_shapes.circle(points, outer, centre), _shapes.circle(points, inner, centre)[::-1]]
+
+
+def moved(curve, dx, dy):
+    return curve + np.array([dx, dy])
+
+
+def structure(curves):
+    return _parts.find_structure(_parts.validated_curves(curves, "source"), "source")
+
+
+def auto_pairs(source, target):
+    s = _parts.validated_curves(source, "source")
+    t = _parts.validated_curves(target, "target")
+    s_structure, t_structure = _parts.find_structure(s), _parts.find_structure(t)
+    return _parts.pair_parts(s, t, s_structure, t_structure), s_structure, t_structure
+
+
+# ---------------------------------------------------------------------------------------
+# Structure
+
+
+def test_a_ring_is_one_island_with_one_hole_whatever_the_orientations():
+    for outer_sign in (1, -1):
+        for inner_sign in (1, -1):
+            outer, inner = ring((0.0, 0.0))
+            curves = [inner[::inner_sign], outer[::outer_sign]]  # the hole first, on purpose
+            found = structure(curves)
+            assert found.kinds == ("hole", "island")
+            assert found.islands == (1, 1)
+            assert found.depth == (1, 0)
+
+
+def test_an_island_inside_a_hole_is_an_island_again():
+    # A target symbol: outer ring, its hole, a dot inside the hole, and a hole in the dot.
+    curves = [
+        _shapes.circle(64, 3.0),
+        _shapes.circle(64, 2.0),
+        _shapes.circle(32, 1.0),
+        _shapes.circle(16, 0.3),
+        _shapes.square(1.0, (6.0, 0.0)),
+    ]
+    found = structure(curves)
+    assert found.kinds == ("island", "hole", "island", "hole", "island")
+    # The innermost container: the dot's hole belongs to the dot, not to the outer ring.
+    assert found.islands == (0, 0, 2, 2, 4)
+    assert found.depth == (0, 1, 2, 3, 0)
+
+
+def test_curves_that_cross_each_other_are_refused_by_index(monkeypatch):
+    from solver_core import _solver, morph_parts
+
+    def no_solve(*args, **kwargs):
+        raise AssertionError("a solve ran before the input was checked")
+
+    monkeypatch.setattr(_solver, "geodesic", no_solve)
+    curves = [
+        _shapes.square(2.0, (0.0, 0.0)),
+        _shapes.square(2.0, (5.0, 0.0)),
+        _shapes.square(2.0, (1.0, 0.5)),  # overlaps curve 0
+    ]
+    with pytest.raises(InputError, match=r"source curves 0 and 2 cross each other"):
+        morph_parts(curves, [_shapes.circle(32)], **FAST)
+    with pytest.raises(InputError, match=r"target curves 0 and 2 cross"):
+        morph_parts([_shapes.circle(32)], curves, **FAST)
+
+
+def test_a_duplicated_curve_is_refused():
+    with pytest.raises(InputError, match=r"source curves 0 and 1 coincide"):
+        structure([_shapes.square(2.0), _shapes.square(2.0)[::-1]])
+    # Touching at a corner is allowed: two islands side by side.
+    found = structure([_shapes.square(2.0), moved(_shapes.square(2.0), 2.0, 2.0)])
+    assert found.kinds == ("island", "island")
+
+
+def test_bad_curves_are_refused_by_side_and_index():
+    good = _shapes.square(2.0)
+    cases = [
+        ([good, moved(good[:2], 5.0, 0.0)], r"source curve 1: a closed curve needs at least 3"),
+        ([good, np.array([[5.0, 0], [6, 0], [np.nan, 1]])], r"source curve 1: 1 point"),
+        ([good, np.array([[5.0, 0], [6, 0], [7, 0]])], r"source curve 1: the curve encloses"),
+    ]
+    for curves, message in cases:
+        with pytest.raises(InputError, match=message):
+            _parts.validated_curves(curves, "source")
+    with pytest.raises(InputError, match=r"pass a sequence of curves"):
+        _parts.validated_curves(good, "source")
+    with pytest.raises(InputError, match=r"no curve given"):
+        _parts.validated_curves([], "target")
+
+
+# ---------------------------------------------------------------------------------------
+# Pairing
+
+
+def test_two_rows_of_three_pair_in_reading_order_at_any_width_and_input_order():
+    # Source: three squares in a row 1 apart; target three circles 3 apart (3 times as wide)
+    # and given in another order. In one shared frame the target's left circle would be
+    # closest to the source's right square; each set's own unit frame pairs them in order.
+    source = [_shapes.square(0.5, (x, 0.0)) for x in (0.0, 1.0, 2.0)]
+    target_x = (9.0, 3.0, 6.0)  # target curve 1 is leftmost, then 2, then 0
+    target = [_shapes.circle(32, 0.4, (x, 0.2)) for x in target_x]
+    pairs, _, _ = auto_pairs(source, target)
+    assert sorted(pairs) == [(0, 1), (1, 2), (2, 0)]
+    # The source given in another order pairs by position, not by index.
+    pairs, _, _ = auto_pairs([source[2], source[0], source[1]], target)
+    assert sorted(pairs) == [(0, 0), (1, 1), (2, 2)]
+
+
+def test_a_ring_pairs_island_with_island_and_hole_with_hole():
+    source = ring((0.0, 0.0))
+    # The target's hole first and off-centre: pairing must follow the structure, not order.
+    outer, inner = ring((5.0, 1.0), 1.5, 0.5)
+    target = [moved(inner, 0.3, 0.0), outer]
+    pairs, s_structure, t_structure = auto_pairs(source, target)
+    assert sorted(pairs) == [(0, 1), (1, 0)]
+    ordered = _parts.ordered_pairs(pairs, s_structure, t_structure)
+    assert ordered == (
+        PartPair(0, 1, "island", 0, "geodesic"),
+        PartPair(1, 0, "hole", 0, "geodesic"),
+    )
+
+
+def test_holes_pair_only_within_paired_islands():
+    # Two rings each side: each hole must pair with the hole of its island's partner, even
+    # where a hole of the other island would be nearer in the plane.
+    source = ring((0.0, 0.0)) + ring((3.0, 0.0))
+    target = ring((0.0, 0.0), inner=0.3) + ring((3.0, 0.0), inner=0.5)
+    pairs, _, _ = auto_pairs(source, target)
+    assert sorted(pairs) == [(0, 0), (1, 1), (2, 2), (3, 3)]
+
+
+def test_an_island_cannot_be_paired_with_a_hole():
+    s_structure = structure(ring((0.0, 0.0)))
+    t_structure = structure(ring((0.0, 0.0)))
+    with pytest.raises(InputError, match=r"entry 0 .*source curve 0 is an island and target "):
+        _parts.check_pairing([(0, 1), (1, 0)], s_structure, t_structure)
+
+
+@pytest.mark.parametrize(
+    ("pairing", "message"),
+    [
+        ([(0, 0), (1, 1), (2, 1)], r"entry 2 .*target curve 1 is already in entry 1"),
+        ([(0, 0), (1, 1), (5, None)], r"entry 2 .*source index 5 is out of range"),
+        ([(0, 0), (1, 1), (-1, None)], r"entry 2 .*source index -1 is out of range"),
+        ([(0, 0), (1, 1)], r"source curve\(s\) 2 are in no entry"),
+        ([(0, 0), (1, 1), (2, None), (None, None)], r"entry 3: \(None, None\)"),
+        ([(0, 0), (1, 1), (2.0, None)], r"entry 2 .*source index 2.0 is not an integer"),
+        ([(0, 0), (1, 1), (2,)], r"entry 2 .*expected a \(source, target\) pair"),
+    ],
+)
+def test_bad_pairings_are_refused_naming_the_entry(pairing, message):
+    # Source: a ring and a square; target: a ring.
+    s_structure = structure([*ring((0.0, 0.0)), _shapes.square(1.0, (4.0, 0.0))])
+    t_structure = structure(ring((0.0, 0.0)))
+    with pytest.raises(InputError, match=message):
+        _parts.check_pairing(pairing, s_structure, t_structure)
+
+
+def test_an_overridden_hole_pair_needs_its_islands_paired():
+    s_structure = structure(ring((0.0, 0.0)) + ring((3.0, 0.0)))
+    t_structure = structure(ring((0.0, 0.0)) + ring((3.0, 0.0)))
+    # Islands paired straight, holes crossed over: refused.
+    with pytest.raises(InputError, match=r"entry 2 \(1, 3\): source hole 1 lies in source "):
+        _parts.check_pairing([(0, 0), (2, 2), (1, 3), (3, 1)], s_structure, t_structure)
+    # The same holes with their islands crossed over too: accepted as given.
+    entries = _parts.check_pairing([(0, 2), (2, 0), (1, 3), (3, 1)], s_structure, t_structure)
+    assert entries == [(0, 2), (2, 0), (1, 3), (3, 1)]
+
+
+# ---------------------------------------------------------------------------------------
+# Points per part
+
+
+def test_points_per_part_by_length_rounded_up_to_few_sizes():
+    # 256 for the longest; 153.6 and 128.0 (exactly half) want; 61.4 and 25.6 -> the
+    # smallest size 64 (256/4; no smaller size is allowed).
+    assert _parts.part_points([10.0, 6.0, 5.0, 2.4, 1.0], 256) == [256, 256, 128, 64, 64]
+    # 64: sizes 64 and 32 only (16 is below the minimum of 32).
+    assert _parts.part_points([10.0, 4.0, 1.0], 64) == [64, 32, 32]
+    # 100: 100 and 50 (25 is below 32); 48: 48 alone (24 is below 32).
+    assert _parts.part_points([10.0, 2.0], 100) == [100, 50]
+    assert _parts.part_points([10.0, 2.0], 48) == [48, 48]
+    # Below 32 to begin with: every part gets `points`.
+    assert _parts.part_points([10.0, 1.0], 16) == [16, 16]
+
+
+# ---------------------------------------------------------------------------------------
+# Grow and shrink, on arrays
+
+
+def test_scale_goes_from_tiny_to_exactly_one_eased():
+    scale = _parts.scale_schedule(5, grow=True)
+    assert scale[0] == _parts.TINY_SCALE and scale[-1] == 1.0
+    assert np.all(np.diff(scale) > 0)
+    # Smoothstep: the first and last steps are the smallest (no pop at either end).
+    steps = np.diff(scale)
+    assert steps[0] < steps[1] and steps[-1] < steps[-2]
+    assert np.array_equal(_parts.scale_schedule(5, grow=False), scale[::-1])
+
+
+def test_a_part_grows_from_inside_a_c_shape():
+    # The centroid of a C lies in its opening; the part must grow from inside its ink.
+    c_shape = np.array([[0, 0], [3, 0], [3, 1], [1, 1], [1, 2], [3, 2], [3, 3], [0, 3]], float)
+    point = _parts.interior_point(c_shape)
+    assert not _parts.points_inside(_parts.centroid(c_shape)[None], c_shape)[0]
+    assert _parts.points_inside(point[None], c_shape)[0]
+    # A convex part grows from its centroid itself.
+    square = _shapes.square(2.0, (1.0, 2.0))
+    assert np.array_equal(_parts.interior_point(square), _parts.centroid(square))
+
+
+# ---------------------------------------------------------------------------------------
+# Crossings between parts, on arrays
+
+
+def test_crossings_between_parts_are_counted_per_step():
+    a = _shapes.square(2.0)  # [-1, 1]²
+    b = _shapes.square(1.0)
+    # b passes through a's right side at the middle step: its left edge inside a, right
+    # edge outside, so a's right edge crosses b's top and bottom edges, 2 edge pairs.
+    steps_b = np.stack([moved(b, 5.0, 0.0), moved(b, 1.0, 0.0), moved(b, 5.0, 3.0)])
+    steps_a = np.stack([a, a, a])
+    assert _parts.morph_crossings([steps_a, steps_b]).tolist() == [0, 2, 0]
+    # A part that crosses itself counts too (a bow tie at the last step).
+    bow_tie = moved(np.array([[0, 0], [1, 1], [1, 0], [0, 1]], float), 10.0, 0.0)
+    c = np.stack([moved(b, 10.0, 0.0), moved(b, 10.0, 0.0), bow_tie])
+    assert _parts.morph_crossings([steps_a, steps_b, c]).tolist() == [0, 2, 1]
+    # Disjoint at every step: none.
+    assert _parts.morph_crossings([steps_a, moved(steps_a, 5.0, 5.0)]).tolist() == [0, 0, 0]
+
+
+def test_a_hole_drifting_out_of_its_island_is_counted():
+    island = np.stack([_shapes.square(4.0)] * 3)
+    square = _shapes.square(1.0)
+    hole = np.stack([square, moved(square, 5.0, 0.0), square])
+    pairs = (PartPair(0, 0, "island", 0, "geodesic"), PartPair(1, 1, "hole", 0, "geodesic"))
+    assert _parts.holes_outside([island, hole], pairs).tolist() == [0, 1, 0]
+
+
+# ---------------------------------------------------------------------------------------
+# Solves
+
+
+@pytest.fixture(scope="module")
+def single():
+    """A clockwise square with its closing point repeated, into a circle: morph_parts and
+    geodesic on the same input."""
+    from solver_core import geodesic, morph_parts
+
+    square = _shapes.square(2.0)[::-1]
+    square = np.concatenate([square, square[:1]])
+    circle = _shapes.circle(40, 1.1, (0.3, 0.0))
+    options = {**FAST, "points": 32}
+    return morph_parts([square], [circle], **options), geodesic(square, circle, **options)
+
+
+def test_one_part_each_side_is_exactly_the_geodesic(single):
+    morph, alone = single
+    assert morph.pairs == (PartPair(0, 0, "island", 0, "geodesic"),)
+    assert np.array_equal(morph.paths[0], alone.path)
+    assert morph.path is morph.paths[0]
+    assert morph.energy == alone.energy and morph.length == alone.length
+    assert morph.iterations == alone.iterations and morph.status == alone.status
+    assert np.array_equal(morph.crossings, alone.crossings)
+    assert morph.min_edge_ratio == alone.min_edge_ratio
+    assert morph.options == alone.options
+
+
+# Source: two squares. Target: a ring where the first square was (its hole grows inside a
+# paired island), a ring in the middle (grows, hole and all) and a square where the second
+# square was, a little smaller.
+GROW_SOURCE = [_shapes.square(2.0, (0.0, 0.0)), _shapes.square(2.0, (4.0, 0.0))]
+GROW_TARGET = [
+    *ring((0.0, 0.0)),
+    _shapes.square(1.6, (6.0, 0.0)),
+    *ring((3.0, 0.0), 0.9, 0.3),
+]
+GROW_OPTIONS = {**FAST, "points": 64}
+
+
+@pytest.fixture(scope="module")
+def grown():
+    from solver_core import morph_parts
+
+    reports = []
+
+    def record(report):
+        reports.append(report)
+
+    return morph_parts(GROW_SOURCE, GROW_TARGET, progress=record, **GROW_OPTIONS), reports
+
+
+def test_pairs_in_order_islands_each_followed_by_its_holes(grown):
+    result, _ = grown
+    assert result.pairs == (
+        PartPair(0, 0, "island", 0, "geodesic"),
+        PartPair(None, 1, "hole", 0, "grow"),
+        PartPair(1, 2, "island", 2, "geodesic"),
+        PartPair(None, 3, "island", 3, "grow"),
+        PartPair(None, 4, "hole", 3, "grow"),
+    )
+    assert [part is not None for part in result.parts] == [True, False, True, False, False]
+
+
+def test_every_path_has_steps_curves_and_its_points_by_length(grown):
+    result, _ = grown
+    # Perimeters: squares 8 (the longest: 64), ring 0 outer 6.3 -> 50 -> 64, its hole 2.5 ->
+    # 20 -> 32, ring 1 outer 5.6 -> 45 -> 64, its hole 1.9 -> 15 -> 32.
+    assert [path.shape for path in result.paths] == [
+        (4, 64, 2),
+        (4, 32, 2),
+        (4, 64, 2),
+        (4, 64, 2),
+        (4, 32, 2),
+    ]
+    assert result.crossings.shape == (4,) and result.holes_outside.shape == (4,)
+
+
+def test_paired_parts_are_their_standalone_geodesics(grown):
+    from solver_core import geodesic
+
+    result, _ = grown
+    for index in (0, 2):
+        pair = result.pairs[index]
+        alone = geodesic(GROW_SOURCE[pair.source], GROW_TARGET[pair.target], **GROW_OPTIONS)
+        assert np.array_equal(result.paths[index], alone.path)
+    assert result.length == pytest.approx(
+        np.hypot(result.parts[0].length, result.parts[2].length), rel=1e-12
+    )  # the product metric; only rounding differs
+    assert result.energy == pytest.approx(result.parts[0].energy + result.parts[2].energy)
+    assert result.iterations == result.parts[0].iterations + result.parts[2].iterations
+
+
+def _resampled(curve, points):
+    return _curves.resample_closed(_curves.orient_counter_clockwise(curve), points)
+
+
+def test_a_grown_island_starts_tiny_at_its_centroid_and_ends_on_its_target(grown):
+    result, _ = grown
+    island, hole = result.paths[3], result.paths[4]
+    final = _resampled(GROW_TARGET[3], 64)
+    assert np.array_equal(island[-1], final)
+    assert np.array_equal(hole[-1], _resampled(GROW_TARGET[4], 32))
+    # The first key is the tiny copy, 1e-3 of the final size (rel=1e-9: rounding of
+    # coordinates near 3 in a curve 1e-3 across), at the final curve's centroid (the
+    # interior point of a convex curve). Its vertices' mean is the centroid plus 1e-3 times
+    # their offset from it (under 1e-3 for a resampled circle): atol=1e-6.
+    size = _curves.diameter(island[0]) / _curves.diameter(final)
+    assert size == pytest.approx(_parts.TINY_SCALE, rel=1e-9)
+    assert np.allclose(island[0].mean(axis=0), _parts.centroid(final), atol=1e-6)
+    assert np.allclose(_parts.centroid(final), (3.0, 0.0), atol=1e-3)
+    # Its hole scales about the same point, so it is inside its island at every step.
+    assert result.holes_outside.tolist() == [0, 0, 0, 0]
+    for step in range(4):
+        assert np.all(_parts.points_inside(hole[step], island[step]))
+
+
+def test_a_hole_grows_inside_its_paired_island(grown):
+    result, _ = grown
+    island, hole = result.paths[0], result.paths[1]
+    assert np.array_equal(hole[-1], _resampled(GROW_TARGET[1], 32))
+    size = _curves.diameter(hole[0]) / _curves.diameter(hole[-1])
+    assert size == pytest.approx(_parts.TINY_SCALE, rel=1e-9)
+    # It starts at its centroid carried from the island's last curve's box into its first
+    # curve's box (atol=1e-6 as for the grown island: the tiny copy's vertex mean).
+    low, high = island.min(axis=1), island.max(axis=1)
+    anchor = _parts.centroid(hole[-1])
+    carried = low[0] + (anchor - low[-1]) / (high[-1] - low[-1]) * (high[0] - low[0])
+    assert np.allclose(hole[0].mean(axis=0), carried, atol=1e-6)
+    # Both boxes are centred on the origin to within the end's slide along the target.
+    assert np.allclose(carried, (0.0, 0.0), atol=0.05)
+    for step in range(4):
+        assert np.all(_parts.points_inside(hole[step], island[step]))
+
+
+def test_progress_spans_the_job_with_part_prefixes(grown):
+    result, reports = grown
+    fractions = [report.fraction for report in reports]
+    assert all(0.0 <= f <= 1.0 for f in fractions)
+    assert fractions == sorted(fractions)
+    assert fractions[-1] == 1.0
+    stages = [report.stage for report in reports]
+    assert stages[0].startswith("part 1/2: ") and stages[-1].startswith("part 2/2: ")
+    assert all(stage.startswith(("part 1/2: ", "part 2/2: ")) for stage in stages)
+    # The iteration count runs over the whole job.
+    assert reports[-1].iteration == result.iterations
+    # Two solved parts of 64 points each: part 1 ends at half the job.
+    first_end = max(r.fraction for r in reports if r.stage.startswith("part 1/2"))
+    assert first_end == 0.5
+
+
+def test_message_status_and_summary(grown):
+    result, _ = grown
+    worst = max((part.status for part in result.parts if part), key=_parts._SEVERITY.get)
+    assert result.status == worst
+    assert result.message.startswith("5 parts: 2 paired, 3 grown; ")
+    assert result.converged == all(part.converged for part in result.parts if part)
+    with pytest.raises(ValueError, match=r"a morph of 5 parts has 5 paths: use .paths"):
+        _ = result.path
+    summary = json.loads(json.dumps(result.to_dict()))
+    assert summary["pairs"][1] == {
+        "source": None,
+        "target": 1,
+        "kind": "hole",
+        "island": 0,
+        "how": "grow",
+    }
+    assert summary["parts"][1] is None and summary["parts"][0]["status"] == str(
+        result.parts[0].status
+    )
+    assert "paths" not in summary
+    assert len(result.to_dict(include_path=True)["paths"]) == 5
+
+
+def test_the_worst_part_status_wins(grown):
+    result, _ = grown
+    # The morph's figures from the same parts: the first converged, the second not.
+    for status in (Status.ITERATION_LIMIT, Status.FAILED):
+        parts = list(result.parts)
+        parts[0] = dataclasses.replace(parts[0], status=Status.CONVERGED, converged=True)
+        parts[2] = dataclasses.replace(parts[2], status=status, converged=False)
+        morph = _parts._summary(
+            result.paths, result.pairs, tuple(parts), result.options, 0.0, None, 2
+        )
+        assert morph.status == status and not morph.converged
+        assert f"1 of 2 solved parts did not converge, the worst part 2/2: {parts[2].message}" in (
+            morph.message
+        )
+    parts = [dataclasses.replace(part, status=Status.CONVERGED, converged=True) if part else None
+             for part in result.parts]  # fmt: skip
+    morph = _parts._summary(result.paths, result.pairs, tuple(parts), result.options, 0.0, None, 2)
+    assert morph.status == Status.CONVERGED and morph.message.endswith("; all converged")
+
+
+def test_a_shrinking_part_ends_tiny_and_starts_exactly_on_its_source():
+    from solver_core import morph_parts
+
+    # The grown fixture backwards, with the pairing given: same solves' sizes.
+    result = morph_parts(
+        GROW_TARGET,
+        GROW_SOURCE,
+        pairing=[(0, 0), (1, None), (2, 1), (3, None), (4, None)],
+        **GROW_OPTIONS,
+    )
+    assert [pair.how for pair in result.pairs] == ["geodesic", "shrink", "geodesic"] + [
+        "shrink"
+    ] * 2
+    island = result.paths[3]
+    assert np.array_equal(island[0], _resampled(GROW_TARGET[3], 64))
+    size = _curves.diameter(island[-1]) / _curves.diameter(island[0])
+    assert size == pytest.approx(_parts.TINY_SCALE, rel=1e-9)
+    assert all(path.shape[0] == 4 for path in result.paths)
+
+
+def test_cancelling_stops_at_once():
+    from solver_core import morph_parts
+
+    calls = []
+
+    def cancel(report):
+        calls.append(report)
+        return True
+
+    result = morph_parts(GROW_SOURCE, GROW_TARGET, progress=cancel, **GROW_OPTIONS)
+    assert isinstance(result, MorphResult)
+    assert result.cancelled and result.status == "cancelled" and not result.converged
+    assert len(calls) == 1
+    # The first part was stopped, the second never solved; every part still has a path.
+    assert result.parts[0].cancelled and result.parts[2] is None
+    assert [path.shape[0] for path in result.paths] == [4] * 5
+    assert "cancelled in part 1/2" in result.message
+
+
+def test_importing_the_result_types_loads_no_jax():
+    code = (
+        "import sys, solver_core\n"
+        "from solver_core import MorphResult, PartPair, _parts\n"
+        "print('jax' in sys.modules, 'scipy' in sys.modules)\n"
+    )
+    # From the repository root, so the checkout's package is the one imported.
+    root = Path(__file__).resolve().parents[2]
+    run = subprocess.run(
+        [sys.executable, "-c", code], cwd=root, capture_output=True, text=True, check=True
+    )
+    assert run.stdout.split() == ["False", "False"], run.stdout + run.stderr
