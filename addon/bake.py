@@ -1,10 +1,12 @@
 # SPDX-License-Identifier: GPL-3.0-or-later
 """The bake: a solved path becomes a curve object with absolute shape keys.
 
-One cyclic spline of ``n`` points, a basis and one shape key per step, absolute
-(``use_relative = False``) so ``eval_time`` walks through them, with ``eval_time`` keyframes
-that put the first step (the source) on the first frame and the last step (on the target)
-on the last frame. Every write is a ``foreach_set`` of whole arrays.
+One cyclic spline per part of the morph (``n_k`` points each; one for a morph of two
+single curves), a basis and one shape key per step holding every spline's points in spline
+order, absolute (``use_relative = False``) so ``eval_time`` walks through them, with
+``eval_time`` keyframes that put the first step (the source) on the first frame and the
+last step (on the target) on the last frame. Every write is a ``foreach_set`` of whole
+arrays.
 
 The bake either completes or leaves nothing: what it made is removed again, newest first,
 if any step fails. Only after the new object is complete is the morph it replaces (the one
@@ -14,7 +16,7 @@ made before from the same source and target) removed.
 from __future__ import annotations
 
 import json
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterator, Sequence
 from typing import Any
 
 import bpy
@@ -71,7 +73,9 @@ def bake_morph(
     source: bpy.types.Object,
     target: bpy.types.Object,
     matrix_world: np.ndarray,
-    path_world: np.ndarray,
+    paths_world: Sequence[np.ndarray],
+    looks: Sequence[tuple[int, bool]],
+    pairing: str,
     flat: bool,
     frame_start: int,
     frame_end: int,
@@ -84,15 +88,18 @@ def bake_morph(
 
     Args:
         name: the new object's name.
-        source, target: the curves (only read: their look, collections and identity).
+        source, target: the curves or texts (only read: their look, collections, identity).
         matrix_world: ``shape=[4, 4]``, where the morph sits (the source's placement).
-        path_world: ``shape=[N, n, 3]`` float64, the path in world space.
+        paths_world: one ``shape=[N, n_k, 3]`` float64 path per output spline, world space,
+            every one with the same ``N`` steps.
+        looks: ``(material_index, use_smooth)`` of each output spline.
+        pairing: how the parts were paired, for the record (see ``morph.pairing_summary``).
         flat: write local z = 0 exactly (a 2D output, whose points lie in its local XY).
         frame_start, frame_end: frames of the first and the last step.
         timing: ``"linear"`` or ``"eased"``.
         output_type: ``"poly"`` or ``"bezier"``.
         settings: stored on the object as JSON.
-        result: the :class:`solver_core.GeodesicResult`, stored in summary.
+        result: the solver's result (:class:`solver_core.MorphResult`), stored in summary.
 
     Returns:
         The new object.
@@ -102,9 +109,10 @@ def bake_morph(
     """
     previous = morphs_of_pair(source, target)
     inverse = np.linalg.inv(matrix_world)
-    path_local = transform_points(inverse, path_world)
+    paths_local = [transform_points(inverse, path) for path in paths_world]
     if flat:
-        path_local[..., 2] = 0.0
+        for path in paths_local:
+            path[..., 2] = 0.0
 
     undo: list[Callable[[], None]] = []
     try:
@@ -113,14 +121,15 @@ def bake_morph(
             source,
             previous,
             matrix_world,
-            path_local,
+            paths_local,
+            looks,
             frame_start,
             frame_end,
             timing,
             output_type,
             undo,
         )
-        _record(ob, source, target, frame_start, frame_end, settings, result)
+        _record(ob, source, target, paths_local, pairing, frame_start, frame_end, settings, result)
     except Exception as error:
         for remove in reversed(undo):
             remove()
@@ -141,34 +150,36 @@ def _build(
     source: bpy.types.Object,
     previous: list[bpy.types.Object],
     matrix_world: np.ndarray,
-    path_local: np.ndarray,
+    paths_local: list[np.ndarray],
+    looks: Sequence[tuple[int, bool]],
     frame_start: int,
     frame_end: int,
     timing: str,
     output_type: str,
     undo: list[Callable[[], None]],
 ) -> bpy.types.Object:
-    steps, points, _ = path_local.shape
+    steps = paths_local[0].shape[0]
     curve = bpy.data.curves.new(name, "CURVE")
     undo.append(lambda: bpy.data.curves.remove(curve))
     _copy_look(source.data, curve)
 
-    spline = curve.splines.new("BEZIER" if output_type == "bezier" else "POLY")
-    spline.use_cyclic_u = True
-    source_spline = source.data.splines[0]
-    spline.material_index = source_spline.material_index
-    spline.use_smooth = source_spline.use_smooth
-    if output_type == "bezier":
-        spline.bezier_points.add(points - 1)
-        # Free handles: Blender must not recompute them, the keys hold the exact ones.
-        for handle in ("handle_left_type", "handle_right_type"):
-            spline.bezier_points.foreach_set(handle, np.zeros(points, dtype=np.int32))
-        _write_bezier(spline.bezier_points, path_local[0])
-    else:
-        spline.points.add(points - 1)
-        xyzw = np.ones((points, 4), dtype=np.float32)
-        xyzw[:, :3] = path_local[0]
-        spline.points.foreach_set("co", xyzw.ravel())
+    for path, (material_index, use_smooth) in zip(paths_local, looks, strict=True):
+        points = path.shape[1]
+        spline = curve.splines.new("BEZIER" if output_type == "bezier" else "POLY")
+        spline.use_cyclic_u = True
+        spline.material_index = material_index
+        spline.use_smooth = use_smooth
+        if output_type == "bezier":
+            spline.bezier_points.add(points - 1)
+            # Free handles: Blender must not recompute them, the keys hold the exact ones.
+            for handle in ("handle_left_type", "handle_right_type"):
+                spline.bezier_points.foreach_set(handle, np.zeros(points, dtype=np.int32))
+            _write_bezier(spline.bezier_points, [path[0]])
+        else:
+            spline.points.add(points - 1)
+            xyzw = np.ones((points, 4), dtype=np.float32)
+            xyzw[:, :3] = path[0]
+            spline.points.foreach_set("co", xyzw.ravel())
 
     ob = bpy.data.objects.new(name, curve)
     undo.append(lambda: bpy.data.objects.remove(ob))
@@ -187,10 +198,12 @@ def _build(
         # Linear between keys: Blender's default B-spline blending would not pass
         # through them, and the ends must be exact.
         block.interpolation = "KEY_LINEAR"
+        # A key holds every spline's points, in spline order.
         if output_type == "bezier":
-            _write_bezier(block.data, path_local[step])
+            _write_bezier(block.data, [path[step] for path in paths_local])
         else:
-            block.data.foreach_set("co", path_local[step].astype(np.float32).ravel())
+            co = np.concatenate([path[step] for path in paths_local])
+            block.data.foreach_set("co", co.astype(np.float32).ravel())
     key.use_relative = False
 
     # Keyframe the frames Blender gave the keys (0, 10, 20, ... up to float rounding),
@@ -213,11 +226,17 @@ def _build(
     return ob
 
 
-def _write_bezier(points: Any, co: np.ndarray) -> None:
-    left, right = smooth_handles(co)
-    points.foreach_set("co", co.astype(np.float32).ravel())
-    points.foreach_set("handle_left", left.astype(np.float32).ravel())
-    points.foreach_set("handle_right", right.astype(np.float32).ravel())
+def _write_bezier(points: Any, splines: list[np.ndarray]) -> None:
+    """Write closed splines' points (``shape=[n_k, 3]`` each, in order) with their smooth
+    handles into one collection (a spline's points, or a shape key's for all splines)."""
+    # Each spline closes on itself: its handles come from its own neighbours only.
+    handles = [smooth_handles(co) for co in splines]
+    for attribute, values in (
+        ("co", splines),
+        ("handle_left", [left for left, _ in handles]),
+        ("handle_right", [right for _, right in handles]),
+    ):
+        points.foreach_set(attribute, np.concatenate(values).astype(np.float32).ravel())
 
 
 def _copy_look(source: bpy.types.Curve, curve: bpy.types.Curve) -> None:
@@ -251,6 +270,8 @@ def _record(
     ob: bpy.types.Object,
     source: bpy.types.Object,
     target: bpy.types.Object,
+    paths_local: list[np.ndarray],
+    pairing: str,
     frame_start: int,
     frame_end: int,
     settings: dict[str, Any],
@@ -263,13 +284,19 @@ def _record(
     record.source_name = source.name
     record.target_name = target.name
     record.metric = str(settings["metric"])
-    record.steps = int(result.path.shape[0])
-    record.points = int(result.path.shape[1])
+    record.steps = int(paths_local[0].shape[0])
+    # Every spline's points together: what one shape key holds.
+    record.points = sum(int(path.shape[1]) for path in paths_local)
+    record.parts = len(paths_local)
+    record.pairing = pairing
     record.frame_start = frame_start
     record.frame_end = frame_end
     record.distance = float(result.length)
     record.energy = float(result.energy)
-    record.fidelity = float(result.fidelity)
+    # The worst end match of the solved parts (parts that grow or shrink end exactly).
+    record.fidelity = max(
+        (float(part.fidelity) for part in result.parts if part is not None), default=0.0
+    )
     record.iterations = int(result.iterations)
     record.seconds = float(result.seconds)
     record.converged = bool(result.converged)

@@ -53,7 +53,13 @@ def _setting_flag_keywords(setting: Setting) -> dict[str, Any]:
         return {**keywords, "action": argparse.BooleanOptionalAction}
     if setting.kind is Kind.WEIGHTS:
         return {**keywords, "type": float, "nargs": 3, "metavar": "W"}
-    types = {Kind.INTEGER: int, Kind.FRAME: int, Kind.FLOAT: float, Kind.TEXT: str}
+    types = {
+        Kind.INTEGER: int,
+        Kind.FRAME: int,
+        Kind.FLOAT: float,
+        Kind.TEXT: str,
+        Kind.PAIRING: str,
+    }
     return {**keywords, "type": types[setting.kind]}
 
 
@@ -96,8 +102,8 @@ def build_parser() -> argparse.ArgumentParser:
     )
     parser.add_argument("--blend", type=Path, help="the .blend file to read")
     parser.add_argument("--out", type=Path, help="where to write the result (.blend)")
-    parser.add_argument("--source", help="name of the source curve object")
-    parser.add_argument("--target", help="name of the target curve object")
+    parser.add_argument("--source", help="name of the source curve or text object")
+    parser.add_argument("--target", help="name of the target curve or text object")
     parser.add_argument("--jobs", type=Path, help="a JSON jobs file with many pairs")
     parser.add_argument(
         "--render",
@@ -228,7 +234,7 @@ def read_jobs_file(
             raise BatchError(f'{where} must be an object with "source" and "target"')
         for key in ("source", "target"):
             if not isinstance(entry.get(key), str) or not entry[key]:
-                raise BatchError(f'{where} needs "{key}": the name of a curve object')
+                raise BatchError(f'{where} needs "{key}": the name of a curve or text object')
         values = {**defaults, **overrides, **{k: v for k, v in entry.items() if k not in _JOB_KEYS}}
         jobs.append(Job(entry["source"], entry["target"], _settings(values, where)))
     base = path.parent

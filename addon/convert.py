@@ -1,8 +1,9 @@
 # SPDX-License-Identifier: GPL-3.0-or-later
-"""Blender curves to numpy outlines, checked for what the solver can morph.
+"""Blender curves and text to numpy outlines, checked for what the solver can morph.
 
 Only reads: nothing in here changes the scene (NURBS evaluation uses a throw-away copy of
-the spline, not linked to any scene, removed before returning).
+the spline, not linked to any scene, removed before returning; a text's curve is Blender's
+temporary one, freed before returning).
 """
 
 from __future__ import annotations
@@ -13,13 +14,12 @@ from mathutils import Vector
 from mathutils.geometry import interpolate_bezier
 
 from .errors import MorphError
-from .geometry import Outline
+from .geometry import Shape
 
 _TYPE_NAMES = {
     "MESH": "a mesh",
     "SURFACE": "a surface",
     "META": "a metaball",
-    "FONT": "a text object",
     "EMPTY": "an empty",
     "CAMERA": "a camera",
     "LIGHT": "a light",
@@ -31,11 +31,16 @@ _TYPE_NAMES = {
 }
 
 
+# Object types whose outlines can be read: curves, and text (through the curve Blender
+# makes of it).
+SHAPE_TYPES = ("CURVE", "FONT")
+
+
 def curve_object(name: str, role: str) -> bpy.types.Object:
-    """The object called ``name``, checked to be a curve.
+    """The object called ``name``, checked to be a curve or a text object.
 
     Raises:
-        MorphError: no such object, or it is not a curve object.
+        MorphError: no such object, or it is neither a curve nor a text object.
     """
     if not name:
         raise MorphError(f"no {role} given: name the {role} curve")
@@ -47,62 +52,131 @@ def curve_object(name: str, role: str) -> bpy.types.Object:
 
 
 def check_is_curve(ob: bpy.types.Object, role: str) -> None:
-    """Raise :class:`MorphError` unless ``ob`` is a curve object."""
-    if ob.type == "CURVE":
+    """Raise :class:`MorphError` unless ``ob`` is a curve or a text object."""
+    if ob.type in SHAPE_TYPES:
         return
     kind = _TYPE_NAMES.get(ob.type, f"a {ob.type.lower()} object")
-    hint = " (Object ▸ Convert ▸ Curve)" if ob.type == "FONT" else ""
-    raise MorphError(f"the {role} '{ob.name}' is {kind}, not a curve; convert it first{hint}")
+    raise MorphError(f"the {role} '{ob.name}' is {kind}, not a curve; convert it first")
 
 
-def read_outline(ob: bpy.types.Object, role: str) -> Outline:
-    """The closed curve of a curve object, in world space, as Blender evaluates it.
+def read_shape(ob: bpy.types.Object, role: str, depsgraph: bpy.types.Depsgraph) -> Shape:
+    """Every spline of a curve or text object, in world space, as Blender evaluates it.
 
     Bezier splines are evaluated segment by segment with the spline's resolution exactly as
     Blender draws them; the anchors are among the points, so sharp anchors stay corners for
-    the solver. Poly splines are their points; NURBS are tessellated by Blender.
+    the solver. Poly splines are their points; NURBS are tessellated by Blender. A text
+    object is read through the curve Blender makes of it at ``depsgraph`` (its letters'
+    outlines and holes, in the text's order), which is freed again: the text is not changed.
 
     Raises:
-        MorphError: the curve is empty, has several splines, is open or has too few points.
+        MorphError: the curve or text is empty, or a spline is open, has too few points or
+            non-finite coordinates.
     """
     check_is_curve(ob, role)
-    splines = ob.data.splines
-    if len(splines) == 0:
+    if ob.type == "FONT":
+        evaluated = ob.evaluated_get(depsgraph)
+        curve = evaluated.to_curve(depsgraph)
+        try:
+            if curve is None or len(curve.splines) == 0:
+                raise MorphError(
+                    f"the {role} '{ob.name}' is an empty text: it has no letters to morph; "
+                    "type some text in it (Tab to edit)"
+                )
+            labels = _letter_labels(ob.data, depsgraph, len(curve.splines))
+            return _read_splines(ob, role, curve, labels)
+        finally:
+            evaluated.to_curve_clear()
+    if len(ob.data.splines) == 0:
         raise MorphError(f"the {role} '{ob.name}' is an empty curve: it has no splines")
-    if len(splines) > 1:
-        raise MorphError(
-            f"the {role} '{ob.name}' has {len(splines)} splines; only curves with one closed "
-            "spline can be morphed for now: separate them (Edit Mode ▸ P ▸ Separate)"
-        )
-    spline = splines[0]
-    count = len(spline.bezier_points) if spline.type == "BEZIER" else len(spline.points)
-    if count < 3:
-        raise MorphError(
-            f"the {role} '{ob.name}' has {count} point(s); a closed curve needs at least 3"
-        )
-    if not spline.use_cyclic_u:
-        raise MorphError(
-            f"the {role} '{ob.name}' is an open spline; open curves are not supported yet: "
-            "close it (Edit Mode ▸ Curve ▸ Toggle Cyclic, Alt+C)"
-        )
-    if spline.type == "BEZIER":
-        local = _bezier_points(spline)
-    elif spline.type == "POLY":
-        co = np.empty(count * 4, dtype=np.float64)
-        spline.points.foreach_get("co", co)
-        local = co.reshape(count, 4)[:, :3]
-    else:
-        local = _nurbs_points(spline)
+    return _read_splines(ob, role, ob.data)
+
+
+def _read_splines(
+    ob: bpy.types.Object,
+    role: str,
+    curve: bpy.types.Curve,
+    labels: tuple[str, ...] | None = None,
+) -> Shape:
+    """The closed splines of ``curve`` (``ob``'s data, or the curve of its text) in world
+    space, checked; ``labels`` name them (default: their numbers)."""
+    splines = curve.splines
+    several = len(splines) > 1
+
+    def which(index: int) -> str:
+        where = f" (spline {index} of {len(splines)})" if several else ""
+        return f"the {role} '{ob.name}'{where}"
+
+    for index, spline in enumerate(splines):
+        count = len(spline.bezier_points) if spline.type == "BEZIER" else len(spline.points)
+        if count < 3:
+            raise MorphError(
+                f"{which(index)} has {count} point(s); a closed curve needs at least 3"
+            )
+    for index, spline in enumerate(splines):
+        if not spline.use_cyclic_u:
+            what = (
+                f"the {role} '{ob.name}' has an open spline (spline {index} of {len(splines)})"
+                if several
+                else f"the {role} '{ob.name}' is an open spline"
+            )
+            raise MorphError(
+                f"{what}; open curves are not supported yet: close it "
+                "(Edit Mode ▸ Curve ▸ Toggle Cyclic, Alt+C)"
+            )
     matrix_world = np.array(ob.matrix_world, dtype=np.float64)
-    world = local @ matrix_world[:3, :3].T + matrix_world[:3, 3]
-    if not np.all(np.isfinite(world)):
-        raise MorphError(f"the {role} '{ob.name}' has points with NaN or infinite coordinates")
-    return Outline(
+    outlines = []
+    for spline in splines:
+        if spline.type == "BEZIER":
+            local = _bezier_points(spline)
+        elif spline.type == "POLY":
+            count = len(spline.points)
+            co = np.empty(count * 4, dtype=np.float64)
+            spline.points.foreach_get("co", co)
+            local = co.reshape(count, 4)[:, :3]
+        else:
+            local = _nurbs_points(spline)
+        outlines.append(local @ matrix_world[:3, :3].T + matrix_world[:3, 3])
+    for index, world in enumerate(outlines):
+        if not np.all(np.isfinite(world)):
+            raise MorphError(f"{which(index)} has points with NaN or infinite coordinates")
+    return Shape(
         name=ob.name,
-        points=world,
+        splines=tuple(outlines),
         is_2d=ob.data.dimensions == "2D",
         matrix_world=matrix_world,
+        material_indices=tuple(int(spline.material_index) for spline in splines),
+        smooth=tuple(bool(spline.use_smooth) for spline in splines),
+        labels=labels or tuple(str(index) for index in range(len(splines))),
     )
+
+
+def _letter_labels(
+    text: bpy.types.TextCurve, depsgraph: bpy.types.Depsgraph, count: int
+) -> tuple[str, ...] | None:
+    """The letter each of the ``count`` splines of ``text``'s curve belongs to, for
+    reports ("C→M, U→O"); ``None`` when that cannot be told.
+
+    Blender lays the letters' outlines out one letter after another, so counting each
+    letter's splines (on a throw-away copy of the text, linked to no scene and removed
+    before returning) says which splines are whose. If the counts do not add up (letters
+    in another font or style than the copy's), the splines keep their numbers.
+    """
+    copy = text.copy()
+    holder = None
+    try:
+        holder = bpy.data.objects.new("curve_morph_letters", copy)
+        splines_of: dict[str, int] = {}
+        for letter in set(text.body):
+            copy.body = letter
+            curve = holder.to_curve(depsgraph)
+            splines_of[letter] = len(curve.splines) if curve is not None else 0
+            holder.to_curve_clear()
+    finally:
+        if holder is not None:
+            bpy.data.objects.remove(holder)
+        bpy.data.curves.remove(copy)
+    labels = [letter for letter in text.body for _ in range(splines_of[letter])]
+    return tuple(labels) if len(labels) == count else None
 
 
 def _bezier_points(spline: bpy.types.Spline) -> np.ndarray:

@@ -1,10 +1,10 @@
 # SPDX-License-Identifier: GPL-3.0-or-later
 """Plane geometry between Blender's 3D world and the solver's 2D curves (numpy, no ``bpy``).
 
-The solver works on ``(m, 2)`` arrays. Both curves of a morph must lie in one plane; this
-module finds it (the local XY plane of a 2D curve, else the best-fit plane of all points),
-checks that both curves really lie in it, and maps points between world space and the
-plane's coordinates.
+The solver works on ``(m, 2)`` arrays. Both shapes of a morph (every spline of each) must
+lie in one plane; this module finds it (the local XY plane of a 2D curve, else the best-fit
+plane of all points), checks that both really lie in it, and maps points between world
+space and the plane's coordinates.
 """
 
 from __future__ import annotations
@@ -25,20 +25,38 @@ ZERO_SIZE_ATOL = 1e-9
 
 
 @dataclass(frozen=True)
-class Outline:
-    """A closed curve read from Blender, in world space.
+class Shape:
+    """The closed splines of one curve or text object, read from Blender, in world space.
 
     Attributes:
         name: the object's name, for messages.
-        points: ``shape=[m, 3]`` float64 world coordinates, closed (last point not repeated).
+        splines: one ``shape=[m_i, 3]`` float64 array of world coordinates per spline, in
+            the object's order, each closed (last point not repeated).
         is_2d: the curve data is 2D (``dimensions == '2D'``): its points lie in its local XY.
         matrix_world: ``shape=[4, 4]`` float64, the object's world matrix.
+        material_indices: each spline's material slot index, for the bake.
+        smooth: each spline's smooth shading flag, for the bake.
+        labels: what reports call each spline: a text's letter, else the spline's number.
     """
 
     name: str
-    points: np.ndarray
+    splines: tuple[np.ndarray, ...]
     is_2d: bool
     matrix_world: np.ndarray
+    material_indices: tuple[int, ...] = ()
+    smooth: tuple[bool, ...] = ()
+    labels: tuple[str, ...] = ()
+
+    @property
+    def points(self) -> np.ndarray:
+        """Every spline's points together, ``shape=[sum m_i, 3]``: for sizes and planes."""
+        return np.concatenate(self.splines) if len(self.splines) > 1 else self.splines[0]
+
+    def spline_label(self, index: int) -> str:
+        """How messages name one spline: the object alone when it has only that one."""
+        if len(self.splines) == 1:
+            return f"'{self.name}'"
+        return f"'{self.name}' (spline {index} of {len(self.splines)})"
 
 
 @dataclass(frozen=True)
@@ -134,8 +152,8 @@ def fit_plane(points: np.ndarray, reference: np.ndarray) -> Plane | None:
     return _frame(centre, normal, reference[:3, 0])
 
 
-def shared_plane(source: Outline, target: Outline) -> Plane:
-    """The one plane both curves lie in.
+def shared_plane(source: Shape, target: Shape) -> Plane:
+    """The one plane both shapes lie in, every spline of each.
 
     A 2D curve's local XY plane when either curve is 2D (the source's first), since that is
     where Blender keeps its points; otherwise the best-fit plane of all points.
@@ -145,21 +163,21 @@ def shared_plane(source: Outline, target: Outline) -> Plane:
     """
     both = np.concatenate([source.points, target.points])
     size = diameter(both)
-    for outline in (source, target):
-        if np.linalg.matrix_rank(outline.matrix_world[:3, :3], tol=1e-12) < 3:
+    for shape in (source, target):
+        if np.linalg.matrix_rank(shape.matrix_world[:3, :3], tol=1e-12) < 3:
             raise MorphError(
-                f"'{outline.name}' has zero size: its object scale is 0 on some axis; "
+                f"'{shape.name}' has zero size: its object scale is 0 on some axis; "
                 "give it a non-zero scale"
             )
-        if diameter(outline.points) <= max(ZERO_SIZE_RTOL * size, ZERO_SIZE_ATOL):
+        if diameter(shape.points) <= max(ZERO_SIZE_RTOL * size, ZERO_SIZE_ATOL):
             raise MorphError(
-                f"'{outline.name}' has zero size: all its points coincide; move its points apart"
+                f"'{shape.name}' has zero size: all its points coincide; move its points apart"
             )
 
     plane: Plane | None = None
-    for outline in (source, target):
-        if outline.is_2d:
-            plane = local_xy_plane(outline.matrix_world)
+    for shape in (source, target):
+        if shape.is_2d:
+            plane = local_xy_plane(shape.matrix_world)
             break
     if plane is None:
         plane = fit_plane(both, source.matrix_world)
@@ -171,19 +189,19 @@ def shared_plane(source: Outline, target: Outline) -> Plane:
 
     tolerance = PLANAR_RTOL * size
     deviations = {
-        outline.name: float(plane.distances(outline.points).max()) for outline in (source, target)
+        shape.name: float(plane.distances(shape.points).max()) for shape in (source, target)
     }
-    for outline in (source, target):
-        own_plane = local_xy_plane(outline.matrix_world) if outline.is_2d else None
+    for shape in (source, target):
+        own_plane = local_xy_plane(shape.matrix_world) if shape.is_2d else None
         if own_plane is None:
-            own_plane = fit_plane(outline.points, outline.matrix_world)
+            own_plane = fit_plane(shape.points, shape.matrix_world)
         own_deviation = (
-            float(own_plane.distances(outline.points).max()) if own_plane is not None else 0.0
+            float(own_plane.distances(shape.points).max()) if own_plane is not None else 0.0
         )
         if own_deviation > tolerance:
-            where = "its local XY plane" if outline.is_2d else "their best-fit plane"
+            where = "its local XY plane" if shape.is_2d else "their best-fit plane"
             raise MorphError(
-                f"'{outline.name}' is not planar (its points leave {where} by "
+                f"'{shape.name}' is not planar (its points leave {where} by "
                 f"{own_deviation:.3g}); flatten it, e.g. scale it to 0 along its normal"
             )
     worst = max(deviations, key=deviations.get)
@@ -194,12 +212,14 @@ def shared_plane(source: Outline, target: Outline) -> Plane:
             "the other's plane"
         )
 
-    for outline in (source, target):
-        area = abs(signed_area(plane.to_plane(outline.points)))
-        if area <= (ZERO_SIZE_RTOL * size) ** 2:
-            raise MorphError(
-                f"'{outline.name}' has zero area: its points lie on one line; give it some width"
-            )
+    for shape in (source, target):
+        for index, spline in enumerate(shape.splines):
+            area = abs(signed_area(plane.to_plane(spline)))
+            if area <= (ZERO_SIZE_RTOL * size) ** 2:
+                raise MorphError(
+                    f"{shape.spline_label(index)} has zero area: its points lie on one line; "
+                    "give it some width"
+                )
     return plane
 
 

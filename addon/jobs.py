@@ -47,23 +47,31 @@ class SolveRequest:
     """Plain data the worker needs: copied out of Blender before the thread starts.
 
     Attributes:
-        source, target: ``shape=[m, 2]`` float64 curves in the shared plane's coordinates.
-        options: keyword arguments of :func:`solver_core.geodesic`.
+        source, target: one ``shape=[m_i, 2]`` float64 curve per spline, in the shared
+            plane's coordinates.
+        options: keyword arguments of :func:`solver_core.geodesic`, for every part.
+        pairing: ``(source index | None, target index | None)`` pairs that override how
+            :func:`solver_core.morph_parts` pairs the parts; ``None`` lets it pair them.
         cache_directory: where JAX keeps compiled code between sessions; ``None`` for none.
     """
 
-    source: np.ndarray
-    target: np.ndarray
+    source: tuple[np.ndarray, ...]
+    target: tuple[np.ndarray, ...]
     options: dict[str, Any]
+    pairing: tuple[tuple[int | None, int | None], ...] | None = None
     cache_directory: str | None = None
 
 
 def _request_key(request: SolveRequest) -> str:
     digest = hashlib.sha256()
-    for points in (request.source, request.target):
-        array = np.ascontiguousarray(points, dtype=np.float64)
-        digest.update(repr(array.shape).encode())
-        digest.update(array.tobytes())
+    for curves in (request.source, request.target):
+        # The count first, so the same points split into other splines hash differently.
+        digest.update(f"{len(curves)} curves".encode())
+        for points in curves:
+            array = np.ascontiguousarray(points, dtype=np.float64)
+            digest.update(repr(array.shape).encode())
+            digest.update(array.tobytes())
+    digest.update(repr(request.pairing).encode())
     # The cache folder changes where compiled code lives, not what a solve returns.
     digest.update(repr(sorted(request.options.items())).encode())
     return digest.hexdigest()
@@ -82,7 +90,7 @@ def recent_result(request: SolveRequest) -> Any | None:
 def remember_result(request: SolveRequest, result: Any) -> None:
     """Keep ``result`` for :func:`recent_result` if it can be baked (finite, not
     cancelled); the oldest of more than :data:`RECENT_SOLVES` goes."""
-    if result.cancelled or not np.all(np.isfinite(np.asarray(result.path))):
+    if result.cancelled or not all(np.all(np.isfinite(path)) for path in result.paths):
         return
     key = _request_key(request)
     with _recent_lock:
@@ -115,25 +123,25 @@ def load_solver(cache_directory: str | None) -> Callable[..., Any]:
     never loads JAX.
     """
     global _cache_directory
-    from ..solver_core import enable_compilation_cache, geodesic
+    from ..solver_core import enable_compilation_cache, morph_parts
 
     with _cache_lock:
         if cache_directory is not None and _cache_directory != cache_directory:
             enable_compilation_cache(cache_directory)
             _cache_directory = cache_directory
-    return geodesic
+    return morph_parts
 
 
 @dataclass
 class SolveJob:
-    """One geodesic solve running in a daemon thread.
+    """One solve (every part of a morph) running in a daemon thread.
 
     The thread only runs numpy/JAX and puts :class:`JobEvent` objects on a queue; whoever
     owns the job drains them with :meth:`poll` or :meth:`wait` on the main thread.
 
     Attributes:
         request: the inputs.
-        solve: the solving function; ``None`` loads :func:`solver_core.geodesic` (whose
+        solve: the solving function; ``None`` loads :func:`solver_core.morph_parts` (whose
             results are kept for :func:`recent_result`). Tests and other hosts may pass
             their own with the same signature.
     """
@@ -202,10 +210,13 @@ class SolveJob:
     def _work(self) -> None:
         try:
             solve = self.solve or load_solver(self.request.cache_directory)
+            # Only an override is passed: without one the solver pairs the parts itself.
+            pairing = {} if self.request.pairing is None else {"pairing": self.request.pairing}
             result = solve(
                 self.request.source,
                 self.request.target,
                 progress=self._report,
+                **pairing,
                 **self.request.options,
             )
         except BaseException as error:  # the owner must always hear back

@@ -24,9 +24,9 @@ import bpy
 import numpy as np
 
 from .bake import bake_morph
-from .convert import check_is_curve, curve_object, read_outline
+from .convert import SHAPE_TYPES, check_is_curve, curve_object, read_shape
 from .errors import MorphCancelled, MorphError
-from .geometry import Outline, Plane, shared_plane
+from .geometry import Plane, Shape, shared_plane
 from .jobs import JobEvent, SolveRequest, recent_result
 from .running import SolveRun
 from .settings import MorphSettings
@@ -39,19 +39,20 @@ class MorphPlan:
     """Everything one morph needs, checked and copied out of Blender.
 
     Attributes:
-        source, target: the curves in world space.
-        plane: the plane both lie in.
-        source_xy, target_xy: ``shape=[m, 2]``, the curves in the plane's coordinates.
+        source, target: every spline of each, in world space.
+        plane: the plane all of them lie in.
+        source_xy, target_xy: one ``shape=[m_i, 2]`` array per spline, in the plane's
+            coordinates.
         settings: the checked settings.
         frame_start, frame_end: resolved frame range.
         name: the morph object's name.
     """
 
-    source: Outline
-    target: Outline
+    source: Shape
+    target: Shape
     plane: Plane
-    source_xy: np.ndarray
-    target_xy: np.ndarray
+    source_xy: tuple[np.ndarray, ...]
+    target_xy: tuple[np.ndarray, ...]
     settings: MorphSettings
     frame_start: int
     frame_end: int
@@ -63,6 +64,7 @@ class MorphPlan:
             source=self.source_xy,
             target=self.target_xy,
             options=self.settings.solver_options(),
+            pairing=self.settings.pairs(),
             cache_directory=cache_directory,
         )
 
@@ -126,8 +128,9 @@ def plan_morph(
     """
     settings = settings.validate()
     source_object, target_object = pick_pair(context, source_name, target_name, swap)
-    source = read_outline(source_object, "source")
-    target = read_outline(target_object, "target")
+    depsgraph = context.evaluated_depsgraph_get()
+    source = read_shape(source_object, "source", depsgraph)
+    target = read_shape(target_object, "target", depsgraph)
     plane = shared_plane(source, target)
     scene = context.scene
     frame_start = scene.frame_start if settings.frame_start is None else settings.frame_start
@@ -142,8 +145,8 @@ def plan_morph(
         source=source,
         target=target,
         plane=plane,
-        source_xy=plane.to_plane(source.points),
-        target_xy=plane.to_plane(target.points),
+        source_xy=tuple(plane.to_plane(spline) for spline in source.splines),
+        target_xy=tuple(plane.to_plane(spline) for spline in target.splines),
         settings=settings,
         frame_start=frame_start,
         frame_end=frame_end,
@@ -171,6 +174,8 @@ def outcome(event: JobEvent) -> Any:
         from ..solver_core import InputError
 
         if isinstance(error, InputError):
+            if str(error).startswith("pairing"):
+                raise MorphError(f"the pairing does not fit these curves: {error}") from error
             raise MorphError(f"the solver rejected the input: {error}") from error
         if isinstance(error, KeyboardInterrupt):
             raise MorphCancelled("the solve was interrupted; nothing was changed") from error
@@ -178,15 +183,56 @@ def outcome(event: JobEvent) -> Any:
     result = event.result
     if result.cancelled:
         raise MorphCancelled("the morph was cancelled; nothing was changed")
-    path = np.asarray(result.path)
-    if path.ndim != 3 or path.shape[2] != 2 or path.shape[0] < 2:
-        raise MorphError(f"the solver returned a path of shape {path.shape}, not (N, n, 2)")
-    if not np.all(np.isfinite(path)):
-        raise MorphError(
-            "the solver failed: its path has NaN or infinite points "
-            f"({result.message}); try the other metric, more iterations or a larger ε"
-        )
+    paths = [np.asarray(path) for path in result.paths]
+    if not paths:
+        raise MorphError("the solver returned no curves to bake")
+    for path in paths:
+        if path.ndim != 3 or path.shape[2] != 2 or path.shape[0] < 2:
+            raise MorphError(f"the solver returned a path of shape {path.shape}, not (N, n, 2)")
+        if path.shape[0] != paths[0].shape[0]:
+            raise MorphError(
+                "the solver returned parts with different numbers of steps "
+                f"({paths[0].shape[0]} and {path.shape[0]})"
+            )
+        if not np.all(np.isfinite(path)):
+            raise MorphError(
+                "the solver failed: its path has NaN or infinite points "
+                f"({result.message}); try the other metric, more iterations or a larger ε"
+            )
     return result
+
+
+def spline_looks(source: Shape, pairs: Any) -> list[tuple[int, bool]]:
+    """``(material_index, use_smooth)`` of each output spline: its source spline's, or the
+    source's first spline's for a part that grows from a point."""
+    looks = []
+    for pair in pairs:
+        index = pair.source if pair.source is not None else 0
+        looks.append((source.material_indices[index], source.smooth[index]))
+    return looks
+
+
+def pairing_summary(pairs: Any, source: Shape, target: Shape) -> str:
+    """How the parts were paired, short: ``"C→M, U→O, R→R, V→P, E→H, +1 grown"``.
+
+    Parts are named by :attr:`~.geometry.Shape.labels` (a text's letters, else the spline
+    numbers), a hole with " hole" after it; the parts that grow from a point or shrink into
+    one are counted.
+    """
+    paired, grown, shrunk = [], 0, 0
+    for pair in pairs:
+        if pair.source is None:
+            grown += 1
+        elif pair.target is None:
+            shrunk += 1
+        else:
+            hole = " hole" if pair.kind == "hole" else ""
+            paired.append(f"{source.labels[pair.source]}{hole}→{target.labels[pair.target]}{hole}")
+    if grown:
+        paired.append(f"+{grown} grown")
+    if shrunk:
+        paired.append(f"−{shrunk} shrunk")
+    return ", ".join(paired)
 
 
 def solve_blocking(
@@ -213,20 +259,22 @@ def solve_blocking(
 def bake_plan(plan: MorphPlan, result: Any) -> bpy.types.Object:
     """Bake a solved plan into a new morph object (main thread).
 
-    The curves are looked up again by name: in the UI the user may have deleted one while
-    the solve ran.
+    The curves (or texts) are looked up again by name: in the UI the user may have deleted
+    one while the solve ran. The morph object gets one spline per part of the result.
 
     Raises:
         MorphError: a curve is gone, or the bake failed (nothing is left behind).
     """
     objects = []
-    for outline, role in ((plan.source, "source"), (plan.target, "target")):
-        ob = bpy.data.objects.get(outline.name)
-        if ob is None or ob.type != "CURVE":
-            raise MorphError(f"the {role} '{outline.name}' was removed while the solve ran")
+    for shape, role in ((plan.source, "source"), (plan.target, "target")):
+        ob = bpy.data.objects.get(shape.name)
+        if ob is None or ob.type not in SHAPE_TYPES:
+            raise MorphError(f"the {role} '{shape.name}' was removed while the solve ran")
         objects.append(ob)
     source, target = objects
-    path_world = plan.plane.from_plane(np.asarray(result.path, dtype=np.float64))
+    paths_world = [
+        plan.plane.from_plane(np.asarray(path, dtype=np.float64)) for path in result.paths
+    ]
     settings = dataclasses.replace(
         plan.settings, frame_start=plan.frame_start, frame_end=plan.frame_end
     )
@@ -235,7 +283,9 @@ def bake_plan(plan: MorphPlan, result: Any) -> bpy.types.Object:
         source=source,
         target=target,
         matrix_world=plan.source.matrix_world,
-        path_world=path_world,
+        paths_world=paths_world,
+        looks=spline_looks(plan.source, result.pairs),
+        pairing=pairing_summary(result.pairs, plan.source, plan.target),
         flat=plan.source.is_2d,
         frame_start=plan.frame_start,
         frame_end=plan.frame_end,

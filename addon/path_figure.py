@@ -22,7 +22,7 @@ from pathlib import Path
 import bpy
 import numpy as np
 
-from .convert import read_outline
+from .convert import read_shape
 from .errors import MorphError
 
 # The figure is at least this many pixels on its shorter side, whatever the frame size, so
@@ -43,10 +43,12 @@ def figure_size(width: int, height: int) -> tuple[int, int]:
     return round(width * scale), round(height * scale)
 
 
-def baked_path(ob: bpy.types.Object) -> np.ndarray:
-    """The morph's steps from its shape keys, in its local x, y: ``(steps, points, 2)``.
+def baked_paths(ob: bpy.types.Object) -> list[np.ndarray]:
+    """The morph's steps from its shape keys, in its local x, y: one
+    ``(steps, points, 2)`` array per spline of the morph.
 
-    The first key block is the ``Basis``, not a step, and is skipped.
+    The first key block is the ``Basis``, not a step, and is skipped; a key holds every
+    spline's points in spline order.
     """
     key = ob.data.shape_keys
     if key is None or len(key.key_blocks) < 2:
@@ -56,21 +58,25 @@ def baked_path(ob: bpy.types.Object) -> np.ndarray:
         co = np.empty(len(block.data) * 3, dtype=np.float64)
         block.data.foreach_get("co", co)
         steps.append(co.reshape(-1, 3)[:, :2])
-    return np.stack(steps)
+    path = np.stack(steps)
+    counts = [
+        len(spline.bezier_points) if spline.type == "BEZIER" else len(spline.points)
+        for spline in ob.data.splines
+    ]
+    return np.split(path, np.cumsum(counts)[:-1], axis=1)
 
 
-def _local_outline(ob: bpy.types.Object, end: bpy.types.Object | None, role: str):
-    """The ``end`` curve's outline in ``ob``'s local x, y, or ``None`` if it is gone or
-    can no longer be read (the figure then uses the path's own end)."""
+def _local_splines(ob: bpy.types.Object, end: bpy.types.Object | None, role: str):
+    """The ``end`` curve's (or text's) splines in ``ob``'s local x, y, or ``None`` if it is
+    gone or can no longer be read (the figure then uses the path's own end)."""
     if end is None:
         return None
     try:
-        outline = read_outline(end, role)
+        shape = read_shape(end, role, bpy.context.evaluated_depsgraph_get())
     except MorphError:
         return None
     inverse = np.linalg.inv(np.array(ob.matrix_world, dtype=np.float64))
-    local = outline.points @ inverse[:3, :3].T + inverse[:3, 3]
-    return local[:, :2]
+    return [(spline @ inverse[:3, :3].T + inverse[:3, 3])[:, :2] for spline in shape.splines]
 
 
 def write_path_figure(ob: bpy.types.Object, out: Path, width: int, height: int) -> None:
@@ -90,30 +96,33 @@ def write_path_figure(ob: bpy.types.Object, out: Path, width: int, height: int) 
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
-    path = baked_path(ob)
+    paths = baked_paths(ob)
+    steps = len(paths[0])
     record = ob.curve_morph
-    source = _local_outline(ob, record.source, "source")
-    target = _local_outline(ob, record.target, "target")
-    source = path[0] if source is None else source
-    target = path[-1] if target is None else target
+    source = _local_splines(ob, record.source, "source")
+    target = _local_splines(ob, record.target, "target")
+    source = [path[0] for path in paths] if source is None else source
+    target = [path[-1] for path in paths] if target is None else target
 
     pixels_x, pixels_y = figure_size(width, height)
     figure = Figure(figsize=(pixels_x / _DPI, pixels_y / _DPI), dpi=_DPI, facecolor="white")
     FigureCanvasAgg(figure)
     # Fixed axes, not a tight bounding box: the file must be exactly the size promised.
     axes = figure.add_axes((0.03, 0.03, 0.94, 0.88))
-    colours = colormaps["coolwarm"](np.linspace(0.0, 1.0, len(path)))
-    for curve, colour in zip(path, colours, strict=True):
-        closed = np.concatenate([curve, curve[:1]])
-        axes.plot(closed[:, 0], closed[:, 1], color=colour, linewidth=1.0)
-    for curve, style in ((source, {"linewidth": 1.8}), (target, {"linewidth": 1.4, "ls": "--"})):
-        closed = np.concatenate([curve, curve[:1]])
-        axes.plot(closed[:, 0], closed[:, 1], color="black", **style)
+    colours = colormaps["coolwarm"](np.linspace(0.0, 1.0, steps))
+    for path in paths:
+        for curve, colour in zip(path, colours, strict=True):
+            closed = np.concatenate([curve, curve[:1]])
+            axes.plot(closed[:, 0], closed[:, 1], color=colour, linewidth=1.0)
+    for splines, style in ((source, {"linewidth": 1.8}), (target, {"linewidth": 1.4, "ls": "--"})):
+        for curve in splines:
+            closed = np.concatenate([curve, curve[:1]])
+            axes.plot(closed[:, 0], closed[:, 1], color="black", **style)
     axes.set_aspect("equal", adjustable="datalim")
     axes.set_axis_off()
     metric = {"bv2": "BV²", "h2": "H²"}.get(record.metric, record.metric)
     axes.set_title(
-        f"{ob.name}: {metric}, {len(path)} steps, distance {record.distance:.4g}", fontsize=10
+        f"{ob.name}: {metric}, {steps} steps, distance {record.distance:.4g}", fontsize=10
     )
     try:
         figure.savefig(str(out), dpi=_DPI, format="png", facecolor="white")

@@ -37,6 +37,7 @@ _PROPERTY_TYPES = {
     Kind.WEIGHTS: FloatVectorProperty,
     Kind.TEXT: StringProperty,
     Kind.FRAME: IntProperty,
+    Kind.PAIRING: StringProperty,
 }
 
 
@@ -200,7 +201,13 @@ class CURVE_MORPH_PG_record(bpy.types.PropertyGroup):
     target_name: StringProperty(name="Target Name", description="Target's name at bake time")
     metric: StringProperty(name="Metric")
     steps: IntProperty(name="Steps")
-    points: IntProperty(name="Points")
+    points: IntProperty(name="Points", description="Points of one step, every spline's together")
+    parts: IntProperty(
+        name="Parts", description="Splines of the morph: one per paired, grown or shrunk part"
+    )
+    pairing: StringProperty(
+        name="Pairing", description="Which source part became which target part"
+    )
     frame_start: IntProperty(name="Frame Start")
     frame_end: IntProperty(name="Frame End")
     distance: FloatProperty(name="Distance", description="Geodesic distance (normalised)")

@@ -39,6 +39,7 @@ class Kind(enum.Enum):
     WEIGHTS = "weights"  # three numbers
     TEXT = "text"
     FRAME = "frame"  # a whole frame number, or None for the scene's
+    PAIRING = "pairing"  # "0:0,1:2,2:-" (see parse_pairing); a list of pairs in a jobs file
 
 
 class Section(enum.Enum):
@@ -374,6 +375,16 @@ SETTINGS: tuple[Setting, ...] = (
         minimum=0.0,
         soft_maximum=1000.0,
     ),
+    Setting(
+        "pairing",
+        Kind.PAIRING,
+        "",
+        "Pairing",
+        "Which source spline morphs into which target spline, as source:target pairs of "
+        'spline numbers from 0, "-" for none (grows from or shrinks into a point), e.g. '
+        '"0:0,1:2,2:-"; empty pairs them by position and size',
+        SOLVER,
+    ),
 )
 
 SETTING_BY_NAME: dict[str, Setting] = {setting.name: setting for setting in SETTINGS}
@@ -393,6 +404,7 @@ _FIELD_TYPES: dict[Kind, Any] = {
     Kind.WEIGHTS: tuple[float, float, float],
     Kind.TEXT: str,
     Kind.FRAME: int | None,
+    Kind.PAIRING: str,
 }
 
 
@@ -437,7 +449,16 @@ class _MorphSettingsMethods:
                 raise MorphError(f"{setting.name} must be a whole frame number, got {value!r}")
             if setting.kind is Kind.TEXT and not isinstance(value, str):
                 raise MorphError(f"{setting.name} must be text, got {value!r}")
+        self.pairs()
         return self
+
+    def pairs(self) -> tuple[tuple[int | None, int | None], ...] | None:
+        """The pairing override for :func:`solver_core.morph_parts`, ``None`` for none.
+
+        Raises:
+            MorphError: :attr:`pairing` is not in the pairing format.
+        """
+        return parse_pairing(self.pairing)
 
     def to_dict(self) -> dict[str, object]:
         """A JSON-ready copy (stored on the baked object and in batch reports)."""
@@ -469,7 +490,8 @@ The solver options are as in :class:`solver_core.SolverOptions`; ``frame_start``
 the geodesic) or ``"eased"`` (``eval_time`` keyframes that ease in and out); ``output_type``
 is ``"poly"`` (one cyclic poly spline of ``points`` points) or ``"bezier"`` (the same points
 as a Bezier spline with smooth handles); ``name`` is the new object's name (``""`` makes it
-``"<source> → <target>"``).
+``"<source> → <target>"``); ``pairing`` overrides which source spline morphs into which
+target spline (:func:`parse_pairing`; ``""`` lets the solver pair them).
 """
 
 
@@ -584,4 +606,61 @@ def _coerce(setting: Setting, value: object, where: str) -> object:
         return tuple(float(w) for w in value)
     if kind is Kind.TEXT and not isinstance(value, str):
         raise wrong("text")
+    if kind is Kind.PAIRING:
+        # A jobs file may give the pairs as JSON: [[0, 0], [1, null], [null, 2]].
+        if isinstance(value, list | tuple):
+            return format_pairing(_pairs_from_json(value, wrong))
+        if not isinstance(value, str):
+            raise wrong('pairs like "0:0,1:2,2:-" or a list of [source, target] pairs')
     return value
+
+
+def _pairs_from_json(value: list | tuple, wrong: Any) -> tuple[tuple[int | None, int | None], ...]:
+    pairs = []
+    for pair in value:
+        if (
+            not isinstance(pair, list | tuple)
+            or len(pair) != 2
+            or not all(index is None or _is_integer(index) for index in pair)
+        ):
+            raise wrong("a list of [source, target] pairs of spline numbers or null")
+        pairs.append((pair[0], pair[1]))
+    return tuple(pairs)
+
+
+def parse_pairing(text: str) -> tuple[tuple[int | None, int | None], ...] | None:
+    """Pairs from their text form: ``"0:0,1:2,2:-"`` is source spline 0 to target spline 0,
+    1 to 2, and 2 shrinking into a point (``"-:3"``: target spline 3 grows from a point).
+
+    Spaces are ignored; empty text is ``None`` (the solver pairs the parts). Spline
+    numbers count from 0 in the object's order (a text's letters in order, each letter's
+    outline before its holes). Whether the pairs fit the curves is the solver's to check.
+
+    Raises:
+        MorphError: text that is not in this form.
+    """
+    text = "".join(text.split())
+    if not text:
+        return None
+    pairs = []
+    for item in text.split(","):
+        sides = item.split(":")
+        if len(sides) != 2 or not all(
+            side == "-" or (side.isascii() and side.isdigit()) for side in sides
+        ):
+            raise MorphError(
+                f"pairing: {item!r} is not a source:target pair; write spline numbers from 0 "
+                'or "-" for none, separated by commas, e.g. "0:0,1:2,2:-"'
+            )
+        source, target = (None if side == "-" else int(side) for side in sides)
+        pairs.append((source, target))
+    return tuple(pairs)
+
+
+def format_pairing(pairs: tuple[tuple[int | None, int | None], ...] | None) -> str:
+    """The text form of :func:`parse_pairing` (``""`` for ``None``)."""
+    if not pairs:
+        return ""
+    return ",".join(
+        ":".join("-" if index is None else str(index) for index in pair) for pair in pairs
+    )

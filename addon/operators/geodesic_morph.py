@@ -48,12 +48,12 @@ class CURVE_MORPH_OT_geodesic_morph(bpy.types.Operator):
     __annotations__ = {
         "source": StringProperty(
             name="Source",
-            description="Curve to start from (empty: the selected curve that is not active)",
+            description="Curve or text to start from (empty: the selected one that is not active)",
             options={"SKIP_SAVE"},
         ),
         "target": StringProperty(
             name="Target",
-            description="Curve to end at (empty: the active curve)",
+            description="Curve or text to end at (empty: the active one)",
             options={"SKIP_SAVE"},
         ),
         "swap": BoolProperty(
@@ -193,9 +193,11 @@ class CURVE_MORPH_OT_geodesic_morph(bpy.types.Operator):
             if reused
             else f"in {record.seconds:.2f} s"
         )
+        # A morph of several parts says how they were paired: the first thing to check.
+        parts = f"{record.parts} parts ({record.pairing}), " if record.parts > 1 else ""
         self.report(
             {"INFO"},
-            f"Baked '{ob.name}': distance {record.distance:.4g}, {record.steps} steps × "
+            f"Baked '{ob.name}': {parts}distance {record.distance:.4g}, {record.steps} steps × "
             f"{record.points} points, {record.iterations} iterations {how}",
         )
         if result.status == "iteration_limit":

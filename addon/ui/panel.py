@@ -72,8 +72,8 @@ class VIEW3D_PT_curve_morph(bpy.types.Panel):
             layout.label(text="Select the source, then Shift-click the target", icon="INFO")
             return None
         col = layout.column(align=True)
-        _value_row(col, "Source", source.name, "CURVE_DATA")
-        _value_row(col, "Target", target.name, "CURVE_DATA")
+        _value_row(col, "Source", source.name, _ICONS.get(source.type, "CURVE_DATA"))
+        _value_row(col, "Target", target.name, _ICONS.get(target.type, "CURVE_DATA"))
         layout.prop(settings, "swap")
         return source, target
 
@@ -102,6 +102,13 @@ class VIEW3D_PT_curve_morph(bpy.types.Panel):
         col = body.column(align=True)
         _value_row(col, "Metric", "BV²" if record.metric == "bv2" else "H²")
         _value_row(col, "Path", f"{record.steps} steps × {record.points} points")
+        if record.parts > 1:
+            _value_row(col, "Parts", str(record.parts))
+            # A few pairs a line: the whole text does not fit a sidebar.
+            pairs = record.pairing.split(", ")
+            for start in range(0, len(pairs), _PAIRS_PER_LINE):
+                label = "Pairing" if start == 0 else ""
+                _value_row(col, label, ", ".join(pairs[start : start + _PAIRS_PER_LINE]))
         _value_row(col, "Frames", f"{record.frame_start} – {record.frame_end}")
         _value_row(col, "Distance", f"{record.distance:.5g}")
         _value_row(col, "Energy", f"{record.energy:.5g}")
@@ -117,6 +124,10 @@ class VIEW3D_PT_curve_morph(bpy.types.Panel):
         if record.message:
             body.label(text=record.message)
 
+
+_ICONS = {"CURVE": "CURVE_DATA", "FONT": "FONT_DATA"}
+
+_PAIRS_PER_LINE = 3
 
 _STATUS_LABELS = {
     "converged": ("Yes", "CHECKMARK"),

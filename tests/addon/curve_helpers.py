@@ -59,6 +59,122 @@ def make_poly(
     return ob
 
 
+def make_curve(
+    name: str,
+    splines: list[np.ndarray],
+    location=(0.0, 0.0, 0.0),
+    cyclic: list[bool] | None = None,
+) -> bpy.types.Object:
+    """A 2D curve object with one poly spline per ``(m, 2)`` array of ``splines`` (local
+    space), in order, linked to the scene."""
+    curve = bpy.data.curves.new(name, "CURVE")
+    curve.dimensions = "2D"
+    for index, points in enumerate(splines):
+        xyzw = np.zeros((len(points), 4))
+        xyzw[:, :2] = points
+        xyzw[:, 3] = 1.0
+        spline = curve.splines.new("POLY")
+        spline.points.add(len(points) - 1)
+        spline.points.foreach_set("co", xyzw.astype(np.float32).ravel())
+        spline.use_cyclic_u = True if cyclic is None else cyclic[index]
+    ob = bpy.data.objects.new(name, curve)
+    ob.location = location
+    bpy.context.scene.collection.objects.link(ob)
+    bpy.context.view_layer.update()
+    return ob
+
+
+def make_text(name: str, body: str, location=(0.0, 0.0, 0.0)) -> bpy.types.Object:
+    """A text object in Blender's built-in font, linked to the scene."""
+    text = bpy.data.curves.new(name, "FONT")
+    text.body = body
+    ob = bpy.data.objects.new(name, text)
+    ob.location = location
+    bpy.context.scene.collection.objects.link(ob)
+    bpy.context.view_layer.update()
+    return ob
+
+
+def text_fingerprint(ob: bpy.types.Object) -> tuple:
+    """What the add-on must never change on a text object."""
+    text = ob.data
+    return (
+        ob.name,
+        repr([list(row) for row in ob.matrix_world]),
+        text.name,
+        text.body,
+        text.font.name if text.font else None,
+        text.size,
+        text.fill_mode,
+        text.extrude,
+        text.resolution_u,
+        text.shape_keys,
+        [(f.use_bold, f.use_italic, f.material_index) for f in text.body_format],
+        len(text.splines),
+    )
+
+
+def datablock_counts() -> dict[str, int]:
+    """How many of each kind of datablock the file holds."""
+    kinds = ("objects", "curves", "meshes", "fonts", "materials", "actions", "shape_keys")
+    return {kind: len(getattr(bpy.data, kind)) for kind in kinds}
+
+
+def point_in_polygon(points: np.ndarray, polygon: np.ndarray) -> np.ndarray:
+    """Even-odd test of each point ``(k, 2)`` against a closed polygon ``(m, 2)``."""
+    a, b = polygon, np.roll(polygon, -1, axis=0)
+    y = points[:, 1:2]
+    straddles = (a[None, :, 1] > y) != (b[None, :, 1] > y)
+    rise = np.where(straddles, b[None, :, 1] - a[None, :, 1], 1.0)
+    x_at = a[None, :, 0] + (y - a[None, :, 1]) * (b[None, :, 0] - a[None, :, 0]) / rise
+    return np.count_nonzero(straddles & (points[:, :1] < x_at), axis=1) % 2 == 1
+
+
+def evaluated_edges(ob: bpy.types.Object) -> np.ndarray:
+    """The segments ``(e, 2, 3)`` (world space) of the mesh Blender makes of ``ob`` now."""
+    depsgraph = bpy.context.evaluated_depsgraph_get()
+    evaluated = ob.evaluated_get(depsgraph)
+    mesh = evaluated.to_mesh()
+    try:
+        co = np.empty(len(mesh.vertices) * 3, dtype=np.float32)
+        mesh.vertices.foreach_get("co", co)
+        edges = np.empty(len(mesh.edges) * 2, dtype=np.int32)
+        mesh.edges.foreach_get("vertices", edges)
+    finally:
+        evaluated.to_mesh_clear()
+    vertices = world(ob, co.reshape(-1, 3).astype(np.float64))
+    return vertices[edges.reshape(-1, 2)]
+
+
+def distance_to_segments(points: np.ndarray, segments: np.ndarray) -> np.ndarray:
+    """Distance of each point ``(k, 3)`` to the nearest of the segments ``(e, 2, 3)``."""
+    a, b = segments[:, 0], segments[:, 1]
+    ab = b - a
+    ap = points[:, None, :] - a[None]
+    length_sq = np.maximum(np.einsum("ei,ei->e", ab, ab), 1e-300)
+    t = np.clip(np.einsum("kei,ei->ke", ap, ab) / length_sq, 0.0, 1.0)
+    closest = a[None] + t[..., None] * ab[None]
+    return np.linalg.norm(points[:, None, :] - closest, axis=2).min(axis=1)
+
+
+def filled_area(ob: bpy.types.Object) -> float:
+    """Area of the faces of the mesh Blender makes of ``ob`` (a filled 2D curve), world
+    space."""
+    depsgraph = bpy.context.evaluated_depsgraph_get()
+    evaluated = ob.evaluated_get(depsgraph)
+    mesh = evaluated.to_mesh()
+    try:
+        matrix = evaluated.matrix_world
+        total = 0.0
+        for polygon in mesh.polygons:
+            corners = [matrix @ mesh.vertices[v].co for v in polygon.vertices]
+            for i in range(1, len(corners) - 1):
+                total += (corners[i] - corners[0]).cross(corners[i + 1] - corners[0]).length / 2
+    finally:
+        evaluated.to_mesh_clear()
+    return total
+
+
 def make_bezier_circle(name: str, radius: float = 1.0, location=(0.0, 0.0, 0.0)):
     bpy.ops.curve.primitive_bezier_circle_add(radius=radius, location=location)
     ob = bpy.context.active_object

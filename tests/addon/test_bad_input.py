@@ -49,9 +49,10 @@ def _non_curve():
     return {}
 
 
-def _text_object():
+def _empty_text():
     _pair()
     text = bpy.data.objects.new("Text", bpy.data.curves.new("Text", "FONT"))
+    text.data.body = ""
     bpy.context.scene.collection.objects.link(text)
     return {"source": "Text", "target": "B"}
 
@@ -80,14 +81,34 @@ def _open_spline():
     return {"source": "Open", "target": "B"}
 
 
-def _several_splines():
+def _open_among_several():
     _pair()
     ob = make_poly("Two Loops", square())
     spline = ob.data.splines.new("POLY")
     spline.points.add(3)
     spline.points.foreach_set("co", np.c_[square() + 3, np.zeros(4), np.ones(4)].ravel())
-    spline.use_cyclic_u = True
+    spline.use_cyclic_u = False
     return {"source": "Two Loops", "target": "B"}
+
+
+def _crossing_splines():
+    _pair()
+    ob = make_poly("Crossed", square())
+    spline = ob.data.splines.new("POLY")
+    spline.points.add(3)
+    spline.points.foreach_set("co", np.c_[square() + 0.25, np.zeros(4), np.ones(4)].ravel())
+    spline.use_cyclic_u = True
+    return {"source": "Crossed", "target": "B"}
+
+
+def _pairing_not_pairs():
+    _pair()
+    return {"source": "A", "target": "B", "pairing": "0-0"}
+
+
+def _pairing_out_of_range():
+    _pair()
+    return {"source": "A", "target": "B", "pairing": "0:0,1:-"}
 
 
 def _non_planar():
@@ -140,12 +161,21 @@ CASES = {
     "one selected": (_one_selected, "only one object is selected"),
     "three selected": (_three_selected, "3 objects are selected"),
     "a non-curve": (_non_curve, "'Cube' is a mesh, not a curve"),
-    "a text object": (_text_object, "'Text' is a text object, not a curve; convert it"),
+    "an empty text": (_empty_text, "the source 'Text' is an empty text"),
     "the same object twice": (_same_object, "the same object 'A'"),
     "an empty curve": (_empty_curve, "'Empty' is an empty curve"),
     "fewer than 3 points": (_two_points, "'Two' has 2 point"),
     "an open spline": (_open_spline, "'Open' is an open spline; open curves are not supported"),
-    "several splines": (_several_splines, "'Two Loops' has 2 splines"),
+    "an open spline among several": (
+        _open_among_several,
+        r"'Two Loops' has an open spline \(spline 1 of 2\)",
+    ),
+    "splines that cross each other": (_crossing_splines, "source curves 0 and 1 cross"),
+    "a pairing that is not pairs": (_pairing_not_pairs, "pairing: '0-0' is not a source:target"),
+    "a pairing that does not fit": (
+        _pairing_out_of_range,
+        "the pairing does not fit these curves: pairing entry 1 .* out of range",
+    ),
     "a non-planar curve": (_non_planar, "'Bent' is not planar"),
     "curves in different planes": (_different_planes, "lie in different planes"),
     "zero size": (_zero_size, "'Flat' has zero size"),
@@ -176,7 +206,7 @@ def _failing_solver(error: BaseException):
 
 def _nan_solver(source, target, progress, **options):
     path = np.full((options["steps"], options["points"], 2), np.nan)
-    return SimpleNamespace(path=path, cancelled=False, message="diverged")
+    return SimpleNamespace(paths=(path,), cancelled=False, message="diverged")
 
 
 @pytest.mark.parametrize(

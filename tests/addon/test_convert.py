@@ -8,7 +8,19 @@ import math
 import bpy
 import numpy as np
 import pytest
-from curve_helpers import evaluated_points, make_bezier_circle, make_poly, square, star
+from curve_helpers import (
+    datablock_counts,
+    distance_to_segments,
+    evaluated_edges,
+    evaluated_points,
+    make_bezier_circle,
+    make_curve,
+    make_poly,
+    make_text,
+    square,
+    star,
+    text_fingerprint,
+)
 from mathutils import Vector
 
 # Blender stores coordinates and matrices in float32: about 1.2e-7 relative, so 1e-6 for
@@ -16,12 +28,16 @@ from mathutils import Vector
 FLOAT32_ATOL = 1e-6
 
 
+def _depsgraph():
+    return bpy.context.evaluated_depsgraph_get()
+
+
 def test_bezier_matches_blenders_evaluation(extension) -> None:
     """Bezier splines are read exactly as Blender evaluates them (world space)."""
     ob = make_bezier_circle("Circle", radius=1.5, location=(1.0, 2.0, 0.5))
     ob.rotation_euler = (0.3, 0.0, 0.2)
     bpy.context.view_layer.update()
-    outline = extension.addon.convert.read_outline(ob, "source")
+    outline = extension.addon.convert.read_shape(ob, "source", _depsgraph())
     blender = evaluated_points(ob, bpy.context.scene.frame_current)
     assert outline.points.shape == (4 * ob.data.splines[0].resolution_u, 3)
     np.testing.assert_allclose(outline.points, blender, atol=FLOAT32_ATOL)
@@ -32,7 +48,7 @@ def test_bezier_keeps_sharp_anchors_as_corners(extension) -> None:
     ob = make_bezier_circle("Square", radius=1.0)
     for point in ob.data.splines[0].bezier_points:
         point.handle_left_type = point.handle_right_type = "VECTOR"
-    outline = extension.addon.convert.read_outline(ob, "source")
+    outline = extension.addon.convert.read_shape(ob, "source", _depsgraph())
     anchors = np.array([tuple(p.co) for p in ob.data.splines[0].bezier_points])
     for anchor in anchors:
         assert np.min(np.linalg.norm(outline.points - anchor, axis=1)) < FLOAT32_ATOL
@@ -52,7 +68,7 @@ def test_nurbs_matches_blenders_evaluation_and_leaves_nothing(extension) -> None
     ob.data.fill_mode = "BOTH"
     ob.data.extrude = 0.2
     curves_before = sorted(c.name for c in bpy.data.curves)
-    outline = extension.addon.convert.read_outline(ob, "source")
+    outline = extension.addon.convert.read_shape(ob, "source", _depsgraph())
     assert sorted(c.name for c in bpy.data.curves) == curves_before
     # The evaluated mesh of an extruded curve is a surface; its front outline is Blender's
     # tessellation of the spline, shifted by the extrusion along local Z.
@@ -72,7 +88,10 @@ def test_2d_curves_share_their_local_xy_plane(extension) -> None:
     target.location = source.matrix_world @ Vector((3.0, 0.5, 0.0))
     bpy.context.view_layer.update()
     convert, geometry = extension.addon.convert, extension.addon.geometry
-    a, b = convert.read_outline(source, "source"), convert.read_outline(target, "target")
+    a, b = (
+        convert.read_shape(source, "source", _depsgraph()),
+        convert.read_shape(target, "target", _depsgraph()),
+    )
     plane = geometry.shared_plane(a, b)
     np.testing.assert_allclose(plane.from_plane(plane.to_plane(a.points)), a.points, atol=1e-9)
     np.testing.assert_allclose(plane.from_plane(plane.to_plane(b.points)), b.points, atol=1e-6)
@@ -89,7 +108,8 @@ def test_3d_curves_use_their_best_fit_plane(extension) -> None:
     target = make_poly("T", (star() + np.array([3.0, 0.0])) @ tilt[:2], dimensions="3D")
     convert, geometry = extension.addon.convert, extension.addon.geometry
     plane = geometry.shared_plane(
-        convert.read_outline(source, "source"), convert.read_outline(target, "target")
+        convert.read_shape(source, "source", _depsgraph()),
+        convert.read_shape(target, "target", _depsgraph()),
     )
     assert abs(abs(plane.normal @ tilt[2]) - 1) < 1e-6
 
@@ -122,6 +142,63 @@ def test_plane_errors(extension, case: str, message: str) -> None:
         source_points = np.array([[0, 0, 0], [1, 0, 0], [2, 0, 0.0]])
     source = make_poly("S", source_points, **source_kwargs)
     target = make_poly("T", target_points, **target_kwargs)
-    a, b = convert.read_outline(source, "source"), convert.read_outline(target, "target")
+    a, b = (
+        convert.read_shape(source, "source", _depsgraph()),
+        convert.read_shape(target, "target", _depsgraph()),
+    )
     with pytest.raises(extension.addon.errors.MorphError, match=message):
         geometry.shared_plane(a, b)
+
+
+def test_several_splines_are_read_in_order_each_as_alone(extension) -> None:
+    """Each spline of a curve reads exactly as a curve of that spline alone."""
+    convert = extension.addon.convert
+    outer, inner = square(2.0), star(5, 0.6, 0.3)
+    ring = make_curve("Ring", [outer, inner], location=(1.0, 0.5, 0.0))
+    alone = [
+        make_poly(f"Alone {i}", p, location=(1.0, 0.5, 0.0)) for i, p in enumerate([outer, inner])
+    ]
+    shape = convert.read_shape(ring, "source", _depsgraph())
+    assert len(shape.splines) == 2 and shape.labels == ("0", "1")
+    for spline, single in zip(shape.splines, alone, strict=True):
+        (expected,) = convert.read_shape(single, "source", _depsgraph()).splines
+        np.testing.assert_array_equal(spline, expected)
+    np.testing.assert_array_equal(shape.points, np.concatenate(shape.splines))
+
+
+def test_text_is_read_letter_by_letter_and_left_as_it_was(extension) -> None:
+    """A text's letters and holes, as Blender outlines them, with the text unchanged and no
+    datablock left behind."""
+    ob = make_text("Word", "AB", location=(1.0, 2.0, 0.0))
+    ob.rotation_euler = (0.0, 0.0, 0.3)
+    bpy.context.view_layer.update()
+    before, counts = text_fingerprint(ob), datablock_counts()
+    shape = extension.addon.convert.read_shape(ob, "source", _depsgraph())
+    assert text_fingerprint(ob) == before and datablock_counts() == counts
+    # Blender's font: A is an outline and a hole, B an outline and two holes.
+    assert shape.labels == ("A", "A", "B", "B", "B")
+    assert shape.is_2d and all(len(spline) >= 12 for spline in shape.splines)
+    # Every point read lies on Blender's own outline of the text (its unfilled mesh), and
+    # every point of that outline is one of them (Blender draws straight segments with
+    # their ends only; they are sampled at the spline's resolution here).
+    ob.data.fill_mode = "NONE"
+    edges = evaluated_edges(ob)
+    assert distance_to_segments(shape.points, edges).max() < FLOAT32_ATOL
+    corners = edges.reshape(-1, 3)
+    nearest = np.linalg.norm(corners[:, None] - shape.points[None], axis=2).min(axis=1)
+    assert nearest.max() < FLOAT32_ATOL
+
+
+def test_empty_text_and_open_spline_among_several(extension) -> None:
+    convert, MorphError = extension.addon.convert, extension.addon.errors.MorphError
+    for body in ("", "   "):
+        ob = make_text("Nothing", body)
+        with pytest.raises(MorphError, match="the source 'Nothing' is an empty text"):
+            convert.read_shape(ob, "source", _depsgraph())
+        bpy.data.objects.remove(ob)
+    loops = make_curve("Loops", [square(), square() + 3, star() - 3], cyclic=[True, True, False])
+    with pytest.raises(
+        MorphError,
+        match=r"the target 'Loops' has an open spline \(spline 2 of 3\); open curves are not",
+    ):
+        convert.read_shape(loops, "target", _depsgraph())

@@ -18,7 +18,7 @@ import pytest
 def _request(extension):
     jobs = extension.addon.jobs
     curve = np.array([[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]])
-    return jobs.SolveRequest(source=curve, target=curve, options={"steps": 3})
+    return jobs.SolveRequest(source=(curve,), target=(curve,), options={"steps": 3})
 
 
 def test_worker_reports_progress_then_the_result_off_the_main_thread(extension) -> None:

@@ -70,7 +70,7 @@ def test_a_change_to_the_bake_alone_reuses_the_solve(extension, monkeypatch) -> 
 
 
 def _result(path, cancelled=False):
-    return SimpleNamespace(path=np.asarray(path, dtype=float), cancelled=cancelled)
+    return SimpleNamespace(paths=(np.asarray(path, dtype=float),), cancelled=cancelled)
 
 
 def test_only_usable_results_are_kept_and_only_a_few(extension) -> None:
@@ -79,7 +79,7 @@ def test_only_usable_results_are_kept_and_only_a_few(extension) -> None:
     curve = np.array([[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]])
 
     def request(steps, **more):
-        return jobs.SolveRequest(source=curve, target=curve, options={"steps": steps, **more})
+        return jobs.SolveRequest(source=(curve,), target=(curve,), options={"steps": steps, **more})
 
     jobs.remember_result(request(3), _result(np.zeros((3, 4, 2)), cancelled=True))
     bad = np.zeros((3, 4, 2))
@@ -91,8 +91,8 @@ def test_only_usable_results_are_kept_and_only_a_few(extension) -> None:
     jobs.remember_result(request(5, metric="h2", points=8), good)
     # The options' order does not matter; the cache folder is not a solver option.
     same = jobs.SolveRequest(
-        source=curve.copy(),
-        target=curve.copy(),
+        source=(curve.copy(),),
+        target=(curve.copy(),),
         options={"points": 8, "metric": "h2", "steps": 5},
         cache_directory="/elsewhere",
     )

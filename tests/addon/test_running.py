@@ -18,7 +18,7 @@ ADDON = Path(__file__).resolve().parents[2] / "addon"
 
 def _request(extension):
     curve = np.array([[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]])
-    return extension.addon.jobs.SolveRequest(source=curve, target=curve, options={"steps": 3})
+    return extension.addon.jobs.SolveRequest(source=(curve,), target=(curve,), options={"steps": 3})
 
 
 def _progress(extension, iteration: int, fraction: float, stage: str = "relax"):

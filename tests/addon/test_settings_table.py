@@ -70,14 +70,14 @@ def test_the_names_users_rely_on_stay(extension) -> None:
         "metric", "steps", "points", "output_type", "timing", "use_scene_frame_range",
         "frame_start", "frame_end", "output_name", "weights", "eps", "init", "align_rotation",
         "second_start", "self_avoid", "method", "max_iterations", "tolerance_exponent", "rule",
-        "kernel_sigma", "kernel_delta", "fidelity_weight",
+        "kernel_sigma", "kernel_delta", "fidelity_weight", "pairing",
     )  # fmt: skip
     keys = {s.name for s in settings.MORPH_SETTINGS}
     assert keys == {
         "metric", "steps", "points", "weights", "eps", "init", "align_rotation",
         "second_start", "self_avoid", "method", "max_iterations", "tolerance", "rule",
         "kernel_sigma", "kernel_delta", "fidelity_weight", "frame_start", "frame_end", "timing",
-        "output_type", "name",
+        "output_type", "name", "pairing",
     }  # fmt: skip
     assert {s.flag for s in settings.MORPH_SETTINGS} == {
         "--" + key.replace("_", "-") for key in keys
@@ -98,6 +98,7 @@ def test_every_setting_has_a_batch_flag_and_a_jobs_key(extension) -> None:
         Kind.TEXT: lambda s: "Mine",
         Kind.FRAME: lambda s: 7 if s.name == "frame_start" else 70,
         Kind.CHOICE: lambda s: s.values[-1],
+        Kind.PAIRING: lambda s: "0:1,1:-,-:0",
     }
     for setting in settings.MORPH_SETTINGS:
         assert setting.flag in flags, setting.flag
@@ -253,3 +254,21 @@ def test_read_and_write_settings_round_trip(extension) -> None:
     properties.write_settings(scene, settings.MorphSettings())
     assert scene.use_scene_frame_range
     assert properties.read_settings(scene).frame_start is None
+
+
+def test_a_pairing_is_read_from_text_or_from_json_pairs(extension) -> None:
+    settings, MorphError = extension.addon.settings, extension.addon.errors.MorphError
+    assert settings.MorphSettings().pairs() is None
+    assert settings.MorphSettings(pairing=" 0:1, 1:- ,-:0 ").pairs() == (
+        (0, 1),
+        (1, None),
+        (None, 0),
+    )
+    from_json = settings.settings_from_mapping({"pairing": [[0, 1], [1, None], [None, 0]]})
+    assert from_json.pairing == "0:1,1:-,-:0"
+    for bad in ("0", "0:1:2", "a:b", "-1:0", "0:1,", "²:0"):
+        with pytest.raises(MorphError, match="is not a source:target pair"):
+            settings.MorphSettings(pairing=bad).validate()
+    for bad in ([[0]], [[0, "1"]], [[True, 0]], 3):
+        with pytest.raises(MorphError, match="pairing must be"):
+            settings.settings_from_mapping({"pairing": bad})
