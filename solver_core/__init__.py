@@ -9,8 +9,8 @@ decisions of ``docs/method.md``. Pure numpy + JAX: no Blender in here.
     result.path.shape, result.length
 
 Importing the package is cheap: JAX is imported on first use of a name that needs it
-(``geodesic``, ``morph_parts``, ``path_energy``, ``GeodesicSolver``,
-``enable_compilation_cache``), so a host application (Blender) can read the options and
+(``geodesic``, ``path_energy``, ``GeodesicSolver``, ``enable_compilation_cache``; and
+``morph_parts`` when it is called), so a host application (Blender) can read the options and
 defaults without loading JAX.
 """
 
@@ -20,11 +20,12 @@ from ._errors import InputError as InputError
 from ._options import SolverOptions as SolverOptions
 from ._parts import MorphResult as MorphResult
 from ._parts import PartPair as PartPair
+from ._parts import morph_parts as morph_parts  # imports JAX when called, not here
+from ._parts import pair_parts as pair_parts
 from ._result import GeodesicResult as GeodesicResult
 from ._result import Progress as Progress
 
 if TYPE_CHECKING:
-    from ._parts import morph_parts as morph_parts
     from ._solver import GeodesicSolver as GeodesicSolver
     from ._solver import SolverState as SolverState
     from ._solver import enable_compilation_cache as enable_compilation_cache
@@ -36,18 +37,11 @@ _NEEDS_JAX = {
     "SolverState",
     "enable_compilation_cache",
     "geodesic",
-    "morph_parts",
     "path_energy",
 }
 
 
 def __getattr__(name: str) -> object:
-    if name == "morph_parts":
-        # Its module is NumPy; the name stays lazy so that code written for `geodesic`
-        # (which does need JAX) can treat both alike.
-        from . import _parts
-
-        return _parts.morph_parts
     if name in _NEEDS_JAX:
         from . import _solver
 
@@ -67,5 +61,6 @@ __all__ = [
     "enable_compilation_cache",
     "geodesic",
     "morph_parts",
+    "pair_parts",
     "path_energy",
 ]

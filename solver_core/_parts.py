@@ -35,8 +35,8 @@ from ._result import GeodesicResult, Progress, Status
 # A part that grows or shrinks is never baked at zero size (a curve of zero area fills
 # nothing and its shape key would be degenerate): its smallest copy is this fraction of it.
 TINY_SCALE = 1e-3
-# Points per part: halvings of ``points`` allowed (a word then compiles at most this many
-# program sizes plus one), and the smallest count a part gets that way.
+# Points per part: how many halvings of ``points`` are allowed (a word then compiles the
+# solver for at most this many sizes plus one), and the fewest points a halving may give.
 POINT_HALVINGS = 2
 MIN_PART_POINTS = 32
 
@@ -287,8 +287,8 @@ def interior_point(curve: np.ndarray) -> np.ndarray:
     """A point well inside a closed polygon, ``shape=[2]``: where a part grows from.
 
     The area centroid when it is inside and not much closer to the outline than the best of
-    a 16 × 16 grid of points in the curve's box (so a convex shape grows from its centroid);
-    otherwise that best grid point (the centroid of a C or a U lies outside it).
+    a 16 × 16 grid of points in the curve's box (so a round or square part grows from its
+    centroid); otherwise that best grid point (the centroid of a C or a U lies outside it).
     """
     centre = centroid(curve)
     low, high = curve.min(axis=0), curve.max(axis=0)
@@ -447,7 +447,7 @@ def _assign(source_features: np.ndarray, target_features: np.ndarray) -> list[tu
     return pairs
 
 
-def pair_parts(
+def auto_pairing(
     source: Sequence[np.ndarray],
     target: Sequence[np.ndarray],
     source_structure: Structure,
@@ -691,6 +691,33 @@ def _straight_path(source, target, points: int, steps: int, corner_angle: float)
 # The morph
 
 
+def _plan(source_curves, target_curves, pairing):
+    source = validated_curves(source_curves, "source")
+    target = validated_curves(target_curves, "target")
+    source_structure = find_structure(source, "source")
+    target_structure = find_structure(target, "target")
+    if pairing is None:
+        entries = auto_pairing(source, target, source_structure, target_structure)
+    else:
+        entries = check_pairing(pairing, source_structure, target_structure)
+    return source, target, ordered_pairs(entries, source_structure, target_structure)
+
+
+def pair_parts(
+    source_curves: Sequence[object],
+    target_curves: Sequence[object],
+    *,
+    pairing: Sequence[tuple[int | None, int | None]] | None = None,
+) -> tuple[PartPair, ...]:
+    """The parts :func:`morph_parts` would make, in its order, without solving anything
+    (NumPy and SciPy only: for showing the pairing before a solve).
+
+    Raises:
+        InputError: as :func:`morph_parts`, for the curves and the pairing.
+    """
+    return _plan(source_curves, target_curves, pairing)[2]
+
+
 def morph_parts(
     source_curves: Sequence[object],
     target_curves: Sequence[object],
@@ -703,7 +730,8 @@ def morph_parts(
 
     1. **Structure**: islands and holes by even-odd containment (:func:`find_structure`).
     2. **Pairing**: islands with islands, holes with holes of paired islands, by position
-       and size in each set's normalised frame (:func:`pair_parts`), or as ``pairing`` says.
+       and size in each set's normalised frame (:func:`auto_pairing`), or as ``pairing`` says
+       (:func:`pair_parts` gives these pairs without solving).
     3. **Points per part**: ``points`` (default 256) for the part with the longest outline
        (the longer of its two ends); every other part by its length, rounded up to
        ``points``, ``points/2`` or ``points/4`` (whole, and at least 32), so that a word
@@ -747,15 +775,7 @@ def morph_parts(
     """
     started = time.perf_counter()
     options = SolverOptions.create(**geodesic_options)
-    source = validated_curves(source_curves, "source")
-    target = validated_curves(target_curves, "target")
-    source_structure = find_structure(source, "source")
-    target_structure = find_structure(target, "target")
-    if pairing is None:
-        entries = pair_parts(source, target, source_structure, target_structure)
-    else:
-        entries = check_pairing(pairing, source_structure, target_structure)
-    pairs = ordered_pairs(entries, source_structure, target_structure)
+    source, target, pairs = _plan(source_curves, target_curves, pairing)
     lengths = [
         max(_curves.curve_length(source[p.source]) if p.source is not None else 0.0,
             _curves.curve_length(target[p.target]) if p.target is not None else 0.0)
@@ -871,7 +891,9 @@ def _summary(
     ]
     message = f"{len(pairs)} part{'s' if len(pairs) != 1 else ''}: {', '.join(counts)}"
     numbers = {index: n for n, (index, _) in enumerate(solved, start=1)}
-    if cancelled:
+    if not solved_count:
+        message += "; nothing to solve"
+    elif cancelled:
         message += (
             f"; cancelled in part {cancelled_in}/{solved_count}, the parts after it not solved"
         )

@@ -42,7 +42,7 @@ def auto_pairs(source, target):
     s = _parts.validated_curves(source, "source")
     t = _parts.validated_curves(target, "target")
     s_structure, t_structure = _parts.find_structure(s), _parts.find_structure(t)
-    return _parts.pair_parts(s, t, s_structure, t_structure), s_structure, t_structure
+    return _parts.auto_pairing(s, t, s_structure, t_structure), s_structure, t_structure
 
 
 # ---------------------------------------------------------------------------------------
@@ -184,6 +184,22 @@ def test_bad_pairings_are_refused_naming_the_entry(pairing, message):
     t_structure = structure(ring((0.0, 0.0)))
     with pytest.raises(InputError, match=message):
         _parts.check_pairing(pairing, s_structure, t_structure)
+
+
+def test_pair_parts_gives_the_pairs_of_a_morph_without_solving(monkeypatch):
+    from solver_core import _solver, pair_parts
+
+    def no_solve(*args, **kwargs):
+        raise AssertionError("pair_parts solved something")
+
+    monkeypatch.setattr(_solver, "geodesic", no_solve)
+    pairs = pair_parts([_shapes.square(2.0)], ring((0.0, 0.0)))
+    assert pairs == (
+        PartPair(0, 0, "island", 0, "geodesic"),
+        PartPair(None, 1, "hole", 0, "grow"),
+    )
+    with pytest.raises(InputError, match=r"entry 0 .*source curve 0 is an island and target "):
+        pair_parts([_shapes.square(2.0)], ring((0.0, 0.0)), pairing=[(0, 1), (None, 0)])
 
 
 def test_an_overridden_hole_pair_needs_its_islands_paired():
@@ -482,6 +498,19 @@ def test_a_shrinking_part_ends_tiny_and_starts_exactly_on_its_source():
     assert all(path.shape[0] == 4 for path in result.paths)
 
 
+def test_a_morph_with_nothing_to_solve():
+    from solver_core import morph_parts
+
+    source, target = [_shapes.square(2.0)], [_shapes.circle(40, 1.0, (5.0, 0.0))]
+    result = morph_parts(source, target, pairing=[(0, None), (None, 0)], **FAST, points=32)
+    assert [pair.how for pair in result.pairs] == ["shrink", "grow"]
+    assert result.parts == (None, None)
+    assert result.status == "converged" and result.converged
+    assert result.message == "2 parts: 1 grown, 1 shrunk; nothing to solve"
+    assert result.energy == 0.0 and result.length == 0.0 and result.iterations == 0
+    assert result.crossings.tolist() == [0, 0, 0, 0]
+
+
 def test_cancelling_stops_at_once():
     from solver_core import morph_parts
 
@@ -504,7 +533,7 @@ def test_cancelling_stops_at_once():
 def test_importing_the_result_types_loads_no_jax():
     code = (
         "import sys, solver_core\n"
-        "from solver_core import MorphResult, PartPair, _parts\n"
+        "from solver_core import MorphResult, PartPair, _parts, morph_parts, pair_parts\n"
         "print('jax' in sys.modules, 'scipy' in sys.modules)\n"
     )
     # From the repository root, so the checkout's package is the one imported.
