@@ -17,6 +17,8 @@ defaults without loading JAX.
 from typing import TYPE_CHECKING
 
 from ._errors import InputError as InputError
+from ._options import DEFAULT_WEIGHTS as DEFAULT_WEIGHTS
+from ._options import PAPER_PROBLEM as PAPER_PROBLEM
 from ._options import SolverOptions as SolverOptions
 from ._parts import MorphResult as MorphResult
 from ._parts import PartPair as PartPair
@@ -50,6 +52,8 @@ def __getattr__(name: str) -> object:
 
 
 __all__ = [
+    "DEFAULT_WEIGHTS",
+    "PAPER_PROBLEM",
     "GeodesicResult",
     "GeodesicSolver",
     "InputError",

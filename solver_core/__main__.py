@@ -48,7 +48,7 @@ def _is_number(text: str) -> bool:
 
 def _option_arguments(parser: argparse.ArgumentParser) -> None:
     """One ``--name`` flag per solver option, typed from its default."""
-    defaults = SolverOptions()
+    defaults = SolverOptions.create()
     for field in dataclasses.fields(SolverOptions):
         flag = "--" + field.name.replace("_", "-")
         value = getattr(defaults, field.name)

@@ -9,6 +9,7 @@ from pathlib import Path
 import numpy as np
 
 from . import _shapes
+from ._options import PAPER_PROBLEM
 
 
 def draw_path(axes, path: np.ndarray, source: np.ndarray, target: np.ndarray, title: str):
@@ -30,10 +31,10 @@ def draw_path(axes, path: np.ndarray, source: np.ndarray, target: np.ndarray, ti
     axes.set_title(title, fontsize=9)
 
 
-# The paper's figures are drawn at the ε continuation down to 1e-3 and the iteration limit
-# they were first made with; the add-on's defaults (docs/method.md, "Energies") converge
-# sooner to morphs that look the same, but these pictures stay the paper's problem.
-PAPER_SETTINGS = {"eps": 1e-3, "max_iterations": 1000, "self_avoid": False}
+# The paper's figures are the paper's problem (its weights, no term against crossings), drawn
+# at the ε continuation down to 1e-3 and the iteration limit they were first made with; the
+# defaults (docs/method.md, "Energies" and "Weights") converge sooner and keep the size.
+PAPER_SETTINGS = {**PAPER_PROBLEM, "eps": 1e-3, "max_iterations": 1000}
 
 
 def _solve(pair: str, metric: str, **options):
@@ -82,7 +83,7 @@ def figure_mu2_sweep(out: Path) -> list[dict]:
         # With exact ends: the relaxed end makes small loops at the star's tips, which the
         # kernel fidelity does not see and which would hide what μ2 does.
         source, target, result = _solve(
-            "star-blob", "bv2", weights=(1.0, 1.0, mu2), **PAPER_SETTINGS
+            "star-blob", "bv2", **{**PAPER_SETTINGS, "weights": (1.0, 1.0, mu2)}
         )
         draw_path(axes, result.path, source, target, f"(1, 1, {mu2:g})\nd={result.length:.3f}")
         records.append(_record("star-blob", "bv2", result, weights=(1.0, 1.0, mu2)))

@@ -23,6 +23,15 @@ FIDELITIES = ("currents", "varifold")
 MATCHES = ("energy", "correlation")
 STIFFENINGS = ("auto", "on", "off")
 
+# The weights each metric gets by default: the order-0 and order-2 terms balance at features a
+# tenth of the shapes' size (docs/method.md, "Weights"). The order-0 term of BV² grows as the
+# square of a curve's size and its order-2 term not at all, so their ratio crosses 1 at a length
+# ℓ = sqrt(μ2 / μ0); H²'s squared terms grow as the cube and the inverse of the size,
+# ℓ = (λ2 / λ0)^(1/4). ℓ = 0.1 of the normalised size (the ends' union has diameter 1).
+DEFAULT_WEIGHTS = {"bv2": (100.0, 0.0, 1.0), "h2": (10000.0, 0.0, 1.0)}
+# The paper's problem (§4.6): its weights for both metrics and no term against crossings.
+PAPER_PROBLEM = {"weights": (1.0, 0.0, 1.0), "self_avoid": False}
+
 
 @dataclass(frozen=True)
 class SolverOptions:
@@ -32,7 +41,10 @@ class SolverOptions:
         metric: ``"bv2"`` (Finsler, keeps corners) or ``"h2"`` (Sobolev, smooths).
         steps: ``N``, curves in the path, both ends included.
         points: ``n``, vertices of every curve.
-        weights: ``(μ0, μ1, μ2)`` or ``(λ0, λ1, λ2)``; the paper's ``(1, 0, 1)``.
+        weights: ``(μ0, μ1, μ2)`` or ``(λ0, λ1, λ2)``; by default the metric's
+            :data:`DEFAULT_WEIGHTS`, ``(100, 0, 1)`` for BV² and ``(10⁴, 0, 1)`` for H², which
+            keep the in-betweens about the size of the ends (the paper's ``(1, 0, 1)`` lets them
+            swell: :data:`PAPER_PROBLEM`).
         eps: final BV² smoothing ``ε`` (ignored by H²).
         eps_start: first ``ε`` of the continuation; each stage divides by 10 down to
             ``eps``. Equal to ``eps`` for a single stage.
@@ -100,7 +112,7 @@ class SolverOptions:
     metric: str = "bv2"
     steps: int = 10
     points: int = 256
-    weights: tuple[float, float, float] = (1.0, 0.0, 1.0)
+    weights: tuple[float, float, float] | None = None
     eps: float = 1e-2
     eps_start: float = 1e-2
     init: str = "linear"
@@ -152,8 +164,17 @@ class SolverOptions:
         return options
 
     def replace(self, **values: object) -> SolverOptions:
-        """A validated copy with some fields changed."""
-        return SolverOptions.create(**{**dataclasses.asdict(self), **values})
+        """A validated copy with some fields changed.
+
+        Changing the metric of options that have its default weights gives the new metric's
+        default weights (the two metrics' weights are on different scales).
+        """
+        current = dataclasses.asdict(self)
+        metric = values.get("metric", self.metric)
+        if metric != self.metric and "weights" not in values:
+            if self.weights == DEFAULT_WEIGHTS.get(self.metric):
+                current["weights"] = None
+        return SolverOptions.create(**{**current, **values})
 
     def eps_schedule(self) -> tuple[float, ...]:
         """The ε of each relaxed stage: one stage for H², a continuation for BV²."""
@@ -189,7 +210,8 @@ class SolverOptions:
             # Plain ints, so options hash the same whatever integer type came in.
             object.__setattr__(self, name, int(getattr(self, name)))
         try:
-            weights = tuple(float(w) for w in self.weights)  # type: ignore[union-attr]
+            given = DEFAULT_WEIGHTS[self.metric] if self.weights is None else self.weights
+            weights = tuple(float(w) for w in given)  # type: ignore[union-attr]
         except TypeError:
             raise InputError(f"weights must be three numbers, got {self.weights!r}") from None
         if len(weights) != 3 or not all(math.isfinite(w) and w >= 0 for w in weights):

@@ -159,7 +159,7 @@ class GeodesicSolver:
     """
 
     def __init__(self, options: SolverOptions | None = None) -> None:
-        self.options = options if options is not None else SolverOptions()
+        self.options = options if options is not None else SolverOptions.create()
         config = (
             self.options.metric,
             self.options.rule,
@@ -736,7 +736,9 @@ def geodesic(
         metric: ``"bv2"`` (Finsler; keeps corners sharp) or ``"h2"`` (Sobolev; smooths).
         steps: ``N``, curves in the path, both ends included.
         points: ``n``, vertices of each curve.
-        weights: ``(μ0, μ1, μ2)`` / ``(λ0, λ1, λ2)``; default ``(1, 0, 1)`` as in the paper.
+        weights: ``(μ0, μ1, μ2)`` / ``(λ0, λ1, λ2)``; default the metric's
+            :data:`~solver_core.DEFAULT_WEIGHTS`, which keep the in-betweens about the size of
+            the ends; ``**solver_core.PAPER_PROBLEM`` gives the paper's weights and problem.
         eps: final BV² smoothing ε; default ``1e-3``.
         init: ``"linear"`` or ``"constant"``.
         exact_ends: land the end exactly on the target (docs/method.md, "Optimisation").

@@ -5,7 +5,7 @@ import jax
 import numpy as np
 import pytest
 
-from solver_core import GeodesicSolver, SolverOptions, _curves, _shapes, geodesic
+from solver_core import PAPER_PROBLEM, GeodesicSolver, SolverOptions, _curves, _shapes, geodesic
 from tests.solver.oracles import distance_to_polygon
 
 PAPER_PAIRS = ["circle-ellipse", "square-circle", "star-blob", "articulated"]
@@ -152,7 +152,10 @@ def test_start_point_is_the_cheapest_linear_path_of_all_shifts(metric):
 
     source, target = (make() for make in _shapes.PAIRS["articulated"])
     # 64 points: the energy match compares its 64 best-correlated shifts, so every shift.
+    # The paper's weights, at which the best-correlated shift is far from the cheapest.
+    weights = PAPER_PROBLEM["weights"]
     options = {"steps": 6, "points": 64, "max_iterations": 1, "relax_iterations": 1}
+    options["weights"] = weights
     chosen = geodesic(source, target, metric, **options).initial_energy
     correlated = geodesic(source, target, metric, match="correlation", **options)
     # Brute force over every start point of the resampled target, in the solver's units.
@@ -161,7 +164,7 @@ def test_start_point_is_the_cheapest_linear_path_of_all_shifts(metric):
     end = _curves.resample_closed((target - offset) * scale, 64)
     energies = [
         path_energy(initial_path(start, np.roll(end, -k, 0), 6, "linear", 0.0), metric,
-                    normalise=False)
+                    weights, normalise=False)
         for k in range(64)
     ]  # fmt: skip
     assert chosen == pytest.approx(min(energies), rel=1e-12)
@@ -259,28 +262,36 @@ def test_a_second_solve_of_the_same_size_compiles_nothing():
     assert compiled == []
 
 
-def test_defaults_are_the_papers_grid_and_weights():
+def test_defaults_are_the_papers_grid_with_weights_that_keep_the_size():
     options = SolverOptions.defaults("h2")
-    assert (options.steps, options.points, options.weights) == (10, 256, (1.0, 0.0, 1.0))
+    assert (options.steps, options.points, options.weights) == (10, 256, (1e4, 0.0, 1.0))
+    assert SolverOptions.defaults("bv2").weights == (100.0, 0.0, 1.0)
+    # Default weights follow a change of metric (the metrics' scales differ); given ones stay.
+    assert SolverOptions.defaults("bv2").replace(metric="h2").weights == (1e4, 0.0, 1.0)
+    given = SolverOptions.create(weights=(1, 0, 1)).replace(metric="h2")
+    assert given.weights == (1.0, 0.0, 1.0)
     assert options.eps_schedule() == (0.0,)
     # BV²'s default ε is the continuation's first: one relaxed stage (docs/method.md,
     # "Energies": a smaller ε converges 3-6 times slower to a morph that looks the same).
     assert SolverOptions.defaults("bv2").eps_schedule() == (1e-2,)
 
 
-def test_a_larger_order_zero_weight_keeps_the_size_of_the_in_betweens():
-    # With the paper's (1, 0, 1), BV² in-betweens of a circle → star grow on the way (the
-    # scale-free second-order term dominates at the normalised size); ten times the
-    # order-0 weight, the "Keep Size" preset of the add-on, keeps them near the ends' size.
+@pytest.mark.parametrize("metric", ["bv2", "h2"])
+def test_the_default_weights_keep_the_size_of_the_in_betweens(metric):
+    # With the paper's (1, 0, 1) the in-betweens of a circle → star grow on the way (the
+    # scale-free second-order term dominates at the normalised size); the default weights
+    # balance the two terms at a tenth of the size and keep them near the ends' size.
     source, target = _shapes.circle(128), _shapes.star()
 
-    def growth(weights):
-        path = geodesic(source, target, "bv2", steps=7, points=64, weights=weights).path
+    def growth(**options):
+        path = geodesic(source, target, metric, steps=7, points=64, **options).path
         sizes = [_curves.diameter(curve) for curve in path]
         return max(sizes) / max(sizes[0], sizes[-1])
 
-    assert growth((1.0, 0.0, 1.0)) > 1.3
-    assert growth((10.0, 0.0, 1.0)) < 1.1
+    assert growth(**PAPER_PROBLEM) > 1.3
+    # The ends' diameter bounds the in-betweens' within a few percent (1.15 is the product's
+    # limit; measured below 1.05).
+    assert growth() < 1.1
 
 
 def test_a_second_start_finds_the_articulated_motion_with_exact_ends(solve):
