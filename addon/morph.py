@@ -141,12 +141,15 @@ def plan_morph(
             f"({frame_start})"
         )
     name = settings.name.strip() or f"{source.name} → {target.name}"
+    source_xy = tuple(plane.to_plane(spline) for spline in source.splines)
+    target_xy = tuple(plane.to_plane(spline) for spline in target.splines)
+    check_parts(source_xy, target_xy, settings.pairs(), f"'{source.name}' → '{target.name}'")
     return MorphPlan(
         source=source,
         target=target,
         plane=plane,
-        source_xy=tuple(plane.to_plane(spline) for spline in source.splines),
-        target_xy=tuple(plane.to_plane(spline) for spline in target.splines),
+        source_xy=source_xy,
+        target_xy=target_xy,
         settings=settings,
         frame_start=frame_start,
         frame_end=frame_end,
@@ -158,6 +161,39 @@ def reusable_result(plan: MorphPlan) -> Any | None:
     """The result of an earlier solve of this session with the plan's curves (as the
     solver sees them) and solver settings, or ``None``: what a new solve would return."""
     return recent_result(plan.request(None))
+
+
+def _rejected(error: Exception, what: str = "the input") -> MorphError:
+    """The solver's :class:`solver_core.InputError` as the add-on reports it."""
+    if str(error).startswith("pairing"):
+        return MorphError(f"the pairing does not fit these curves: {error}")
+    return MorphError(f"the solver rejected {what}: {error}")
+
+
+def check_parts(
+    source_xy: tuple[np.ndarray, ...],
+    target_xy: tuple[np.ndarray, ...],
+    pairing: tuple[tuple[int | None, int | None], ...] | None,
+    what: str,
+) -> None:
+    """Check, before any solve, that the splines can be paired (they do not cross each
+    other, and a pairing given by hand fits them): a refusal then comes at once, from the
+    main thread, like every other bad input.
+
+    NumPy and SciPy only (:func:`solver_core.pair_parts` solves nothing, loads no JAX).
+    One curve each side with no pairing has nothing to check.
+
+    Raises:
+        MorphError: the solver's reason, saying ``what`` it refused ("'A' → 'B'").
+    """
+    if pairing is None and len(source_xy) == len(target_xy) == 1:
+        return
+    from ..solver_core import InputError, pair_parts
+
+    try:
+        pair_parts(source_xy, target_xy, pairing=pairing)
+    except InputError as error:
+        raise _rejected(error, what) from None
 
 
 def outcome(event: JobEvent) -> Any:
@@ -174,9 +210,7 @@ def outcome(event: JobEvent) -> Any:
         from ..solver_core import InputError
 
         if isinstance(error, InputError):
-            if str(error).startswith("pairing"):
-                raise MorphError(f"the pairing does not fit these curves: {error}") from error
-            raise MorphError(f"the solver rejected the input: {error}") from error
+            raise _rejected(error) from error
         if isinstance(error, KeyboardInterrupt):
             raise MorphCancelled("the solve was interrupted; nothing was changed") from error
         raise MorphError(f"the solver failed ({type(error).__name__}: {error})") from error

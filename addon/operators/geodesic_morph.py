@@ -206,10 +206,12 @@ class CURVE_MORPH_OT_geodesic_morph(bpy.types.Operator):
         elif not result.converged:
             self.report({"WARNING"}, f"'{ob.name}': the solver did not converge: {result.message}")
         if result.self_intersections:
+            # Parts are not yet kept from crossing each other, only themselves.
+            what = "cross themselves or each other" if record.parts > 1 else "cross themselves"
             self.report(
                 {"WARNING"},
-                f"'{ob.name}': steps {record.self_intersections} cross themselves; try more "
-                "points or the other metric",
+                f"'{ob.name}': steps {record.self_intersections} {what}; try more points or "
+                "the other metric",
             )
 
 

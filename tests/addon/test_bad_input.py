@@ -7,8 +7,10 @@ operator (which must raise ``RuntimeError`` with the message it reported), and c
 
 from __future__ import annotations
 
+import sys
 from types import SimpleNamespace
 
+import addon_env
 import bpy
 import numpy as np
 import pytest
@@ -204,6 +206,12 @@ def _failing_solver(error: BaseException):
     return solve
 
 
+def _rejecting_solver(source, target, progress, **options):
+    # The installed package's InputError, as the worker's solver raises it.
+    InputError = sys.modules[addon_env.MODULE].solver_core.InputError
+    raise InputError("pairing entry 1 ((1, None)): source index 1 is out of range")
+
+
 def _nan_solver(source, target, progress, **options):
     path = np.full((options["steps"], options["points"], 2), np.nan)
     return SimpleNamespace(paths=(path,), cancelled=False, message="diverged")
@@ -214,6 +222,7 @@ def _nan_solver(source, target, progress, **options):
     [
         (_failing_solver(FloatingPointError("overflow")), r"solver failed \(FloatingPointError"),
         (_failing_solver(MemoryError()), r"solver failed \(MemoryError"),
+        (_rejecting_solver, "the pairing does not fit these curves: pairing entry 1"),
         (_nan_solver, "NaN or infinite points"),
     ],
 )

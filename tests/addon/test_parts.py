@@ -9,6 +9,7 @@ reading and bake, not about the solver's accuracy.
 
 from __future__ import annotations
 
+import itertools
 import json
 from pathlib import Path
 
@@ -48,7 +49,7 @@ def _run(extension, source: str, target: str, **values):
 
 def _key_splines(ob: bpy.types.Object, index: int) -> list[np.ndarray]:
     """One shape key's points (world space), split into the morph's splines."""
-    counts = [len(spline.points) for spline in ob.data.splines]
+    counts = [len(spline.points) or len(spline.bezier_points) for spline in ob.data.splines]
     return np.split(key_points(ob, index), np.cumsum(counts)[:-1])
 
 
@@ -115,7 +116,7 @@ def _area(points: np.ndarray) -> float:
     return 0.5 * abs(float(np.sum(x * np.roll(y, -1) - np.roll(x, -1) * y)))
 
 
-def test_a_ring_keeps_its_hole_inside_and_fills_around_it(extension) -> None:
+def test_a_ring_keeps_its_hole_inside_and_fills_around_it(extension, tmp_path: Path) -> None:
     _ring("Square Ring", square(2.0), square(0.8), (0.0, 0.0, 0.0))
     _ring(
         "Star Ring", star(5, 1.3, 0.8), regular_polygon(12, 0.35) + np.array([0.1, 0.05]), (3, 0, 0)
@@ -139,19 +140,45 @@ def test_a_ring_keeps_its_hole_inside_and_fills_around_it(extension) -> None:
         expected = _area(outer[:, :2]) - _area(hole[:, :2])
         assert filled_area(ob) == pytest.approx(expected, rel=1e-4)
 
+    # The path figure reads the keys back spline by spline.
+    path_figure = extension.addon.path_figure
+    paths = path_figure.baked_paths(ob)
+    assert [p.shape for p in paths] == [(SMALL["steps"], p.shape[1], 2) for p in result.paths]
+    if path_figure.matplotlib_available():
+        path_figure.write_path_figure(ob, tmp_path / "figure.png", 64, 64)
+        assert (tmp_path / "figure.png").stat().st_size > 0
+
 
 def test_a_pairing_by_hand_grows_and_shrinks_the_holes(extension) -> None:
     _ring("Square Ring", square(2.0), square(0.8), (0.0, 0.0, 0.0))
     _ring("Circle Ring", regular_polygon(24, 1.2), regular_polygon(12, 0.4), (3.0, 0.0, 0.0))
     before = snapshot()["objects"]
-    ob, result, _ = _run(extension, "Square Ring", "Circle Ring", pairing="0:0, 1:-, -:1")
+    ob, result, _ = _run(
+        extension, "Square Ring", "Circle Ring", pairing="0:0, 1:-, -:1", output_type="bezier"
+    )
 
     assert [(p.source, p.target, p.how) for p in result.pairs] == [
         (0, 0, "geodesic"),
         (1, None, "shrink"),
         (None, 1, "grow"),
     ]
-    assert len(ob.data.splines) == 3
+    splines = ob.data.splines
+    assert [(s.type, len(s.bezier_points)) for s in splines] == [
+        ("BEZIER", path.shape[1]) for path in result.paths
+    ]
+    # Each spline's handles come from its own closed polygon, in every key.
+    smooth_handles = extension.addon.geometry.smooth_handles
+    counts = np.cumsum([0] + [len(s.bezier_points) for s in splines])
+    for block in ob.data.shape_keys.key_blocks[1:]:
+        arrays = {}
+        for name in ("co", "handle_left", "handle_right"):
+            flat = np.empty(len(block.data) * 3, dtype=np.float32)
+            block.data.foreach_get(name, flat)
+            arrays[name] = flat.reshape(-1, 3).astype(np.float64)
+        for start, end in itertools.pairwise(counts):
+            left, right = smooth_handles(arrays["co"][start:end])
+            np.testing.assert_allclose(arrays["handle_left"][start:end], left, atol=1e-6)
+            np.testing.assert_allclose(arrays["handle_right"][start:end], right, atol=1e-6)
     assert ob.curve_morph.pairing == "0→0, +1 grown, −1 shrunk"
     assert json.loads(ob.curve_morph.settings_json)["pairing"] == "0:0, 1:-, -:1"
     # The inputs are untouched.
