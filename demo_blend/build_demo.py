@@ -113,9 +113,9 @@ def _glyph(letter, name, location, collection):
     """The outline of ``letter`` in Blender's built-in font, as a filled 2D Bezier curve
     centred on its object's origin.
 
-    A text object cannot be morphed (``convert.read_outline`` refuses it), so it is
-    converted to a curve; of the letter's contours only the outer one is kept (the one with
-    the largest extent: holes, as in O or A, lie inside it).
+    The letter is converted to a curve and only its outer contour is kept (the one with the
+    largest extent: holes, as in O or A, lie inside it): these pairs show a single outline's
+    morph, as the committed scene was built before texts and holes could be morphed whole.
     """
     text = bpy.data.curves.new(name, "FONT")
     text.body = letter

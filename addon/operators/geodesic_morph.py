@@ -15,6 +15,7 @@ No ``from __future__ import annotations``: Blender reads properties from annotat
 from typing import Any, ClassVar
 
 import bpy
+import numpy as np
 from bpy.props import BoolProperty, StringProperty
 
 from ..errors import MorphCancelled, MorphError
@@ -205,6 +206,13 @@ class CURVE_MORPH_OT_geodesic_morph(bpy.types.Operator):
             self.report({"INFO"}, f"'{ob.name}': {result.message}")
         elif not result.converged:
             self.report({"WARNING"}, f"'{ob.name}': the solver did not converge: {result.message}")
+        outside = [int(step) for step in np.flatnonzero(result.holes_outside)]
+        if outside:
+            self.report(
+                {"WARNING"},
+                f"'{ob.name}': at steps {', '.join(map(str, outside))} a hole lies outside its "
+                "outline (parts are not yet kept apart); try another pairing",
+            )
         if result.self_intersections:
             # Parts are not yet kept from crossing each other, only themselves.
             what = "cross themselves or each other" if record.parts > 1 else "cross themselves"

@@ -12,6 +12,7 @@ from __future__ import annotations
 import itertools
 import json
 from pathlib import Path
+from types import SimpleNamespace
 
 import bpy
 import numpy as np
@@ -149,7 +150,7 @@ def test_a_ring_keeps_its_hole_inside_and_fills_around_it(extension, tmp_path: P
         assert (tmp_path / "figure.png").stat().st_size > 0
 
 
-def test_a_pairing_by_hand_grows_and_shrinks_the_holes(extension) -> None:
+def test_a_pairing_by_hand_grows_and_shrinks_the_holes(extension, capfd) -> None:
     _ring("Square Ring", square(2.0), square(0.8), (0.0, 0.0, 0.0))
     _ring("Circle Ring", regular_polygon(24, 1.2), regular_polygon(12, 0.4), (3.0, 0.0, 0.0))
     before = snapshot()["objects"]
@@ -180,10 +181,52 @@ def test_a_pairing_by_hand_grows_and_shrinks_the_holes(extension) -> None:
             np.testing.assert_allclose(arrays["handle_left"][start:end], left, atol=1e-6)
             np.testing.assert_allclose(arrays["handle_right"][start:end], right, atol=1e-6)
     assert ob.curve_morph.pairing == "0→0, +1 grown, −1 shrunk"
+    # The sidebar's Result section lists the parts and the pairing.
+    labels = _result_labels(extension, ob)
+    assert ["Parts", "3"] == labels[labels.index("Parts") : labels.index("Parts") + 2]
+    assert labels[labels.index("Pairing") + 1] == "0→0, +1 grown, −1 shrunk"
     assert json.loads(ob.curve_morph.settings_json)["pairing"] == "0:0, 1:-, -:1"
     # The inputs are untouched.
     after = snapshot()["objects"]
     assert {name: after[name] for name in before} == before
+
+    # The operator (reusing that solve) reports the parts and how they were paired.
+    capfd.readouterr()
+    options = {**SMALL, "pairing": "0:0, 1:-, -:1", "output_type": "BEZIER"}
+    assert bpy.ops.curve_morph.geodesic_morph(
+        source="Square Ring", target="Circle Ring", **options
+    ) == {"FINISHED"}
+    assert "3 parts (0→0, +1 grown, −1 shrunk), distance" in capfd.readouterr().out
+
+
+class _Layout:
+    """Stands in for a bpy UILayout: records the text of every label drawn."""
+
+    def __init__(self, labels: list[str]) -> None:
+        self.labels = labels
+        self.alignment, self.active = "EXPAND", True
+
+    def _child(self, *args, **kwargs) -> _Layout:
+        return _Layout(self.labels)
+
+    column = row = split = _child
+
+    def panel(self, *args, **kwargs) -> tuple[_Layout, _Layout]:
+        return _Layout(self.labels), _Layout(self.labels)
+
+    def operator(self, *args, **kwargs):
+        return SimpleNamespace()
+
+    def label(self, text: str = "", icon: str = "NONE") -> None:
+        self.labels.append(text)
+
+
+def _result_labels(extension, ob: bpy.types.Object) -> list[str]:
+    """The labels the sidebar's Result section draws for the morph ``ob``."""
+    labels: list[str] = []
+    panel = extension.addon.ui.panel.VIEW3D_PT_curve_morph
+    panel._draw_result(_Layout(labels), SimpleNamespace(active_object=ob), None)
+    return labels
 
 
 def test_the_jobs_file_takes_texts_and_a_pairing(extension, tmp_path: Path, capsys) -> None:
