@@ -356,8 +356,10 @@ def main(argv: list[str]) -> int:
             "converged": "converged",
             "iteration_limit": f"at the iteration limit ({result.message})",
         }.get(result.status, f"NOT converged ({result.message})")
+        record = ob.curve_morph
+        parts = f"{record.parts} parts ({record.pairing}), " if record.parts > 1 else ""
         _print(
-            f"{label}: baked '{ob.name}' in {time.monotonic() - started:.1f} s: distance "
+            f"{label}: baked '{ob.name}' in {time.monotonic() - started:.1f} s: {parts}distance "
             f"{result.length:.5g}, {result.iterations} iterations, {state}"
         )
 

@@ -254,6 +254,7 @@ def test_the_jobs_file_takes_texts_and_a_pairing(extension, tmp_path: Path, caps
     # The second job leaves B and its holes out of the pairing: refused, the first baked.
     assert code == 1
     assert "[1/2] Square Ring → Ring: baked" in captured.out
+    assert "2 parts (0→O, 1 hole→O hole), distance" in captured.out
     assert "[2/2] AB → Ring: FAILED: the pairing does not fit these curves" in captured.out
     bpy.ops.wm.open_mainfile(filepath=str(tmp_path / "out.blend"))
     morph = bpy.data.objects["Square Ring → Ring"]
