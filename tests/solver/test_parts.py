@@ -123,17 +123,27 @@ def test_bad_curves_are_refused_by_side_and_index():
 
 
 def test_two_rows_of_three_pair_in_reading_order_at_any_width_and_input_order():
-    # Source: three squares in a row 1 apart; target three circles 3 apart (3 times as wide)
-    # and given in another order. In one shared frame the target's left circle would be
-    # closest to the source's right square; each set's own unit frame pairs them in order.
+    # Source: three squares in a row 1 apart; target: three circles 3 apart, higher up,
+    # given in another order.
     source = [_shapes.square(0.5, (x, 0.0)) for x in (0.0, 1.0, 2.0)]
     target_x = (9.0, 3.0, 6.0)  # target curve 1 is leftmost, then 2, then 0
-    target = [_shapes.circle(32, 0.4, (x, 0.2)) for x in target_x]
+    target = [_shapes.circle(32, 0.4, (x, 2.0)) for x in target_x]
     pairs, _, _ = auto_pairs(source, target)
     assert sorted(pairs) == [(0, 1), (1, 2), (2, 0)]
     # The source given in another order pairs by position, not by index.
     pairs, _, _ = auto_pairs([source[2], source[0], source[1]], target)
     assert sorted(pairs) == [(0, 0), (1, 1), (2, 2)]
+
+
+def test_each_set_in_its_own_unit_frame_pairs_first_and_last_letters():
+    # Two letters into three, the target five times as wide. In the shared plane the
+    # nearest pairs are the first two letters (the third would grow at the far right);
+    # each set in its own unit frame pairs first with first and last with last, and the
+    # middle letter grows, as a reader expects.
+    source = [_shapes.square(0.5, (x, 0.0)) for x in (0.0, 1.0)]
+    target = [_shapes.square(0.5, (x, 0.0)) for x in (0.0, 5.0, 10.0)]
+    pairs, _, _ = auto_pairs(source, target)
+    assert sorted(pairs, key=str) == sorted([(0, 0), (1, 2), (None, 1)], key=str)
 
 
 def test_a_ring_pairs_island_with_island_and_hole_with_hole():
@@ -151,12 +161,15 @@ def test_a_ring_pairs_island_with_island_and_hole_with_hole():
 
 
 def test_holes_pair_only_within_paired_islands():
-    # Two rings each side: each hole must pair with the hole of its island's partner, even
-    # where a hole of the other island would be nearer in the plane.
-    source = ring((0.0, 0.0)) + ring((3.0, 0.0))
-    target = ring((0.0, 0.0), inner=0.3) + ring((3.0, 0.0), inner=0.5)
+    # Source: a big ring whose hole is near its right side, and a disc to its right.
+    # Target: the same big disc without a hole, and the small one with a hole at its centre.
+    # The two holes are 1.9 apart, nearer each other than to anything else, but they are in
+    # islands that do not pair: one shrinks, the other grows.
+    big_hole = moved(_shapes.circle(32, 0.4)[::-1], 1.3, 0.0)
+    source = [_shapes.circle(64, 2.0), big_hole, _shapes.circle(48, 1.0, (3.2, 0.0))]
+    target = [_shapes.circle(64, 2.0), *ring((3.2, 0.0), 1.0, 0.4)]
     pairs, _, _ = auto_pairs(source, target)
-    assert sorted(pairs) == [(0, 0), (1, 1), (2, 2), (3, 3)]
+    assert sorted(pairs, key=str) == sorted([(0, 0), (1, None), (2, 1), (None, 2)], key=str)
 
 
 def test_an_island_cannot_be_paired_with_a_hole():
