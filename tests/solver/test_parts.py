@@ -386,7 +386,7 @@ def test_paired_parts_are_their_standalone_geodesics(grown):
     assert result.length == pytest.approx(
         np.hypot(result.parts[0].length, result.parts[2].length), rel=1e-12
     )  # the product metric; only rounding differs
-    assert result.energy == pytest.approx(result.parts[0].energy + result.parts[2].energy)
+    assert result.energy == result.parts[0].energy + result.parts[2].energy
     assert result.iterations == result.parts[0].iterations + result.parts[2].iterations
 
 
@@ -504,11 +504,16 @@ def test_a_shrinking_part_ends_tiny_and_starts_exactly_on_its_source():
     assert [pair.how for pair in result.pairs] == ["geodesic", "shrink", "geodesic"] + [
         "shrink"
     ] * 2
-    island = result.paths[3]
-    assert np.array_equal(island[0], _resampled(GROW_TARGET[3], 64))
-    size = _curves.diameter(island[-1]) / _curves.diameter(island[0])
-    assert size == pytest.approx(_parts.TINY_SCALE, rel=1e-9)
     assert all(path.shape[0] == 4 for path in result.paths)
+    # An island shrinking (and its hole with it), and a hole shrinking in a paired island:
+    # each starts exactly on its source resampled and ends 1e-3 of its size (rel=1e-9 as
+    # for growing), the holes inside their islands at every step.
+    for index, curve, points in ((3, 3, 64), (4, 4, 32), (1, 1, 32)):
+        path = result.paths[index]
+        assert np.array_equal(path[0], _resampled(GROW_TARGET[curve], points))
+        size = _curves.diameter(path[-1]) / _curves.diameter(path[0])
+        assert size == pytest.approx(_parts.TINY_SCALE, rel=1e-9)
+    assert result.holes_outside.tolist() == [0, 0, 0, 0]
 
 
 def test_a_morph_with_nothing_to_solve():
