@@ -123,17 +123,27 @@ def test_bad_curves_are_refused_by_side_and_index():
 
 
 def test_two_rows_of_three_pair_in_reading_order_at_any_width_and_input_order():
-    # Source: three squares in a row 1 apart; target three circles 3 apart (3 times as wide)
-    # and given in another order. In one shared frame the target's left circle would be
-    # closest to the source's right square; each set's own unit frame pairs them in order.
+    # Source: three squares in a row 1 apart; target: three circles 3 apart, higher up,
+    # given in another order.
     source = [_shapes.square(0.5, (x, 0.0)) for x in (0.0, 1.0, 2.0)]
     target_x = (9.0, 3.0, 6.0)  # target curve 1 is leftmost, then 2, then 0
-    target = [_shapes.circle(32, 0.4, (x, 0.2)) for x in target_x]
+    target = [_shapes.circle(32, 0.4, (x, 2.0)) for x in target_x]
     pairs, _, _ = auto_pairs(source, target)
     assert sorted(pairs) == [(0, 1), (1, 2), (2, 0)]
     # The source given in another order pairs by position, not by index.
     pairs, _, _ = auto_pairs([source[2], source[0], source[1]], target)
     assert sorted(pairs) == [(0, 0), (1, 1), (2, 2)]
+
+
+def test_each_set_in_its_own_unit_frame_pairs_first_and_last_letters():
+    # Two letters into three, the target five times as wide. In the shared plane the
+    # nearest pairs are the first two letters (the third would grow at the far right);
+    # each set in its own unit frame pairs first with first and last with last, and the
+    # middle letter grows, as a reader expects.
+    source = [_shapes.square(0.5, (x, 0.0)) for x in (0.0, 1.0)]
+    target = [_shapes.square(0.5, (x, 0.0)) for x in (0.0, 5.0, 10.0)]
+    pairs, _, _ = auto_pairs(source, target)
+    assert sorted(pairs, key=str) == sorted([(0, 0), (1, 2), (None, 1)], key=str)
 
 
 def test_a_ring_pairs_island_with_island_and_hole_with_hole():
@@ -151,12 +161,15 @@ def test_a_ring_pairs_island_with_island_and_hole_with_hole():
 
 
 def test_holes_pair_only_within_paired_islands():
-    # Two rings each side: each hole must pair with the hole of its island's partner, even
-    # where a hole of the other island would be nearer in the plane.
-    source = ring((0.0, 0.0)) + ring((3.0, 0.0))
-    target = ring((0.0, 0.0), inner=0.3) + ring((3.0, 0.0), inner=0.5)
+    # Source: a big ring whose hole is near its right side, and a disc to its right.
+    # Target: the same big disc without a hole, and the small one with a hole at its centre.
+    # The two holes are 1.9 apart, nearer each other than to anything else, but they are in
+    # islands that do not pair: one shrinks, the other grows.
+    big_hole = moved(_shapes.circle(32, 0.4)[::-1], 1.3, 0.0)
+    source = [_shapes.circle(64, 2.0), big_hole, _shapes.circle(48, 1.0, (3.2, 0.0))]
+    target = [_shapes.circle(64, 2.0), *ring((3.2, 0.0), 1.0, 0.4)]
     pairs, _, _ = auto_pairs(source, target)
-    assert sorted(pairs) == [(0, 0), (1, 1), (2, 2), (3, 3)]
+    assert sorted(pairs, key=str) == sorted([(0, 0), (1, None), (2, 1), (None, 2)], key=str)
 
 
 def test_an_island_cannot_be_paired_with_a_hole():
@@ -373,7 +386,7 @@ def test_paired_parts_are_their_standalone_geodesics(grown):
     assert result.length == pytest.approx(
         np.hypot(result.parts[0].length, result.parts[2].length), rel=1e-12
     )  # the product metric; only rounding differs
-    assert result.energy == pytest.approx(result.parts[0].energy + result.parts[2].energy)
+    assert result.energy == result.parts[0].energy + result.parts[2].energy
     assert result.iterations == result.parts[0].iterations + result.parts[2].iterations
 
 
@@ -491,11 +504,16 @@ def test_a_shrinking_part_ends_tiny_and_starts_exactly_on_its_source():
     assert [pair.how for pair in result.pairs] == ["geodesic", "shrink", "geodesic"] + [
         "shrink"
     ] * 2
-    island = result.paths[3]
-    assert np.array_equal(island[0], _resampled(GROW_TARGET[3], 64))
-    size = _curves.diameter(island[-1]) / _curves.diameter(island[0])
-    assert size == pytest.approx(_parts.TINY_SCALE, rel=1e-9)
     assert all(path.shape[0] == 4 for path in result.paths)
+    # An island shrinking (and its hole with it), and a hole shrinking in a paired island:
+    # each starts exactly on its source resampled and ends 1e-3 of its size (rel=1e-9 as
+    # for growing), the holes inside their islands at every step.
+    for index, curve, points in ((3, 3, 64), (4, 4, 32), (1, 1, 32)):
+        path = result.paths[index]
+        assert np.array_equal(path[0], _resampled(GROW_TARGET[curve], points))
+        size = _curves.diameter(path[-1]) / _curves.diameter(path[0])
+        assert size == pytest.approx(_parts.TINY_SCALE, rel=1e-9)
+    assert result.holes_outside.tolist() == [0, 0, 0, 0]
 
 
 def test_a_morph_with_nothing_to_solve():
