@@ -51,7 +51,7 @@ def property_value(setting: Setting, value: Any) -> Any:
         return value.upper()
     if setting.exponent:
         return _exponent(value)
-    if setting.kind is Kind.FRAME and value is None:
+    if value is None and setting.none_when:
         return setting.property_default
     return value
 

@@ -19,7 +19,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
-from ..solver_core import InputError, SolverOptions
+from ..solver_core import DEFAULT_WEIGHTS, PAPER_PROBLEM, InputError, SolverOptions
 from .errors import MorphError
 
 SOLVER_DEFAULTS = SolverOptions.defaults()
@@ -234,15 +234,29 @@ SETTINGS: tuple[Setting, ...] = (
         MAIN,
         property_name="output_name",
     ),
-    _solver_option(
+    Setting(
+        "use_metric_weights",
+        Kind.BOOLEAN,
+        True,
+        "Metric's Weights",
+        "Use the metric's own weights, (100, 0, 1) for BV² and (10000, 0, 1) for H²: they keep "
+        "the in-betweens about the size of the ends",
+        SOLVER,
+        blender_only=True,
+    ),
+    Setting(
         "weights",
         Kind.WEIGHTS,
+        None,
         "Weights",
         "Weights of the metric's terms: position, first and second derivative "
-        "(μ0, μ1, μ2 for BV², λ0, λ1, λ2 for H²)",
-        section=SOLVER,
+        "(μ0, μ1, μ2 for BV², λ0, λ1, λ2 for H²); a larger first one keeps the size",
+        SOLVER,
+        solver=True,
         minimum=0.0,
-        soft_maximum=10.0,
+        soft_maximum=10000.0,
+        property_default=DEFAULT_WEIGHTS["bv2"],
+        none_when="use_metric_weights",
     ),
     _solver_option(
         "eps",
@@ -401,7 +415,7 @@ _FIELD_TYPES: dict[Kind, Any] = {
     Kind.INTEGER: int,
     Kind.FLOAT: float,
     Kind.BOOLEAN: bool,
-    Kind.WEIGHTS: tuple[float, float, float],
+    Kind.WEIGHTS: tuple[float, float, float] | None,
     Kind.TEXT: str,
     Kind.FRAME: int | None,
     Kind.PAIRING: str,
@@ -414,7 +428,8 @@ class _MorphSettingsMethods:
     def solver_options(self) -> dict[str, object]:
         """Keyword arguments for :func:`solver_core.geodesic` (ends always exact)."""
         options: dict[str, object] = {name: getattr(self, name) for name in SOLVER_FIELDS}
-        options["weights"] = tuple(float(w) for w in self.weights)
+        # None: the metric's own weights (solver_core.DEFAULT_WEIGHTS).
+        options["weights"] = None if self.weights is None else tuple(map(float, self.weights))
         options["exact_ends"] = True
         return options
 
@@ -463,7 +478,7 @@ class _MorphSettingsMethods:
     def to_dict(self) -> dict[str, object]:
         """A JSON-ready copy (stored on the baked object and in batch reports)."""
         values = dataclasses.asdict(self)
-        values["weights"] = list(self.weights)
+        values["weights"] = None if self.weights is None else list(self.weights)
         return values
 
     def replace(self, **values: object) -> MorphSettings:
@@ -532,13 +547,13 @@ PRESETS: dict[str, Preset] = {
         ),
         values={"metric": "bv2", "output_type": "poly", "second_start": True},
     ),
-    "KEEP_SIZE": Preset(
-        label="Keep Size (BV²)",
+    "PAPER": Preset(
+        label="Paper (BV²)",
         description=(
-            "BV² with ten times the paper's order-0 weight, (10, 0, 1): the in-betweens keep "
-            "about the size of the ends instead of growing on the way; corners stay sharp"
+            "The published problem: BV² with the paper's weights (1, 0, 1) and no term "
+            "against crossings; letters' in-betweens swell and may cross themselves"
         ),
-        values={"metric": "bv2", "output_type": "poly", "weights": (10.0, 0.0, 1.0)},
+        values={"metric": "bv2", "output_type": "poly", **PAPER_PROBLEM},
     ),
     "SMOOTH": Preset(
         label="Smooth (H²)",

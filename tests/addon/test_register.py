@@ -78,7 +78,12 @@ def test_defaults_come_from_the_solver(extension) -> None:
     shown = extension.addon.properties.read_settings(bpy.context.scene.curve_morph)
     for field in extension.addon.settings.SOLVER_FIELDS:
         expected, actual = getattr(from_solver, field), getattr(shown, field)
-        if isinstance(expected, float):
+        if field == "weights":
+            # None, the metric's own weights; the greyed-out field shows BV²'s.
+            assert actual is None
+            shown_field = tuple(bpy.context.scene.curve_morph.weights)
+            np.testing.assert_allclose(shown_field, expected, rtol=1e-6)
+        elif isinstance(expected, float):
             # Blender stores float properties as float32 (7 significant digits).
             assert actual == pytest.approx(expected, rel=1e-6), field
         elif isinstance(expected, tuple):
@@ -108,13 +113,17 @@ def test_presets_set_metric_and_reset_solver_options(extension) -> None:
     )  # fmt: skip
     assert settings.output_name == "mine"
 
-    bpy.ops.curve_morph.apply_preset(preset="KEEP_SIZE")
+    # The metric's own weights by default: the field is greyed out and passes None.
+    assert settings.use_metric_weights
+    bpy.ops.curve_morph.apply_preset(preset="PAPER")
     assert (settings.metric, settings.output_type) == ("BV2", "POLY")
-    assert tuple(settings.weights) == pytest.approx((10.0, 0.0, 1.0))
+    assert not settings.use_metric_weights
+    assert tuple(settings.weights) == pytest.approx((1.0, 0.0, 1.0))
+    assert not settings.self_avoid
     assert not settings.second_start
     bpy.ops.curve_morph.apply_preset(preset="ARTICULATED")
     assert (settings.metric, settings.output_type, settings.second_start) == ("BV2", "POLY", True)
-    assert tuple(settings.weights) == pytest.approx(defaults.weights)  # reset again
+    assert settings.use_metric_weights and settings.self_avoid  # reset again
 
 
 def test_settings_from_mapping_rejects_bad_values(extension) -> None:

@@ -46,7 +46,9 @@ def test_every_setting_is_a_property_with_the_tables_default_and_range(extension
                 assert 10.0**rna.hard_min == pytest.approx(setting.minimum), context
                 assert 10.0**rna.hard_max == pytest.approx(setting.maximum), context
             elif setting.kind is Kind.WEIGHTS:
-                assert tuple(rna.default_array) == pytest.approx(setting.default), context
+                # None (the metric's own): the field holds BV²'s, greyed out.
+                assert setting.default is None and setting.none_when, context
+                assert tuple(rna.default_array) == pytest.approx(setting.property_default)
                 assert rna.hard_min == setting.minimum, context
                 assert rna.soft_max == pytest.approx(setting.soft_maximum), context
             elif setting.kind is Kind.FRAME:
@@ -68,7 +70,8 @@ def test_the_names_users_rely_on_stay(extension) -> None:
     settings = extension.addon.settings
     assert extension.addon.properties.SETTINGS_PROPERTY_NAMES == (
         "metric", "steps", "points", "output_type", "timing", "use_scene_frame_range",
-        "frame_start", "frame_end", "output_name", "weights", "eps", "init", "align_rotation",
+        "frame_start", "frame_end", "output_name", "use_metric_weights", "weights", "eps", "init",
+        "align_rotation",
         "second_start", "self_avoid", "method", "max_iterations", "tolerance_exponent", "rule",
         "kernel_sigma", "kernel_delta", "fidelity_weight", "pairing",
     )  # fmt: skip
@@ -135,7 +138,7 @@ def test_the_solver_accepts_every_value_the_ranges_allow(extension) -> None:
                 continue
             if setting.kind is Kind.WEIGHTS:
                 for index in range(3):
-                    weights = list(settings.MorphSettings().weights)
+                    weights = list(settings.SOLVER_DEFAULTS.weights)
                     weights[index] = float(bound)
                     settings.MorphSettings(weights=tuple(weights)).validate()
             else:
@@ -187,6 +190,14 @@ def test_solver_defaults_flow_from_the_solver(extension) -> None:
     settings = extension.addon.settings
     defaults = extension.solver_core.SolverOptions.defaults()
     for name in settings.SOLVER_FIELDS:
+        if name == "weights":
+            # None: the solver picks the metric's own, whichever metric is chosen.
+            assert settings.SETTING_BY_NAME[name].default is None
+            for metric, weights in extension.solver_core.DEFAULT_WEIGHTS.items():
+                options = settings.MorphSettings(metric=metric).solver_options()
+                chosen = extension.solver_core.SolverOptions.create(**options).weights
+                assert chosen == weights, metric
+            continue
         assert settings.SETTING_BY_NAME[name].default == getattr(defaults, name), name
         assert getattr(settings.MorphSettings(), name) == getattr(defaults, name), name
 
@@ -229,8 +240,10 @@ def test_the_panel_draws_every_setting_once(extension, redo: bool) -> None:
     assert sections == sorted(sections, key=lambda s: s is settings.Section.SOLVER)
     active = dict(drawn)
     assert active["eps"] and not active["frame_start"] and not active["frame_end"]
+    assert not active["weights"]  # the metric's own
 
     properties.metric, properties.use_scene_frame_range = "H2", False
+    properties.use_metric_weights = False
     drawn.clear()
     extension.addon.properties.draw_settings(_Layout(drawn), properties, redo=redo)
     active = dict(drawn)

@@ -294,14 +294,15 @@ def test_the_default_weights_keep_the_size_of_the_in_betweens(metric):
     assert growth() < 1.1
 
 
-def test_a_second_start_finds_the_articulated_motion_with_exact_ends(solve):
-    # At 10 × 256 the default exact-ends solve of the articulated pair thickens the rod
-    # (energy ~96); the paper's relaxed problem finds the arm turning about the elbow, and
-    # `second_start` carries it to exact ends. Measured: 48.4 against 95.8, the far half of
-    # the bar moving by at most ~0.1 (the default's: ~1).
+def test_a_second_start_finds_the_articulated_motion_with_exact_ends():
+    # With the paper's weights at 10 × 256 the exact-ends solve of the articulated pair
+    # thickens the rod (energy ~96); the paper's relaxed problem finds the arm turning about
+    # the elbow, and `second_start` carries it to exact ends. Measured: 48.4 against 95.8,
+    # the far half of the bar moving by at most ~0.1 (the other's: ~1).
     source, target = (make() for make in _shapes.PAIRS["articulated"])
-    default = solve("articulated", "bv2")
-    result = geodesic(source, target, metric="bv2", second_start=True)
+    paper_weights = {"weights": PAPER_PROBLEM["weights"]}
+    default = geodesic(source, target, metric="bv2", **paper_weights)
+    result = geodesic(source, target, metric="bv2", second_start=True, **paper_weights)
     assert result.energy < 0.6 * default.energy
     assert "the paper's relaxed problem gave the path kept" in result.message
     size = np.ptp(target, axis=0).max()
@@ -312,6 +313,19 @@ def test_a_second_start_finds_the_articulated_motion_with_exact_ends(solve):
     assert moved.max() < 0.05 * 6.0
     # Its figures are the kept path's own: energy from its speeds, as for any result.
     assert result.energy == pytest.approx(np.sum(result.speeds**2) / 9, rel=1e-12)
+
+
+def test_the_default_weights_turn_the_arm_about_its_elbow(solve):
+    # The default weights find the turn about the elbow from the linear start, without a
+    # second start: measured, the far half of the bar moves by 0.06 at most (0.82 with the
+    # paper's weights); 5% of the arm's length 6 is the bound the second start meets too.
+    target = _shapes.PAIRS["articulated"][1]()
+    result = solve("articulated", "bv2")
+    assert distance_to_polygon(result.path[-1], target).max() <= 1e-9 * 6.0
+    np.testing.assert_array_equal(result.crossings, 0)
+    far_bar = result.path[0][:, 0] < -1.0
+    moved = np.linalg.norm(result.path[:, far_bar] - result.path[0][far_bar], axis=-1)
+    assert moved.max() < 0.05 * 6.0
 
 
 def test_a_second_start_keeps_the_first_when_it_is_lower():

@@ -27,6 +27,9 @@ def _measured_stiffening(path, data, options):
 
 
 def _solve_state(pair, **options):
+    # The paper's weights: these tests are about the model of the higher-order terms, which
+    # those weights let dominate at the grid's scale (and H² inflate the arm).
+    options.setdefault("weights", (1.0, 0.0, 1.0))
     solver = GeodesicSolver(SolverOptions.create(**options))
     state = solver.init(*(make() for make in _shapes.PAIRS[pair]))
     while not solver.terminate(state):
@@ -185,16 +188,18 @@ def test_long_curves_slide_with_the_diagonal_of_the_band(monkeypatch):
 
 
 def test_relaxed_stage_preconditioner_models_the_end_fidelity():
-    # BV² circle → ellipse without exact ends (the paper's problem: the relaxed stages are
-    # the whole solve), in the last relaxed stage: the end fidelity makes the end's
-    # translations thousands of times stiffer than the energy alone, so the curve model
-    # alone leaves the relaxed stage badly conditioned. Measured at 6 × 32: the largest
+    # BV² circle → ellipse without exact ends at the paper's weights (the paper's problem:
+    # the relaxed stages are the whole solve), in the last relaxed stage: the end fidelity
+    # makes the end's translations thousands of times stiffer than the energy alone, so the
+    # curve model alone leaves the relaxed stage badly conditioned. Measured at 6 × 32: the largest
     # eigenvalue of the Hessian in the optimiser's variables is ~2e5 times the median
     # without the measured stiffening and ~340 times with it.
     from solver_core._jit import f64
 
     steps, points = 6, 32
-    options = SolverOptions.create(metric="bv2", steps=steps, points=points, exact_ends=False)
+    options = SolverOptions.create(
+        metric="bv2", steps=steps, points=points, exact_ends=False, weights=(1.0, 0.0, 1.0)
+    )
     solver = GeodesicSolver(options)
     state = solver.init(*(make() for make in _shapes.PAIRS["circle-ellipse"]))
     last_relaxed = len(state.stages) - 1

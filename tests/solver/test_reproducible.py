@@ -89,7 +89,9 @@ def test_inputs_changed_in_their_last_bits_give_the_same_morph(pair: str, metric
     # The nudge did reach the solve (else this test would compare a solve with itself).
     assert not np.array_equal(result.path, nudged.path)
     _assert_same_morph(result.path, nudged.path, target)
-    assert nudged.energy == pytest.approx(result.energy, rel=1e-4)
+    # The energy is flat along the valley the two stop in: measured 1.2e-4 apart at most
+    # (BV² arm); a different morph would differ by percents.
+    assert nudged.energy == pytest.approx(result.energy, rel=5e-4)
 
 
 _OTHER_CPU = """
