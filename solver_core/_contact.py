@@ -23,11 +23,15 @@ import jax.numpy as jnp
 import numpy as np
 from scipy.spatial import cKDTree
 
-from . import _curves
+from . import _curves, _embedded
 from ._problem import Contact
 
 # Relative size of a side value that is rounding, not a side (f64 rounding is 1e-16).
 _ROUNDING = 1e-12
+# The share of the swept test's candidates whose roots are sought when that many or fewer
+# are open (not settled by one edge staying on one side): 4% to 10% of the pairs built at
+# the letter pairs' starting paths (10 curves, 256 points) were.
+_OPEN_SHARE = 0.125
 
 
 def contact_curves(path):
@@ -38,9 +42,22 @@ def contact_curves(path):
 
 
 def contact_crossings(path: np.ndarray) -> np.ndarray:
-    """Crossing edge pairs of each contact curve of a path (NumPy, on the host: the check
-    that decides whether the self-avoiding branch runs, and the final figures)."""
+    """Crossing edge pairs of each contact curve of a path (NumPy, on the host)."""
     return np.array([_curves.segment_crossings(curve) for curve in contact_curves(path)])
+
+
+def blend_crossings(path: np.ndarray) -> np.ndarray:
+    """Edge pairs of each step's blends that cross for some ``s`` in ``[0, 1]``,
+    ``shape=[N − 1]`` int (NumPy, on the host: the check that decides whether the
+    self-avoiding branch runs, its start, and the result's figures).
+
+    Step ``k`` is every curve ``(1 − s) Γ_k + s Γ_{k+1}`` Blender can show between the two
+    keys, the keys themselves included (``s = 0`` and ``1``), decided for every ``s`` at once
+    (:func:`~solver_core._embedded.crossing_pairs`): 0 everywhere means no frame of the
+    played morph crosses itself, at any frame rate. A step with a non-finite point counts 1.
+    """
+    array = np.asarray(path, dtype=np.float64)
+    return _embedded.crossing_pairs(array[:-1], array[1:])
 
 
 def _segment_distances(points, first, second, following):
@@ -149,6 +166,80 @@ def build_contact(
     )
 
 
+def _swept_pairs(path: np.ndarray, reach: float, pieces: int):
+    """Edge pairs ``(e, f)`` of a step that come within ``reach`` of each other (per axis)
+    for some ``s`` in ``[0, 1]``, as indices into ``path``'s flattened points of the step's
+    first key (``e < f``, sorted, each once).
+
+    Over an interval of ``s`` a blended edge stays in the box of its four endpoints at the
+    interval's ends (a point of it is bilinear in ``s`` and the position along the edge, so
+    it lies in the hull of the four corners): pairs whose boxes, each grown by ``reach / 2``,
+    overlap on one of ``pieces`` equal intervals are a superset of the close pairs.
+    """
+    n = path.shape[1]
+    s = np.linspace(0.0, 1.0, pieces + 1)[:, None, None]
+    blends = (1.0 - s) * path[:-1, None] + s * path[1:, None]  # [steps, pieces + 1, n, 2]
+    ends = np.roll(blends, -1, axis=2)
+    low, high = np.minimum(blends, ends), np.maximum(blends, ends)
+    low = np.minimum(low[:, :-1], low[:, 1:]) - 0.5 * reach
+    high = np.maximum(high[:, :-1], high[:, 1:]) + 0.5 * reach
+    i, j = _curves.overlapping_edge_pairs(low.reshape(-1, 2), high.reshape(-1, 2), n)
+    step = i // (pieces * n)
+    e, f = np.minimum(i % n, j % n), np.maximum(i % n, j % n)
+    keys = np.unique((step * n + e) * n + f)
+    return keys // n, (keys // (n * n)) * n + keys % n
+
+
+def build_path_contact(
+    path: np.ndarray,
+    margin: float,
+    trust: float,
+    exclude: int,
+    capacity: int,
+    barrier_capacity: int,
+    weight,
+    pieces: int = 8,
+) -> Contact:
+    """The self-avoidance data at ``path`` (``[N, n, 2]``, NumPy) for :func:`blends_cross`,
+    valid while no point of the path moves more than ``trust`` from where it is now.
+
+    The barrier's candidates are :func:`build_contact`'s on the contact curves. The crossing
+    test's are the edge pairs of each step whose blends come within ``2 · trust`` of each
+    other for some ``s`` (:func:`_swept_pairs`): a point of a blend moves at most as far as
+    the farther of the two key points it blends, so two edges that cross at some ``s`` after
+    every point moved at most ``trust`` were within ``2 · trust`` at that ``s`` before.
+    ``reference`` is the path's points, and ``first`` … ``second_end`` index them at the
+    step's first key (the same edge of the next key is ``n`` points on). ``trust`` is halved
+    until the candidates fit in ``capacity``, as in :func:`build_contact`.
+    """
+    path = np.asarray(path, dtype=np.float64)
+    n = path.shape[1]
+    while True:
+        first, second = _swept_pairs(path, 2 * trust, pieces)
+        if len(first) <= capacity or trust < 1e-3 * margin:
+            break
+        trust /= 2
+    contact = build_contact(
+        contact_curves(path), margin, trust, exclude, capacity, barrier_capacity, weight
+    )
+    first, second = first[:capacity], second[:capacity]
+
+    def following(i):
+        return i - i % n + (i % n + 1) % n
+
+    def padded(values):
+        return jnp.asarray(np.pad(values, (0, capacity - len(values))), jnp.int32)
+
+    return contact._replace(
+        first=padded(first),
+        first_end=padded(following(first)),
+        second=padded(second),
+        second_end=padded(following(second)),
+        pair_valid=jnp.asarray(np.arange(capacity) < len(first), jnp.float64),
+        reference=jnp.asarray(path.reshape(-1, 2)),
+    )
+
+
 def no_contact() -> Contact:
     """The contact data of a stage without self-avoidance (one padding candidate)."""
     zero, none = jnp.zeros(1, jnp.int32), jnp.zeros(1)
@@ -197,6 +288,103 @@ def candidates_cross(curves: jax.Array, contact: Contact) -> jax.Array:
     boxes_meet = jnp.all((low_1 <= high_2) & (low_2 <= high_1), axis=-1)
     hit = sides(a, b, c, d) & sides(c, d, a, b) & boxes_meet & (contact.pair_valid > 0)
     return jnp.any(hit)
+
+
+def blends_cross(path: jax.Array, contact: Contact) -> jax.Array:
+    """Whether any candidate edge pair of :func:`build_path_contact` crosses in its step's
+    blend ``(1 − s) Γ_k + s Γ_{k+1}`` for some ``s`` in ``[0, 1]`` (``path``: ``[N, n, 2]``).
+
+    Each of the four orientation tests of a pair is a quadratic in ``s``; between two
+    consecutive roots in ``(0, 1)`` of the four, every sign is constant, so the test at the
+    middle of each such interval decides the whole interval, and the pair crosses for some
+    ``s`` exactly when one middle has both pairs of signs opposite. A crossing is strict
+    (an edge that only touches another, or lies along it, does not cross), and side values
+    within rounding of zero count as zero: collinear edges along a straight stretch, whose
+    values are all rounding, do not cross. Exact, not sampled: a crossing lasting any
+    interval of ``s`` is found, while no point moved beyond the trust radius.
+
+    Most pairs are settled at once (both ends of one edge stay on one side of the other's
+    line for the whole step: the quadratics' ranges over ``[0, 1]`` say so), and the roots
+    are sought only for the others, gathered into :data:`_OPEN_SHARE` of the candidates
+    (all of them, the rare time more are open): the same answer for a tenth of the work.
+    """
+    n = path.shape[1]
+    # Only ever compared: no derivative is needed (nor could one be, of a yes or no).
+    points = jax.lax.stop_gradient(path).reshape(-1, 2)
+    size = 1.0 + jnp.abs(points).max()
+
+    def moving(index):
+        start = points[index]
+        return start, points[index + n] - start
+
+    a, da = moving(contact.first)
+    b, db = moving(contact.first_end)
+    c, dc = moving(contact.second)
+    d, dd = moving(contact.second_end)
+
+    def cross(u, w):
+        return u[:, 0] * w[:, 1] - u[:, 1] * w[:, 0]
+
+    def orientation(p, dp, q, dq, r, dr):
+        # cross(q − p, r − p) with every point moving linearly: a quadratic in s. Rounding
+        # in its coefficients is about the machine epsilon times the coordinates' size
+        # times the edge's length and how much that changes over the step.
+        u0, u1, w0, w1 = q - p, dq - dp, r - p, dr - dp
+        tiny = _ROUNDING * size * (jnp.linalg.norm(u0, axis=-1) + jnp.linalg.norm(u1, axis=-1))
+        return cross(u0, w0), cross(u0, w1) + cross(u1, w0), cross(u1, w1), tiny
+
+    tests = [
+        orientation(a, da, b, db, c, dc),
+        orientation(a, da, b, db, d, dd),
+        orientation(c, dc, d, dd, a, da),
+        orientation(c, dc, d, dd, b, db),
+    ]
+    c0, c1, c2, tiny = (jnp.stack(column, 1) for column in zip(*tests, strict=True))  # [K, 4]
+
+    # The least and greatest value of each test over s in [0, 1].
+    vertex = -c1 / jnp.where(c2 != 0, 2.0 * c2, 1.0)
+    inside = (c2 != 0) & (vertex > 0) & (vertex < 1)
+    at_vertex = jnp.where(inside, c0 + vertex * (c1 + vertex * c2), c0)
+    at_1 = c0 + c1 + c2
+    positive = jnp.minimum(jnp.minimum(c0, at_1), at_vertex) > tiny
+    negative = jnp.maximum(jnp.maximum(c0, at_1), at_vertex) < -tiny
+    one_side = (positive[:, 0::2] & positive[:, 1::2]) | (negative[:, 0::2] & negative[:, 1::2])
+    open_pairs = ~jnp.any(one_side, axis=1) & (contact.pair_valid > 0)
+
+    def crossing(index, used):
+        q0, q1, q2, small = c0[index], c1[index], c2[index], tiny[index]
+        discriminant = q1 * q1 - 4.0 * q2 * q0
+        root = jnp.sqrt(jnp.maximum(discriminant, 0.0))
+        # The pair of roots without cancellation; a linear test has one root, a constant
+        # none (a root that is not there is put at 0, where an interval starts anyway).
+        half = -0.5 * (q1 + jnp.where(q1 < 0, -root, root))
+        quadratic, real = q2 != 0, discriminant >= 0
+        first_root = jnp.where(
+            quadratic, half / jnp.where(quadratic, q2, 1.0), -q0 / jnp.where(q1 != 0, q1, 1.0)
+        )
+        first_root = jnp.where((quadratic & real) | (~quadratic & (q1 != 0)), first_root, 0.0)
+        second_root = q0 / jnp.where(half != 0, half, 1.0)
+        second_root = jnp.where(quadratic & real & (half != 0), second_root, 0.0)
+        # Each interval starts at 0 or at a root in (0, 1) and ends at the next larger one,
+        # or 1 (a sort of many short rows costs XLA far more than these comparisons).
+        starts = jnp.concatenate([jnp.zeros_like(q0[:, :1]), first_root, second_root], 1)
+        starts = jnp.where((starts > 0) & (starts < 1), starts, 0.0)  # [M, 9]
+        later = starts[:, None, :] > starts[:, :, None]
+        ends = jnp.min(jnp.where(later, starts[:, None, :], 1.0), axis=-1)
+        s = 0.5 * (starts + ends)[:, None, :]  # [M, 1, intervals]
+        values = q0[..., None] + s * (q1[..., None] + s * q2[..., None])  # [M, 4, intervals]
+        signs = jnp.where(jnp.abs(values) > small[..., None], jnp.sign(values), 0.0)
+        straddle = (signs[:, 0] * signs[:, 1] < 0) & (signs[:, 2] * signs[:, 3] < 0)
+        return jnp.any(jnp.any(straddle, axis=1) & used)
+
+    room = max(1, int(_OPEN_SHARE * open_pairs.shape[0]))
+    count = jnp.sum(open_pairs)
+    (gathered,) = jnp.nonzero(open_pairs, size=room, fill_value=0)
+    return jax.lax.cond(
+        count <= room,
+        lambda: crossing(gathered, jnp.arange(room) < count),
+        lambda: crossing(jnp.arange(open_pairs.shape[0]), open_pairs),
+    )
 
 
 def barrier(curves: jax.Array, contact: Contact) -> jax.Array:

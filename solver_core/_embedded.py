@@ -33,7 +33,7 @@ A blend fails when it crosses itself or its area drops below half the smaller en
 ``s`` in ``[0, 1]``. Both are decided for every ``s`` at once, not at sampled ones: each
 orientation test of two edges, and the area, is a quadratic in ``s``, and a pair of edges
 crosses for some ``s`` exactly when its tests have crossing signs between two of their roots
-(:func:`_crossing_blends`).
+(:func:`crossing_pairs`).
 
 Promises: :func:`embedded_path` returns ``shape=[steps, n, 2]`` with the first curve
 ``start`` and the last ``target`` bitwise, deterministically. :func:`embed` also returns how
@@ -506,29 +506,40 @@ def _shrinking_blends(first: np.ndarray, second: np.ndarray, floor: float) -> np
 
 
 def _crossing_blends(first: np.ndarray, second: np.ndarray) -> np.ndarray:
-    """Whether ``(1 − s) first[k] + s second[k]`` crosses itself for some ``s`` in ``[0, 1]``.
+    """Whether ``(1 − s) first[k] + s second[k]`` crosses itself for some ``s`` in ``[0, 1]``,
+    ``shape=[m]`` (:func:`crossing_pairs` above 0)."""
+    return crossing_pairs(first, second) > 0
 
-    ``first`` and ``second`` are ``shape=[m, n, 2]``; the answer is ``shape=[m]``. Candidate
-    edge pairs are those whose boxes over the whole blend overlap
-    (:func:`~solver_core._curves.overlapping_edge_pairs`, all blends at once). For a pair,
-    the four orientation tests are quadratics in ``s``; their signs are constant between consecutive
-    roots, so testing the middle of each such interval finds every ``s`` at which the pair
-    crosses (a crossing is strict, so it lasts over an interval).
+
+def crossing_pairs(first: np.ndarray, second: np.ndarray) -> np.ndarray:
+    """Edge pairs of ``(1 − s) first[k] + s second[k]`` that cross for some ``s`` in
+    ``[0, 1]``, counted per blend.
+
+    ``first`` and ``second`` are ``shape=[m, n, 2]``; the answer is ``shape=[m]`` int, a blend
+    with a non-finite point counting 1 (it is no curve). Candidate edge pairs are those whose
+    boxes over the whole blend overlap (:func:`~solver_core._curves.overlapping_edge_pairs`,
+    all blends at once). For a pair, the four orientation tests are quadratics in ``s``;
+    their signs are constant between consecutive roots, so testing the middle of each such
+    interval finds every ``s`` at which the pair crosses (a crossing is strict, so it lasts
+    over an interval). Edges that only touch, or overlap along one line, do not cross, as
+    for :func:`~solver_core._curves.segment_crossings`.
     """
     n = first.shape[1]
-    crossing = ~(np.isfinite(first).all(axis=(1, 2)) & np.isfinite(second).all(axis=(1, 2)))
-    if crossing.any():
+    broken = ~(np.isfinite(first).all(axis=(1, 2)) & np.isfinite(second).all(axis=(1, 2)))
+    counts = np.zeros(len(first), dtype=np.int64)
+    if broken.any():
         # Not a curve at all: counted as crossing, and the rest checked without it.
-        if not crossing.all():
-            crossing[~crossing] = _crossing_blends(first[~crossing], second[~crossing])
-        return crossing
+        counts[broken] = 1
+        if not broken.all():
+            counts[~broken] = crossing_pairs(first[~broken], second[~broken])
+        return counts
     starts = np.stack([first, second])  # each edge's first point, at s = 0 and s = 1
     ends = np.roll(starts, -1, axis=2)
     low = np.minimum(starts, ends).min(axis=0).reshape(-1, 2)
     high = np.maximum(starts, ends).max(axis=0).reshape(-1, 2)
     e, f = _curves.overlapping_edge_pairs(low, high, n)
     if len(e) == 0:
-        return crossing
+        return counts
     at_0, at_1 = starts[0].reshape(-1, 2), starts[1].reshape(-1, 2)
     end_0, end_1 = ends[0].reshape(-1, 2), ends[1].reshape(-1, 2)
     a, da = at_0[e], at_1[e] - at_0[e]
@@ -552,7 +563,7 @@ def _crossing_blends(first: np.ndarray, second: np.ndarray) -> np.ndarray:
     open_pairs = ~one_side.any(axis=1)
     e, tests = e[open_pairs], tests[open_pairs]
     if len(e) == 0:
-        return crossing
+        return counts
     c0, c1, c2 = np.moveaxis(tests, -1, 0)
     with np.errstate(divide="ignore", invalid="ignore"):
         root = np.sqrt(np.where(c1 * c1 - 4 * c2 * c0 >= 0, c1 * c1 - 4 * c2 * c0, np.nan))
@@ -572,8 +583,7 @@ def _crossing_blends(first: np.ndarray, second: np.ndarray) -> np.ndarray:
     scale = _ROUNDING * np.abs(starts).max() * (np.abs(ends - starts).max() + motion)
     values = np.where(np.abs(values) > scale, values, 0.0)
     hit = np.any((values[:, 0] * values[:, 1] < 0) & (values[:, 2] * values[:, 3] < 0), axis=1)
-    crossing[e[hit] // n] = True
-    return crossing
+    return counts + np.bincount(e[hit] // n, minlength=len(first))
 
 
 def _sample(composite: _Composite, steps: int, floor: float) -> tuple[np.ndarray, int]:

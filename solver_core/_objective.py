@@ -21,7 +21,7 @@ import optax.tree_utils as otu
 
 from ._contact import (
     barrier,
-    candidates_cross,
+    blends_cross,
     contact_curves,
     displacement_sq,
 )
@@ -65,10 +65,11 @@ def objective(
     ``data.eps`` plus, while its weight is positive, the weighted end fidelity.
 
     ``avoid`` adds the self-avoidance barrier on the path's contact curves
-    (:mod:`._contact`) and makes the objective infinite at any path whose contact curves
-    cross, or that moved beyond the trust radius within which the crossing test's
-    candidates are complete, so no line search accepts one: the barrier keeps the curves
-    apart, the test makes sure of it (a step can jump over a contact).
+    (:mod:`._contact`) and makes the objective infinite at any path of which some blend
+    ``(1 − s) Γ_k + s Γ_{k+1}``, ``0 ≤ s ≤ 1``, crosses itself (the keys are such blends), or
+    that moved beyond the trust radius within which the crossing test's candidates are
+    complete, so no line search accepts one: the barrier keeps the curves apart, the test
+    makes sure of it at every frame Blender can play (a step can jump over a contact).
     """
     path = assemble_path(precondition(variables, data), data)
     energy = path_energy_jax(path, metric, data.weights, data.eps, rule)
@@ -86,10 +87,9 @@ def objective(
     value = energy + fidelity
     if not avoid:
         return value
-    curves = contact_curves(path)
-    value = value + data.contact.weight * barrier(curves, data.contact)
-    moved_too_far = displacement_sq(curves, data.contact) > data.contact.trust_sq
-    rejected = moved_too_far | candidates_cross(curves, data.contact)
+    value = value + data.contact.weight * barrier(contact_curves(path), data.contact)
+    moved_too_far = displacement_sq(path, data.contact) > data.contact.trust_sq
+    rejected = moved_too_far | blends_cross(path, data.contact)
     return jnp.where(rejected, jnp.inf, value)
 
 
@@ -200,7 +200,7 @@ def runners(
             if avoid:
                 # Half way to the trust radius: back to the host for new candidates.
                 path = assemble_path(precondition(variables.reshape(shape), data), data)
-                moved = displacement_sq(contact_curves(path), data.contact)
+                moved = displacement_sq(path, data.contact)
                 stop = stop | (moved > 0.25 * data.contact.trust_sq)
             window = (reference, counted)
             ends = (stop, converged)

@@ -70,6 +70,11 @@ class GeodesicResult:
         seconds: wall time of the solve, compilation included.
         history: objective value after each iteration, all stages in order.
         crossings: ``shape=[N]``, number of self-crossing edge pairs of each curve.
+        blend_crossings: ``shape=[N − 1]``, for each step between neighbouring keys, the
+            edge pairs that cross in some blend ``(1 − s) Γ_k + s Γ_{k+1}``, ``0 ≤ s ≤ 1``
+            (what Blender plays between the two shape keys, the keys included), decided
+            for every ``s`` at once (:func:`._contact.blend_crossings`): all 0 means no
+            frame of the baked morph crosses itself.
         min_edge_ratio: smallest edge over mean edge, over all curves of the path.
         options: the options used, defaults filled in.
     """
@@ -90,6 +95,10 @@ class GeodesicResult:
     crossings: np.ndarray
     min_edge_ratio: float
     options: SolverOptions
+    # Last, with a default, so results made by position before it existed still build.
+    blend_crossings: np.ndarray = dataclasses.field(
+        default_factory=lambda: np.zeros(0, dtype=np.int64)
+    )
 
     @property
     def self_intersections(self) -> tuple[int, ...]:
@@ -118,6 +127,7 @@ class GeodesicResult:
             "seconds": self.seconds,
             "self_intersections": list(self.self_intersections),
             "crossings": self.crossings.tolist(),
+            "blend_crossings": np.asarray(self.blend_crossings).tolist(),
             "min_edge_ratio": self.min_edge_ratio,
             "options": dataclasses.asdict(self.options),
         }

@@ -142,6 +142,9 @@ class SolverState:
     # The branch the current variables belong to (the self-avoiding one is skipped when
     # the geodesic does not cross).
     branch: int = 0
+    # Which end curves cross themselves ("the source", "the target", "both ends"), "" when
+    # neither does: then no path avoids crossings, and the self-avoiding branch is skipped.
+    crossing_ends: str = ""
 
 
 class GeodesicSolver:
@@ -186,6 +189,7 @@ class GeodesicSolver:
         target = _curves.resample_closed(target_polygon, opts.points, opts.corner_angle)
         target, angle = match_ends(start, target, opts)
         initial = initial_path(start, target, opts.steps, opts.init, angle)
+        crossing_ends = _crossing_ends(initial[0], initial[-1])
 
         stages = plan_stages(opts)
 
@@ -253,6 +257,7 @@ class GeodesicSolver:
             started=started,
             initial_path=initial,
             initial_data=data,
+            crossing_ends=crossing_ends,
         )
 
     def terminate(self, state: SolverState) -> bool:
@@ -340,8 +345,8 @@ class GeodesicSolver:
         margin = math.sqrt(float(state.data.contact.margin_sq))
         points = path.shape[1] * 2 * (path.shape[0] - 1)
         return state.data._replace(
-            contact=_contact.build_contact(
-                _contact.contact_curves(path),
+            contact=_contact.build_path_contact(
+                path,
                 margin=margin,
                 trust=_TRUST * margin,
                 exclude=_NEIGHBOURS,
@@ -353,8 +358,14 @@ class GeodesicSolver:
 
     @staticmethod
     def _crosses(variables, data: Problem) -> bool:
+        # Every frame Blender can play, not only the keys and the mid-blends: a geodesic
+        # whose keys are clean but whose blends between them cross goes to the untangle
+        # branch too (the contact curves' count as well, should rounding ever tell them
+        # apart).
         path = np.asarray(free_and_path(variables, data)[1])
-        return bool(np.any(_contact.contact_crossings(path)))
+        return bool(
+            np.any(_contact.blend_crossings(path)) or np.any(_contact.contact_crossings(path))
+        )
 
     def _stage_limit(self, state: SolverState) -> int:
         # Relaxed stages before a branch's last are warm starts: a short budget is enough.
@@ -371,8 +382,11 @@ class GeodesicSolver:
             return state
         stage = state.stages[state.stage_index]
         if stage.branch != branch:
-            if stage.avoid and not self._crosses(state.variables, state.data):
-                # The geodesic found crosses nowhere: it is the answer.
+            # The geodesic found crosses nowhere: it is the answer. With an end that crosses
+            # itself every path crosses: there is nothing to avoid, and no embedded start.
+            if stage.avoid and (
+                state.crossing_ends or not self._crosses(state.variables, state.data)
+            ):
                 return dataclasses.replace(state, stage_index=len(state.stages))
             return self._start_branch(state, stage)
         return self._enter_stage(state, stage)
@@ -431,7 +445,9 @@ class GeodesicSolver:
         """The self-avoiding branch's start: a path whose curves and blends do not cross
         (the linear one if it qualifies), its end on the target, and the barrier's scale."""
         initial = state.initial_path
-        if np.any(_contact.contact_crossings(initial)):
+        # The guard refuses any path with a crossing blend, so the start must have none at
+        # any s (the embedded start's promise), not only at the keys and mid-blends.
+        if np.any(_contact.blend_crossings(initial)):
             initial = embedded_path(initial[0], initial[-1], self.options.steps)
         spacing = 0.5 * (mean_edges(initial[[0, -1]]).sum())
         data = state.data
@@ -552,7 +568,7 @@ class GeodesicSolver:
         ranks = [
             (
                 not figure["finite"],
-                bool(np.any(figure["crossings"]) or figure["blend_crossings"]),
+                bool(np.any(figure["crossings"]) or np.any(figure["blend_crossings"])),
                 figure["energy"],
             )
             for figure in figures
@@ -597,6 +613,9 @@ class GeodesicSolver:
             message += "".join(
                 f"; a warm start failed: {failure}" for failure in failures if failure != message
             )
+        if state.crossing_ends and any(stage.avoid for stage in state.stages):
+            verb = "cross themselves" if state.crossing_ends == "both ends" else "crosses itself"
+            message += f"; {state.crossing_ends} {verb}, so crossings were not avoided"
         cancelled = state.cancelled or stopped_early
         converged = finite and met and not cancelled and status is not Status.FAILED
         history = np.concatenate(state.history) if state.history else np.zeros(0)
@@ -615,6 +634,7 @@ class GeodesicSolver:
             seconds=time.perf_counter() - state.started,
             history=history,
             crossings=chosen["crossings"],
+            blend_crossings=chosen["blend_crossings"],
             min_edge_ratio=min(_curves.min_edge_ratio(curve) for curve in path),
             options=opts,
         )
@@ -638,9 +658,28 @@ class GeodesicSolver:
             "fidelity": float(fidelity),
             "energy": float(np.sum(speeds**2) / (opts.steps - 1)),
             "crossings": np.array([_curves.segment_crossings(curve) for curve in path]),
-            "blend_crossings": np.count_nonzero(_contact.contact_crossings(path)[opts.steps - 1 :]),
+            "blend_crossings": _contact.blend_crossings(path),
             "finite": bool(np.all(np.isfinite(path)) and np.all(np.isfinite(speeds))),
         }
+
+
+def _crossing_ends(source: np.ndarray, target: np.ndarray) -> str:
+    """Which of the resampled ends crosses itself (or has no positive area, so it cannot
+    be a simple counter-clockwise curve): ``"the source"``, ``"the target"``, ``"both
+    ends"``, or ``""``.
+
+    Hand-drawn strokes may cross themselves; they are morphed as they are, with the
+    crossing term off, and the result's message says so (docs/method.md, "Self-avoidance").
+    """
+    crossing = [
+        _curves.segment_crossings(curve) > 0 or _curves.signed_area(curve) <= 0
+        for curve in (source, target)
+    ]
+    return {
+        (True, True): "both ends",
+        (True, False): "the source",
+        (False, True): "the target",
+    }.get((crossing[0], crossing[1]), "")
 
 
 def plan_stages(opts: SolverOptions) -> tuple[Stage, ...]:
