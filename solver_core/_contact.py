@@ -28,6 +28,10 @@ from ._problem import Contact
 
 # Relative size of a side value that is rounding, not a side (f64 rounding is 1e-16).
 _ROUNDING = 1e-12
+# Side values below this share of the coordinates' size times the edges' reach are touching,
+# not crossing, for the host's count of crossing blends (a crossing that deep is about 1e-8
+# of the curves' size at 256 points: invisible, and far above the guard's rounding).
+_TOUCHING = 1e-9
 # The share of the swept test's candidates whose roots are sought when that many or fewer
 # are open (not settled by one edge staying on one side): 4% to 10% of the pairs built at
 # the letter pairs' starting paths (10 curves, 256 points) were.
@@ -55,9 +59,15 @@ def blend_crossings(path: np.ndarray) -> np.ndarray:
     keys, the keys themselves included (``s = 0`` and ``1``), decided for every ``s`` at once
     (:func:`~solver_core._embedded.crossing_pairs`): 0 everywhere means no frame of the
     played morph crosses itself, at any frame rate. A step with a non-finite point counts 1.
+
+    Two edges that only touch do not cross, and here that takes in a crossing shallower
+    than :data:`_TOUCHING` of the path's size (side values below it count as zero): the
+    guard of :func:`blends_cross` may let a blend between the keys, which no barrier holds
+    apart, come as close as rounding, and a test that then found a crossing its own
+    rounding put there would throw the crossing-free path away.
     """
     array = np.asarray(path, dtype=np.float64)
-    return _embedded.crossing_pairs(array[:-1], array[1:])
+    return _embedded.crossing_pairs(array[:-1], array[1:], _TOUCHING)
 
 
 def _segment_distances(points, first, second, following):

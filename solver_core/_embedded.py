@@ -511,7 +511,9 @@ def _crossing_blends(first: np.ndarray, second: np.ndarray) -> np.ndarray:
     return crossing_pairs(first, second) > 0
 
 
-def crossing_pairs(first: np.ndarray, second: np.ndarray) -> np.ndarray:
+def crossing_pairs(
+    first: np.ndarray, second: np.ndarray, rounding: float = _ROUNDING
+) -> np.ndarray:
     """Edge pairs of ``(1 − s) first[k] + s second[k]`` that cross for some ``s`` in
     ``[0, 1]``, counted per blend.
 
@@ -522,7 +524,8 @@ def crossing_pairs(first: np.ndarray, second: np.ndarray) -> np.ndarray:
     their signs are constant between consecutive roots, so testing the middle of each such
     interval finds every ``s`` at which the pair crosses (a crossing is strict, so it lasts
     over an interval). Edges that only touch, or overlap along one line, do not cross, as
-    for :func:`~solver_core._curves.segment_crossings`.
+    for :func:`~solver_core._curves.segment_crossings`; side values below ``rounding`` times
+    the coordinates' size times the edges' reach count as zero (touching).
     """
     n = first.shape[1]
     broken = ~(np.isfinite(first).all(axis=(1, 2)) & np.isfinite(second).all(axis=(1, 2)))
@@ -531,7 +534,7 @@ def crossing_pairs(first: np.ndarray, second: np.ndarray) -> np.ndarray:
         # Not a curve at all: counted as crossing, and the rest checked without it.
         counts[broken] = 1
         if not broken.all():
-            counts[~broken] = crossing_pairs(first[~broken], second[~broken])
+            counts[~broken] = crossing_pairs(first[~broken], second[~broken], rounding)
         return counts
     starts = np.stack([first, second])  # each edge's first point, at s = 0 and s = 1
     ends = np.roll(starts, -1, axis=2)
@@ -580,7 +583,7 @@ def crossing_pairs(first: np.ndarray, second: np.ndarray) -> np.ndarray:
     # Rounding in an orientation is about the machine epsilon times the coordinates' size
     # times the edges' lengths (plus how far they move).
     motion = np.abs(starts[1] - starts[0]).max()
-    scale = _ROUNDING * np.abs(starts).max() * (np.abs(ends - starts).max() + motion)
+    scale = rounding * np.abs(starts).max() * (np.abs(ends - starts).max() + motion)
     values = np.where(np.abs(values) > scale, values, 0.0)
     hit = np.any((values[:, 0] * values[:, 1] < 0) & (values[:, 2] * values[:, 3] < 0), axis=1)
     return counts + np.bincount(e[hit] // n, minlength=len(first))

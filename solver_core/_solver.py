@@ -358,14 +358,7 @@ class GeodesicSolver:
 
     @staticmethod
     def _crosses(variables, data: Problem) -> bool:
-        # Every frame Blender can play, not only the keys and the mid-blends: a geodesic
-        # whose keys are clean but whose blends between them cross goes to the untangle
-        # branch too (the contact curves' count as well, should rounding ever tell them
-        # apart).
-        path = np.asarray(free_and_path(variables, data)[1])
-        return bool(
-            np.any(_contact.blend_crossings(path)) or np.any(_contact.contact_crossings(path))
-        )
+        return path_crosses(np.asarray(free_and_path(variables, data)[1]))
 
     def _stage_limit(self, state: SolverState) -> int:
         # Relaxed stages before a branch's last are warm starts: a short budget is enough.
@@ -661,6 +654,15 @@ class GeodesicSolver:
             "blend_crossings": _contact.blend_crossings(path),
             "finite": bool(np.all(np.isfinite(path)) and np.all(np.isfinite(speeds))),
         }
+
+
+def path_crosses(path: np.ndarray) -> bool:
+    """Whether some frame Blender can play of ``path`` (``[N, n, 2]``) crosses itself: a
+    key, or a blend ``(1 − s) Γ_k + s Γ_{k+1}`` for any ``s`` in ``[0, 1]``. This decides
+    whether the self-avoiding branch runs, so a geodesic whose keys are clean but whose
+    blends between them cross is untangled too (the contact curves' count is asked as
+    well, should rounding ever tell the two tests apart)."""
+    return bool(np.any(_contact.blend_crossings(path)) or np.any(_contact.contact_crossings(path)))
 
 
 def _crossing_ends(source: np.ndarray, target: np.ndarray) -> str:
