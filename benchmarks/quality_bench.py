@@ -552,7 +552,8 @@ def main(argv: list[str] | None = None) -> int:
                     continue
                 print(
                     f"{pair} {metric} {name}: {solved['crossing_inbetweens']} crossing, "
-                    f"{solved['subframe_crossings']} sub-frames, area "
+                    f"{solved['subframe_crossings']} sub-frames, "
+                    f"{solved['crossing_steps']} crossing steps (exact), area "
                     f"{solved['area_ratio']:.2f}×, diameter {solved['diameter_ratio']:.2f}×, "
                     f"{solved['status']} in {solved['iterations']} iterations, "
                     f"{solved['seconds']:.1f} s (linear: {record['linear']['crossing_inbetweens']}"

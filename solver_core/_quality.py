@@ -15,7 +15,7 @@ import itertools
 
 import numpy as np
 
-from . import _curves
+from . import _contact, _curves
 
 
 def _as_path(path: object) -> np.ndarray:
@@ -106,6 +106,9 @@ def path_quality(path: object, subframes: int = 8) -> dict:
         subframe_blends: ``(N − 1)(subframes − 1)``, the blends :func:`subframe_crossings`
             checks.
         subframe_crossings: how many of them cross themselves.
+        crossing_steps: how many of the ``N − 1`` steps have a blend that crosses itself
+            for some ``s`` in ``[0, 1]``, keys included, decided exactly
+            (:func:`~solver_core._contact.blend_crossings`), not at sampled ``s``.
         area_ratio, diameter_ratio: :func:`size_ratios`.
         min_edge_ratio: smallest edge over mean edge of a curve, the lowest over all curves
             (near 0: points bunch up).
@@ -119,6 +122,7 @@ def path_quality(path: object, subframes: int = 8) -> dict:
         "crossing_inbetweens": int(np.sum(crossing[1:-1])),
         "subframe_blends": (len(array) - 1) * (int(subframes) - 1),
         "subframe_crossings": subframe_crossings(array, subframes),
+        "crossing_steps": int(np.count_nonzero(_contact.blend_crossings(array))),
         "area_ratio": area_ratio,
         "diameter_ratio": diameter_ratio,
         "min_edge_ratio": float(min(_curves.min_edge_ratio(curve) for curve in array)),

@@ -178,3 +178,148 @@ def test_contact_crossings_count_each_contact_curve():
     assert counts[0] > 0 and counts[1] == 0
     expected = [_curves.segment_crossings(0.5 * (eight + end)) for end in (circle, 1.01 * circle)]
     assert counts[2:].tolist() == expected
+
+
+blends_cross = jax.jit(_contact.blends_cross)
+
+
+def _swept_contact_at(path, trust, capacity=20_000):
+    return _contact.build_path_contact(
+        np.asarray(path),
+        margin=0.01,
+        trust=trust,
+        exclude=4,
+        capacity=capacity,
+        barrier_capacity=1024,
+        weight=1.0,
+    )
+
+
+def _dense_crossings(path, samples=2001):
+    """Whether each step's blend crosses at one of ``samples`` evenly spaced ``s``: every
+    pair of edges that are not neighbours, strict orientation tests (as
+    :func:`~solver_core._curves.segment_crossings`), all samples at once."""
+    n = path.shape[1]
+    i, j = np.triu_indices(n, 2)
+    keep = (j - i) != n - 1  # the last edge and the first share a point
+    i, j = i[keep], j[keep]
+    s = np.linspace(0.0, 1.0, samples)[:, None, None]
+
+    def orientation(p, q, r):
+        return (q[..., 0] - p[..., 0]) * (r[..., 1] - p[..., 1]) - (q[..., 1] - p[..., 1]) * (
+            r[..., 0] - p[..., 0]
+        )
+
+    answers = []
+    for first, second in itertools.pairwise(path):
+        blends = (1 - s) * first + s * second  # [samples, n, 2]
+        a, b = blends[:, i], np.roll(blends, -1, axis=1)[:, i]
+        c, d = blends[:, j], np.roll(blends, -1, axis=1)[:, j]
+        crossing = (orientation(a, b, c) * orientation(a, b, d) < 0) & (
+            orientation(c, d, a) * orientation(c, d, b) < 0
+        )
+        answers.append(bool(crossing.any()))
+    return np.array(answers)
+
+
+def _random_paths(seed, count, n=12, keys=3):
+    """Small paths of ``keys`` keys: a random star-shaped polygon (simple) moved by noise
+    growing along the path, so steps cross at some s, at none, or at the keys. One shape
+    for all: the solver's test compiles once."""
+    rng = np.random.default_rng(seed)
+    for _ in range(count):
+        angles = np.sort(rng.uniform(0, 2 * np.pi, n))
+        base = rng.uniform(0.3, 1.0, n)[:, None] * np.stack([np.cos(angles), np.sin(angles)], 1)
+        yield np.stack([base + rng.normal(0, 0.15 * k, base.shape) for k in range(keys)])
+
+
+def test_exact_blend_test_agrees_with_dense_sampling_of_s():
+    # Random vertices cross and uncross over intervals of s far longer than the 1/2000
+    # spacing of the samples (touching, or a crossing lasting less, has probability zero
+    # here), so sampling is a fair reference; every case must agree, step by step for the
+    # host count and path by path for the solver's test on candidates built at the path.
+    outcomes = set()
+    for path in _random_paths(seed=5, count=80):
+        dense = _dense_crossings(path)
+        exact = _contact.blend_crossings(path)
+        assert exact.shape == (len(path) - 1,)
+        np.testing.assert_array_equal(exact > 0, dense)
+        assert bool(blends_cross(jnp.asarray(path), _swept_contact_at(path, trust=1e-3))) == (
+            dense.any()
+        )
+        outcomes.update(dense.tolist())
+    assert outcomes == {True, False}
+
+
+def _tooth_under_spike():
+    """Two keys of a box with a tooth rising from its floor (tip moving from x = −3 to 3 at
+    height 2) and a spike hanging from its roof, tip at (−2.4, 1.9): the tooth's tip passes
+    over the spike's around s = 0.1 only."""
+
+    def key(apex_x):
+        return np.array(
+            [
+                (-5, 0),
+                (-1, 0),
+                (apex_x, 2.0),
+                (1, 0),
+                (5, 0),
+                (5, 6),
+                (-2.35, 6),
+                (-2.4, 1.9),
+                (-2.45, 6),
+                (-5, 6),
+            ],
+            dtype=float,
+        )
+
+    return np.stack([key(-3.0), key(3.0)])
+
+
+def test_a_blend_that_crosses_only_near_the_keys_is_found():
+    path = _tooth_under_spike()
+    first, second = path
+    assert _curves.segment_crossings(first) == _curves.segment_crossings(second) == 0
+    assert _curves.segment_crossings(0.9 * first + 0.1 * second) > 0
+    # The contact curves (the keys and the mid-blend) are clean: the old test missed it.
+    assert not np.any(_contact.contact_crossings(path))
+    assert _contact.blend_crossings(path).tolist()[0] > 0
+    assert bool(blends_cross(jnp.asarray(path), _swept_contact_at(path, trust=0.01)))
+    # With the spike's tip above the tooth's reach, nothing crosses at any s.
+    higher = path.copy()
+    higher[:, 7, 1] = 2.1
+    assert _contact.blend_crossings(higher).tolist() == [0]
+    assert not bool(blends_cross(jnp.asarray(higher), _swept_contact_at(higher, trust=0.01)))
+
+
+def test_swept_test_agrees_with_the_exact_count_within_the_trust_radius():
+    # A hairpin moving to a copy of itself shifted along its sides, every point then moved
+    # by at most the trust radius: the candidates built before the moves hold every pair
+    # that can cross at any s after them, so the solver's test must say what the host's
+    # exact count of every pair says, crossing or not.
+    rng = np.random.default_rng(9)
+    hairpin = _hairpin(0.04, points_per_side=40)
+    path = np.stack([hairpin, hairpin + np.array([0.1, 0.0])])
+    trust = 0.025
+    contact = _swept_contact_at(path, trust)
+    assert float(contact.trust_sq) == pytest.approx(trust**2)  # nothing was halved
+    agree = crossed = 0
+    for _ in range(40):
+        direction = rng.normal(size=path.shape)
+        direction /= np.linalg.norm(direction, axis=-1, keepdims=True)
+        moved = path + direction * rng.uniform(0, trust, size=(*path.shape[:2], 1))
+        assert float(_contact.displacement_sq(jnp.asarray(moved), contact)) <= trust**2
+        every_pair = bool(_contact.blend_crossings(moved).any())
+        agree += every_pair == bool(blends_cross(jnp.asarray(moved), contact))
+        crossed += every_pair
+    assert agree == 40
+    assert 0 < crossed < 40  # the moves do cross sometimes, and not always
+
+
+def test_swept_test_ignores_straight_stretches_moving_along_themselves():
+    # Collinear edges whose side values are pure rounding at every s must not cross.
+    for gap in (0.3, 0.01):
+        hairpin = _curves.rotate(_hairpin(gap), 0.7) + np.array([3.1, -2.2])
+        path = np.stack([hairpin, hairpin + 0.05 * np.array([np.cos(0.7), np.sin(0.7)])])
+        assert not bool(blends_cross(jnp.asarray(path), _swept_contact_at(path, trust=0.02)))
+        assert _contact.blend_crossings(path).tolist() == [0]

@@ -92,6 +92,7 @@ def test_path_quality_on_a_known_path():
         "crossing_inbetweens": 1,
         "subframe_blends": 4 * 7,
         "subframe_crossings": quality["subframe_crossings"],
+        "crossing_steps": quality["crossing_steps"],
         "area_ratio": pytest.approx(1.0 / pentagon_area, rel=1e-12),
         "diameter_ratio": pytest.approx(2 * np.sqrt(2) / (2 * np.sin(2 * np.pi / 5)), rel=1e-12),
         "min_edge_ratio": pytest.approx(0.125, rel=1e-12),
@@ -99,8 +100,15 @@ def test_path_quality_on_a_known_path():
     }
     # Blends next to the crossing key cross too, for s near it.
     assert quality["subframe_crossings"] >= 2
+    assert 2 <= quality["crossing_steps"] <= 4  # the steps into and out of the eight, at least
     assert json.loads(json.dumps(quality)) == quality
-    for key in ("inbetweens", "crossing_inbetweens", "subframe_crossings", "inside_out"):
+    for key in (
+        "inbetweens",
+        "crossing_inbetweens",
+        "subframe_crossings",
+        "crossing_steps",
+        "inside_out",
+    ):
         assert type(quality[key]) is int
 
 

@@ -7,7 +7,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from solver_core import _curves, _quality, geodesic
+from solver_core import _contact, _curves, _quality, _shapes, geodesic
+from solver_core._solver import path_crosses
 from tests.solver.letters import arc, outline
 
 
@@ -49,6 +50,16 @@ def test_no_in_between_and_no_blend_between_keys_crosses(s_to_z):
     assert "the crossing-free start gave the path kept" in avoiding.message
 
 
+def test_no_blend_between_keys_crosses_at_any_s(s_to_z):
+    # The exact test, every s in [0, 1] at once, not the 16 sampled above; the result says
+    # the same, step by step, and the paper's problem does cross between its keys.
+    crossing, avoiding = s_to_z
+    assert _contact.blend_crossings(avoiding.path).tolist() == [0] * (SMALL["steps"] - 1)
+    assert avoiding.blend_crossings.tolist() == [0] * (SMALL["steps"] - 1)
+    assert avoiding.to_dict()["blend_crossings"] == [0] * (SMALL["steps"] - 1)
+    assert np.any(crossing.blend_crossings)
+
+
 def test_the_crossing_free_morph_keeps_exact_ends(s_to_z):
     crossing, avoiding = s_to_z
     # The start is the source resampled (the same curve for both solves, bit for bit)...
@@ -68,8 +79,6 @@ def test_the_price_of_not_crossing_is_stated_and_bounded(s_to_z):
 
 
 def test_a_pair_that_does_not_cross_is_solved_as_before():
-    from solver_core import _shapes
-
     options = {"steps": 5, "points": 48, "max_iterations": 200}
     source, target = _shapes.circle(64), _shapes.ellipse(64, 1.3, 0.7, centre=(0.4, 0.0))
     paper = geodesic(source, target, self_avoid=False, **options)
@@ -77,3 +86,40 @@ def test_a_pair_that_does_not_cross_is_solved_as_before():
     assert not np.any(paper.crossings)
     np.testing.assert_array_equal(default.path, paper.path)
     assert default.iterations == paper.iterations and default.message == paper.message
+
+
+def test_a_path_whose_keys_are_clean_but_whose_blends_cross_goes_to_the_untangle_branch():
+    # The branch decision takes every s: a box with a tooth whose tip sweeps under a spike's
+    # tip near s = 0.1 only; its keys and its mid-blend are simple.
+    def key(apex_x):
+        floor = [(-5, 0), (-1, 0), (apex_x, 2.0), (1, 0), (5, 0)]
+        roof = [(5, 6), (-2.35, 6), (-2.4, 1.9), (-2.45, 6), (-5, 6)]
+        return np.array([*floor, *roof], dtype=float)
+
+    path = np.stack([key(-3.0), key(3.0)])
+    assert not np.any(_contact.contact_crossings(path))
+    assert path_crosses(path)
+    path[:, 7, 1] = 2.1  # the spike's tip above the tooth's reach
+    assert not path_crosses(path)
+
+
+def test_a_source_that_crosses_itself_is_morphed_without_avoiding_crossings():
+    # A hand-drawn figure eight: no morph from it can avoid crossings, and no embedded start
+    # exists. The solve runs with the crossing term off (the same path, bit for bit, as the
+    # paper's problem: the untangle branch did not run) and says so, without a traceback.
+    t = 2 * np.pi * np.arange(64) / 64
+    # Lobes of unequal size: a symmetric eight encloses no area and is refused as such.
+    eight = np.stack([np.sin(t) * (1.0 + 0.4 * np.sin(t)), 0.6 * np.sin(t) * np.cos(t)], -1)
+    options = {"steps": 5, "points": 48, "max_iterations": 200}
+    target = _shapes.circle(64)
+    paper = geodesic(eight, target, self_avoid=False, **options)
+    result = geodesic(eight, target, **options)
+    assert np.all(np.isfinite(result.path)) and str(result.status) != "failed"
+    assert "the source crosses itself, so crossings were not avoided" in result.message
+    assert "warm starts" not in result.message  # no second branch was tried
+    np.testing.assert_array_equal(result.path, paper.path)
+    assert result.iterations == paper.iterations
+    assert result.crossings[0] > 0
+    # Either way round.
+    backwards = geodesic(target, eight, **options)
+    assert "the target crosses itself, so crossings were not avoided" in backwards.message
