@@ -602,13 +602,17 @@ class GeodesicSolver:
                 f"; of the warm starts, {self._start_name(candidates[best].branch)} gave the "
                 f"path kept (energies: {energies})"
             )
-            failures = [*state.branch_failures, *([state.failure] if state.failure else [])]
-            message += "".join(
-                f"; a warm start failed: {failure}" for failure in failures if failure != message
-            )
-        if state.crossing_ends and any(stage.avoid for stage in state.stages):
+        # Also with one path left: a self-avoiding branch that failed leaves only the first.
+        failures = [*state.branch_failures, *([state.failure] if state.failure else [])]
+        message += "".join(
+            f"; a warm start failed: {failure}" for failure in failures if failure != message
+        )
+        avoiding = any(stage.avoid for stage in state.stages)
+        if state.crossing_ends and avoiding:
             verb = "cross themselves" if state.crossing_ends == "both ends" else "crosses itself"
             message += f"; {state.crossing_ends} {verb}, so crossings were not avoided"
+        elif avoiding and ranks[best][1] and not (state.cancelled or stopped_early):
+            message += "; the path kept crosses itself at some frame (see blend_crossings)"
         cancelled = state.cancelled or stopped_early
         converged = finite and met and not cancelled and status is not Status.FAILED
         history = np.concatenate(state.history) if state.history else np.zeros(0)
