@@ -1,19 +1,24 @@
 # SPDX-License-Identifier: GPL-3.0-or-later
-r"""Self-avoidance of a path: which curves must stay simple, a crossing test and a barrier.
+r"""Self-avoidance of a path: which curves must stay simple, crossing tests and a barrier.
 
-A morph is played as its curves and, between two of them, their linear blend (how Blender
-plays neighbouring shape keys). :func:`contact_curves` gives the curves a self-avoiding
-stage keeps simple: every free curve ``Γ_2 … Γ_N`` and the mid-blend
-``(Γ_k + Γ_{k+1})/2`` of every step (docs/method.md, "Self-avoidance").
+A morph is played as its curves and, between two of them, their linear blend
+``(1 − s) Γ_k + s Γ_{k+1}`` for every ``s`` in ``[0, 1]`` (how Blender plays neighbouring
+shape keys): a self-avoiding stage keeps all of them simple. The barrier holds the
+*contact curves* (:func:`contact_curves`: every free curve ``Γ_2 … Γ_N`` and the mid-blend
+``(Γ_k + Γ_{k+1})/2`` of every step) a clearance apart; the guard refuses any path of which
+some blend crosses, at any ``s`` (docs/method.md, "Self-avoidance").
 
-Promises: :func:`contact_crossings` counts the crossing edge pairs of each contact curve (every
-pair, on the host). :func:`candidates_cross` says whether any candidate edge pair of
-:func:`build_contact` crosses or touches, which is as exact as testing every pair while no
-point has moved more than the contact's trust radius from where the candidates were built
-(:func:`displacement_sq`). :func:`barrier` is ``Σ φ(d²/d̂²)`` over the barrier's vertex–edge
-candidates, ``d`` the distance from the vertex to the edge and ``φ(r) = (1 − r)³/r`` for
-``r < 1``, 0 beyond: twice continuously differentiable, zero while the curves keep a
-clearance of ``d̂`` between points that are not neighbours along them, infinite at contact.
+Promises: :func:`blend_crossings` counts, per step, the edge pairs that cross for some ``s``
+(exact in ``s``, every pair, on the host); :func:`contact_crossings` counts the crossing edge
+pairs of each contact curve. :func:`blends_cross` says whether any candidate edge pair of
+:func:`build_path_contact` crosses for some ``s``, which is as exact as testing every pair
+while no point of the path has moved more than the contact's trust radius from where the
+candidates were built (:func:`displacement_sq`); :func:`candidates_cross` is the same for
+fixed curves and :func:`build_contact`'s candidates, touching counted. :func:`barrier` is
+``Σ φ(d²/d̂²)`` over the barrier's vertex–edge candidates, ``d`` the distance from the vertex
+to the edge and ``φ(r) = (1 − r)³/r`` for ``r < 1``, 0 beyond: twice continuously
+differentiable, zero while the curves keep a clearance of ``d̂`` between points that are not
+neighbours along them, infinite at contact.
 """
 
 from __future__ import annotations

@@ -54,7 +54,10 @@ class Contact(NamedTuple):
     points, ``first_end``, ``second_end`` their ends, ``[K]``; ``pair_valid`` 0/1 marks the
     real ones) for the crossing test; the barrier's are the edge pairs ``near``, ``other``
     (ends and validity likewise), acting below the squared clearance ``margin_sq`` with
-    weight ``weight``.
+    weight ``weight``. Built by :func:`._contact.build_path_contact` (the solver's), the
+    reference is the path's points and the crossing test's edges are those of a step's
+    first key (the same edge of the next key is ``n`` points on), while the barrier's index
+    the contact curves' points.
     """
 
     first: jax.Array
