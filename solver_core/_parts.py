@@ -40,6 +40,17 @@ TINY_SCALE = 1e-3
 POINT_HALVINGS = 2
 MIN_PART_POINTS = 32
 
+# A hole that grows or shrinks in a paired island: the grid its centre may move to is this
+# many points a side; the scaled hole's farthest vertex stays within HOLE_FIT of the centre's
+# distance to the island's outline (or the hole passes the exact test, at least HOLE_MARGIN
+# of its end gap from the outline); the exact test tries scales HOLE_LADDER apart; the
+# centre slides to its grid point in HOLE_SLIDE tries.
+HOLE_GRID = 32
+HOLE_FIT = 0.8
+HOLE_MARGIN = 0.25
+HOLE_LADDER = 0.9
+HOLE_SLIDE = 9
+
 # A vertex closer than this (relative to the curve's size) to another curve's outline is on
 # it: it cannot tell inside from outside.
 _TOUCH_RTOL = 1e-9
@@ -742,9 +753,10 @@ def morph_parts(
        :func:`scale_schedule` (``1e-3`` to 1, smoothstep-eased; never 0, and the end that
        exists exactly). An island, and the holes of an island that grows or shrinks,
        scale about the island's :func:`interior_point` (one similarity for the island and
-       its holes, so they stay inside it). A hole whose island is paired scales about its
-       own interior point carried along the island's path by the island's bounding box at
-       each step, so it moves with the island.
+       its holes, so they stay inside it). A hole whose island is paired follows its
+       island step by step and is kept strictly inside it at every step (:func:`hole_path`:
+       the centre slides deeper into the island where needed, the scale is capped by what
+       fits).
 
     Parts may cross each other on the way: such crossings are reported in
     :attr:`MorphResult.crossings`, not avoided (each part's own self-avoidance works as in
@@ -852,20 +864,154 @@ def morph_parts(
             anchor = anchors[pair.island]
             centres = np.repeat(anchor[None], options.steps, axis=0)
         else:
-            anchor = interior_point(curve)
-            centres = _carried(anchor, paths[pair.island], -1 if grow else 0)
+            paths[index] = hole_path(curve, paths[pair.island], grow)
+            continue
         paths[index] = scaled_path(curve, centres, anchor, grow)
 
     finished = tuple(paths)  # type: ignore[arg-type]
     return _summary(finished, pairs, tuple(parts), options, started, cancelled_in, len(solved))
 
 
-def _carried(point: np.ndarray, path: np.ndarray, end: int) -> np.ndarray:
-    """Where ``point`` (given at the path's curve ``end``) goes at each step, carried by the
-    bounding box of the path's curves, ``shape=[N, 2]``."""
-    low, high = path.min(axis=1), path.max(axis=1)
-    relative = (point - low[end]) / np.maximum(high[end] - low[end], np.finfo(float).tiny)
+def _carried_once(point: np.ndarray, start: np.ndarray, end: np.ndarray) -> np.ndarray:
+    """``point``, placed relative to curve ``start``'s bounding box, in curve ``end``'s box
+    at the same relative place, ``shape=[2]``."""
+    low, high = start.min(axis=0), start.max(axis=0)
+    relative = (point - low) / np.maximum(high - low, np.finfo(float).tiny)
+    low, high = end.min(axis=0), end.max(axis=0)
     return low + relative * (high - low)
+
+
+def _deep_grid(curve: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The points of a ``HOLE_GRID`` × ``HOLE_GRID`` grid over the curve's box that lie
+    inside it, ``shape=[p, 2]``, and their distances to its outline, ``shape=[p]``."""
+    low, high = curve.min(axis=0), curve.max(axis=0)
+    u = (np.arange(HOLE_GRID) + 0.5) / HOLE_GRID
+    grid = low + (high - low) * np.stack(np.meshgrid(u, u), axis=-1).reshape(-1, 2)
+    grid = grid[points_inside(grid, curve)]
+    return grid, _curves.distance_to_polygon(grid, curve)
+
+
+def _fits(hole: np.ndarray, island: np.ndarray, margin: float) -> bool:
+    """The hole lies strictly inside the island: every vertex inside and at least
+    ``margin`` from its outline, and no edge of one crosses an edge of the other."""
+    if not np.all(points_inside(hole, island)):
+        return False
+    if np.min(_curves.distance_to_polygon(hole, island)) < margin:
+        return False
+    return len(crossing_edge_pairs([hole, island])[0]) == 0
+
+
+def _largest_fit(
+    offsets: np.ndarray, radius: float, centre: np.ndarray, island: np.ndarray,
+    wanted: float, margin: float,
+) -> float:  # fmt: skip
+    """The largest scale up to ``wanted`` at which ``centre + s · offsets`` fits the island
+    (0 when the centre is outside it).
+
+    Two tests, the larger scale wins: the radial one (the farthest vertex within
+    ``HOLE_FIT`` of the centre's distance to the outline: a disc that lies inside, whatever
+    the island's shape), and the exact one (:func:`_fits`, on a ladder of scales
+    ``wanted · HOLE_LADDER^j``), which lets a hole that fills most of its island (the
+    counter of an O is wider than 0.8 of its centre's clearance) keep its size up to the
+    end instead of shrinking just before it.
+    """
+    if not points_inside(centre[None], island)[0]:
+        return 0.0
+    clearance = float(_curves.distance_to_polygon(centre[None], island)[0])
+    radial = min(wanted, HOLE_FIT * clearance / max(radius, np.finfo(float).tiny))
+    scale = wanted
+    while scale > radial:
+        if _fits(centre + scale * offsets, island, scale * margin):
+            return scale
+        scale *= HOLE_LADDER
+    return radial
+
+
+def hole_path(curve: np.ndarray, island_path: np.ndarray, grow: bool) -> np.ndarray:
+    """The path of a hole that grows into ``curve`` (or shrinks from it) inside a paired
+    island whose path is solved, ``shape=[N, n, 2]``.
+
+    Curve ``k`` is ``c_k + s_k (curve − anchor)``, ``anchor`` the curve's
+    :func:`interior_point`, so the end that exists is ``curve`` exactly (``c = anchor``,
+    ``s = 1``).
+
+    The centre: the anchor, carried by the island's bounding box from the end that exists
+    to each step, may leave the island on the way (into the mouth of the U an O comes
+    from). So the hole travels instead between two points that move with the island: at the
+    far end (where the hole is tiny) the carried anchor if it is deep in the island there,
+    else the deep interior point nearest to it (a grid point at least half as far from the
+    outline as the deepest), carried likewise to every step; and the carried anchor. The
+    centre is their blend,
+    weighted by the smoothstep of the step (:func:`scale_schedule`'s easing), so it moves
+    smoothly from one to the other: each step moves it by the island's own motion plus a
+    share of the distance between the two points, and never by a jump chosen afresh at a
+    step. Where the hole at its scheduled scale does not fit at that blend (a narrowing
+    island), the centre slides along the segment towards the nearest deep point of that
+    step's island, to the first of ``HOLE_SLIDE`` points where it fits, or else to the one
+    where the largest scale fits.
+
+    The scale is the schedule's, capped by what fits (:func:`_largest_fit`, with a margin
+    of a quarter of the end hole's gap to its island, scaled with the hole): a hole stays
+    smaller for a while where its island is narrow rather than cross it.
+
+    Args:
+        curve: ``shape=[n, 2]``, the hole's end that exists, inside the island's curve at
+            that end.
+        island_path: ``shape=[N, m, 2]``, the island's path.
+        grow: the end that exists is the last (else the first).
+    """
+    steps = len(island_path)
+    end, far = (steps - 1, 0) if grow else (0, steps - 1)
+    anchor = interior_point(curve)
+    offsets = curve - anchor
+    radius = float(np.max(np.linalg.norm(offsets, axis=1)))
+    gap = float(np.min(_curves.distance_to_polygon(curve, island_path[end])))
+    margin = HOLE_MARGIN * gap
+    schedule = scale_schedule(steps, grow)
+    carried = np.array([_carried_once(anchor, island_path[end], c) for c in island_path])
+    start = _nearest_deep(carried[far], island_path[far])
+    started = np.array([_carried_once(start, island_path[far], c) for c in island_path])
+    # 0 at the far end, 1 at the end that exists.
+    weight = (schedule - schedule[far]) / (schedule[end] - schedule[far])
+    centres = started + weight[:, None] * (carried - started)
+    scales = schedule.copy()
+    for k in range(steps):
+        if k == end:
+            continue
+        island, wanted = island_path[k], float(schedule[k])
+        scale = _largest_fit(offsets, radius, centres[k], island, wanted, margin)
+        if scale < wanted:
+            goal = _nearest_deep(centres[k], island)
+            best_centre, best_scale = centres[k], scale
+            for t in np.linspace(0.0, 1.0, HOLE_SLIDE)[1:]:
+                point = centres[k] + t * (goal - centres[k])
+                fit = _largest_fit(offsets, radius, point, island, wanted, margin)
+                if fit > best_scale:
+                    best_centre, best_scale = point, fit
+                if fit >= wanted:
+                    break
+            centres[k], scale = best_centre, best_scale
+        scales[k] = scale
+    # Never below the schedule's smallest: a curve of zero size would be a degenerate key.
+    scales = np.maximum(scales, TINY_SCALE)
+    path = centres[:, None, :] + scales[:, None, None] * offsets[None]
+    path[end] = curve
+    return path
+
+
+def _nearest_deep(point: np.ndarray, island: np.ndarray) -> np.ndarray:
+    """The deep interior point of the island nearest to ``point``, ``shape=[2]``: ``point``
+    itself if it is deep, else the nearest grid point inside the island that is; deep is at
+    least half as far from the outline as the deepest grid point."""
+    grid, clearance = _deep_grid(island)
+    if not len(grid):  # a sliver no grid point falls in: its interior point
+        return interior_point(island)
+    deepest = clearance.max()
+    if points_inside(point[None], island)[0]:
+        if _curves.distance_to_polygon(point[None], island)[0] >= 0.5 * deepest:
+            return point
+    deep = grid[clearance >= 0.5 * deepest]
+    return deep[np.argmin(np.linalg.norm(deep - point, axis=1))]
 
 
 def _summary(

@@ -560,3 +560,86 @@ def test_importing_the_result_types_loads_no_jax():
         [sys.executable, "-c", code], cwd=root, capture_output=True, text=True, check=True
     )
     assert run.stdout.split() == ["False", "False"], run.stdout + run.stderr
+
+
+# ---------------------------------------------------------------------------------------
+# A hole that grows or shrinks inside a paired island whose outline changes shape
+
+# A U, 2 × 2, its mouth 1 wide open at the top down to y = -0.4, and an O ring of the same
+# box: the O's hole has no partner. The U's box centre (where the O's hole is, carried by
+# the box) lies in the U's mouth, outside its ink.
+U_SHAPE = np.array(
+    [[-1, -1], [1, -1], [1, 1], [0.5, 1], [0.5, -0.4], [-0.5, -0.4], [-0.5, 1], [-1, 1]], float
+)
+O_RING = [_shapes.circle(64, 1.0), _shapes.circle(64, 0.55)[::-1]]
+U_O_OPTIONS = {"steps": 6, "points": 64, "max_iterations": 10, "relax_iterations": 5}
+# The hole's centre travels about 0.6 in 5 steps (from the U's base to the O's centre),
+# 0.12 a step on average; the smoothstep's steepest step is 1.5 times its mean, and the
+# island's own motion adds a little: 0.25 (an eighth of the island's width) allows that and
+# no jump across the mouth (the mouth is 1 wide).
+CENTRE_STEP = 0.25
+
+
+def _hole_inside(island: np.ndarray, hole: np.ndarray) -> None:
+    for step in range(len(island)):
+        assert np.all(_parts.points_inside(hole[step], island[step])), step
+        assert len(_parts.crossing_edge_pairs([hole[step], island[step]])[0]) == 0, step
+
+
+def _centres(hole: np.ndarray) -> np.ndarray:
+    # A circle's interior point is its centroid, so each scaled copy's centroid is its
+    # centre.
+    return np.array([_parts.centroid(curve) for curve in hole])
+
+
+def test_a_hole_path_stays_inside_an_island_that_opens_into_a_u():
+    # No solve: the island's path is the straight blend of an O's outline into a U's,
+    # both resampled to 64 points (a simple curve at every step: checked).
+    start = _resampled(O_RING[0], 64)
+    end = _resampled(U_SHAPE, 64)
+    shift, _ = _curves.best_cyclic_shift(start, end)
+    end = np.roll(end, -shift, axis=0)
+    t = np.linspace(0.0, 1.0, 6)[:, None, None]
+    island = (1.0 - t) * start[None] + t * end[None]
+    assert all(_curves.segment_crossings(curve) == 0 for curve in island)
+    hole = _resampled(O_RING[1], 32)
+    # The box-carried centre of the old scheme lies in the U's mouth at the last step.
+    carried = _parts._carried_once(_parts.centroid(hole), island[0], island[-1])
+    assert not _parts.points_inside(carried[None], island[-1])[0]
+    path = _parts.hole_path(hole, island, grow=False)
+    assert np.array_equal(path[0], hole)
+    _hole_inside(island, path)
+    assert np.max(np.linalg.norm(np.diff(_centres(path), axis=0), axis=1)) <= CENTRE_STEP
+    # Never larger than the schedule, and tiny at the end (rel=1e-9: rounding).
+    sizes = np.array([_curves.diameter(curve) for curve in path]) / _curves.diameter(hole)
+    assert np.all(sizes <= _parts.scale_schedule(6, grow=False) * (1 + 1e-9))
+    assert sizes[-1] == pytest.approx(_parts.TINY_SCALE, rel=1e-9)
+
+
+@pytest.fixture(scope="module")
+def u_to_o():
+    from solver_core import morph_parts
+
+    return morph_parts([U_SHAPE], O_RING, **U_O_OPTIONS), morph_parts(
+        O_RING, [U_SHAPE], **U_O_OPTIONS
+    )
+
+
+@pytest.mark.parametrize("direction", ["grow", "shrink"])
+def test_a_hole_growing_or_shrinking_in_a_u_to_o_stays_inside_at_every_step(u_to_o, direction):
+    result = u_to_o[0] if direction == "grow" else u_to_o[1]
+    assert [pair.how for pair in result.pairs] == ["geodesic", direction]
+    island, hole = result.paths
+    assert hole.shape == (6, 32, 2)
+    # The end that exists is the resampled hole exactly.
+    end = -1 if direction == "grow" else 0
+    assert np.array_equal(hole[end], _resampled(O_RING[1], 32))
+    assert result.holes_outside.tolist() == [0] * 6
+    assert result.crossings.tolist() == [0] * 6
+    _hole_inside(island, hole)
+    centres = _centres(hole)
+    steps = np.linalg.norm(np.diff(centres, axis=0), axis=1)
+    assert np.max(steps) <= CENTRE_STEP, steps
+    # The tiny end is in the U's base (below its mouth, y < -0.4), not in the mouth.
+    tiny = centres[0 if direction == "grow" else -1]
+    assert tiny[1] < -0.4
