@@ -23,8 +23,8 @@ BPY51 := .venv-bpy5.1
 BPY51_STAMP := $(BPY51)/.installed-$(shell sha1sum requirements-bpy5.1.txt | cut -c1-12)
 LINUX_ZIP = dist/curve_morph-$(shell sed -n 's/^version = "\(.*\)"/\1/p' blender_manifest.toml)-linux_x64.zip
 
-.PHONY: venv test test-fast lint format demo figures bench bench-peer bench-quality extension \
-	blender test-blender test-py313 test-bpy test-bpy5.2 test-bpy5.1 clean clean-blender
+.PHONY: venv test test-fast lint format demo figures bench bench-peer bench-quality bench-parts \
+	extension blender test-blender test-py313 test-bpy test-bpy5.2 test-bpy5.1 clean clean-blender
 
 $(STAMP): requirements.txt
 	@test -x $(PY) || $(PYTHON) -m venv $(VENV)
@@ -113,6 +113,12 @@ bench-peer: $(STAMP) $(PEER_STAMP)
 bench-quality: $(STAMP)
 	$(PY) benchmarks/quality_bench.py --markdown --out docs/quality.json \
 		--sheet docs/images/quality_suite.png
+
+# Several parts: words morphed into words (islands and holes) against their letters morphed
+# one by one: time, compile time, peak memory, crossings per step, and a contact sheet.
+bench-parts: $(STAMP)
+	$(PY) benchmarks/parts_bench.py --markdown --out docs/parts.json \
+		--sheet docs/images/parts_words.png
 
 # Deprecations of the newer stacks fail these runs: they are fixed, not silenced.
 STRICT := -W error::DeprecationWarning -W error::FutureWarning

@@ -74,6 +74,36 @@ def glyph(character: str) -> np.ndarray:
     return _checked(np.array(contours[0]), f"glyph {character!r}")
 
 
+def text_contours(text: str) -> list[np.ndarray]:
+    """Every closed contour of a string in DejaVu Sans, islands and holes alike (font units,
+    y up, one scale and origin for the whole string, so the letters keep their places).
+
+    Each contour is a closed polygon, ``shape=[m, 2]``, counter-clockwise (which curve is a
+    hole is for the morph to find, by containment), checked not to cross itself; contours
+    in the order the font draws them.
+
+    Raises:
+        ValueError: a contour crosses itself.
+    """
+    from matplotlib.font_manager import FontProperties
+    from matplotlib.path import Path as MplPath
+    from matplotlib.textpath import TextPath
+
+    outline = TextPath((0.0, 0.0), text, size=100.0, prop=FontProperties(family=FONT_FAMILY))
+    contours: list[list[np.ndarray]] = []
+    for segment, code in outline.iter_bezier():
+        if code == MplPath.MOVETO:
+            contours.append([segment.control_points[0]])
+            continue
+        # As for one glyph: a line's end only, a curve sampled with its end.
+        samples = 1 if segment.degree == 1 else BEZIER_SAMPLES
+        contours[-1].extend(segment(np.arange(1, samples + 1) / samples))
+    return [
+        _checked(np.array(points), f"{text!r} contour {index}")
+        for index, points in enumerate(contours)
+    ]
+
+
 @functools.cache
 def horse() -> np.ndarray:
     """scikit-image's bundled horse silhouette: its outer outline, simplified, y up."""

@@ -1,0 +1,319 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
+"""Morphs of several parts: a word into a word, against its letters morphed one by one.
+
+    .venv/bin/python benchmarks/parts_bench.py [--words CURVE:MORPH BOA:PEG] [--steps 10]
+        [--points 256] [--markdown] [--out FILE.json] [--sheet FILE.png]
+
+Each word is every closed contour of its DejaVu Sans outline (``suite.text_contours``:
+islands and holes, one scale for the whole word), morphed by ``solver_core.morph_parts``
+with its automatic pairing. Beside it, the same letters alone: for each island pair of the
+word's morph, its island and holes on each side morphed by their own ``morph_parts`` (the
+letter pairs the word's pairing made, solved separately).
+
+Timing: each measurement runs in a fresh child process (``--child``), so that its peak
+memory (the kernel's high-water mark of that process, as ``solver_bench`` reads it) is its
+own and its first morph compiles the solver from nothing. A child morphs once (cold:
+compilation included) and again (warm); compile time is cold minus warm. The letters'
+child does the same for all its letters in one process, cold pass then warm pass, and
+their times are summed: the cold sum compiles each array size once, as the word's morph
+does. The ratio word / letters is of the warm times (the solves themselves) and of the cold
+ones.
+
+Quality, per step of the word's morph: edge pairs where a part crosses itself, edge pairs
+where two parts cross each other, and holes outside their islands (first vertex outside,
+as ``MorphResult.holes_outside`` counts them).
+
+Writes the JSON (every number, the date, commit and machine), prints a summary (with
+``--markdown`` a table) and draws a contact sheet: per word pair, every step of every part
+overlaid, coloured first to last.
+"""
+
+from __future__ import annotations
+
+import argparse
+import datetime
+import json
+import os
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+sys.path.insert(0, str(ROOT / "benchmarks"))
+
+from suite import text_contours  # noqa: E402
+
+from solver_core import _curves, _parts, pair_parts  # noqa: E402
+
+WORDS = ("CURVE:MORPH", "BOA:PEG")
+
+
+def _arguments(argv: list[str] | None) -> argparse.Namespace:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--words", nargs="+", default=list(WORDS), metavar="SOURCE:TARGET")
+    parser.add_argument("--steps", type=int, default=10)
+    parser.add_argument("--points", type=int, default=256, help="points of the longest part")
+    parser.add_argument("--markdown", action="store_true", help="print a markdown table")
+    parser.add_argument("--out", type=Path, help="save every number as JSON")
+    parser.add_argument("--sheet", type=Path, help="draw a contact sheet (PNG)")
+    parser.add_argument("--child", help=argparse.SUPPRESS)
+    args = parser.parse_args(argv)
+    for words in args.words:
+        source, separator, target = words.partition(":")
+        if not separator or not source.strip() or not target.strip():
+            parser.error(f"--words: expected SOURCE:TARGET, got {words!r}")
+    return args
+
+
+def _machine() -> dict:
+    model = "unknown"
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                model = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    return {"cpu": model, "cores": os.cpu_count(), "load_average": list(os.getloadavg())}
+
+
+def _git(*args: str) -> str:
+    try:
+        return subprocess.run(
+            ["git", *args], cwd=ROOT, capture_output=True, text=True, check=True
+        ).stdout.strip()
+    except (OSError, subprocess.CalledProcessError):
+        return ""
+
+
+def letter_groups(source: list, target: list) -> list[tuple[list[int], list[int]]]:
+    """Per island pair of the word's morph, its island and holes on each side as input
+    indices, ``(source_indices, target_indices)``: the letter pairs to morph alone."""
+    pairs = pair_parts(source, target)
+    groups = []
+    for index, pair in enumerate(pairs):
+        if pair.kind != "island":
+            continue
+        members = [p for p in pairs if p.island == index]
+        groups.append(
+            (
+                [p.source for p in members if p.source is not None],
+                [p.target for p in members if p.target is not None],
+            )
+        )
+    return groups
+
+
+def _peak_mib() -> float:
+    # Linux keeps ru_maxrss across exec, so a child started by fork may report its parent's
+    # peak if larger; the kernel's high-water mark of this program (VmHWM) starts afresh.
+    import resource
+
+    peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+    try:
+        for line in Path("/proc/self/status").read_text().splitlines():
+            if line.startswith("VmHWM:"):
+                peak = int(line.split()[1]) / 1024
+    except OSError:
+        pass
+    return peak
+
+
+def _run_child(config: dict) -> dict:
+    """One measurement in this (fresh) process: ``config["what"]`` is ``"word"`` or
+    ``"letters"``."""
+    from solver_core import morph_parts
+
+    source, target = text_contours(config["source"]), text_contours(config["target"])
+    options = {"steps": config["steps"], "points": config["points"]}
+    if config["what"] == "word":
+        jobs = [(source, target)]
+    else:
+        jobs = [
+            ([source[i] for i in s], [target[i] for i in t])
+            for s, t in letter_groups(source, target)
+            # A letter that only grows or shrinks has nothing to solve; a morph needs a
+            # curve on each side.
+            if s and t
+        ]
+    passes, result = [], None
+    for _ in ("cold", "warm"):
+        seconds = []
+        for job_source, job_target in jobs:
+            started = time.perf_counter()
+            result = morph_parts(job_source, job_target, **options)
+            seconds.append(time.perf_counter() - started)
+        passes.append(seconds)
+    record = {"cold": passes[0], "warm": passes[1], "peak_mib": _peak_mib(), "jobs": len(jobs)}
+    if config["what"] == "word":
+        record["result"] = result.to_dict(include_path=True)
+    return record
+
+
+def _child(what: str, source: str, target: str, args: argparse.Namespace) -> dict:
+    config = {"what": what, "source": source, "target": target}
+    config |= {"steps": args.steps, "points": args.points}
+    output = subprocess.run(
+        [sys.executable, str(Path(__file__).resolve()), "--child", json.dumps(config)],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        check=True,
+    ).stdout
+    return json.loads(output.strip().splitlines()[-1])
+
+
+def step_quality(paths: list[np.ndarray], pairs: list[dict]) -> dict:
+    """Per step: self-crossing edge pairs of all parts, edge pairs of two parts crossing,
+    holes outside their islands; each ``shape=[N]`` as a list."""
+    steps = len(paths[0])
+    within = [sum(_curves.segment_crossings(path[k]) for path in paths) for k in range(steps)]
+    between = [
+        len(_parts.crossing_edge_pairs([path[k] for path in paths])[0]) for k in range(steps)
+    ]
+    part_pairs = [_parts.PartPair(**pair) for pair in pairs]
+    outside = _parts.holes_outside(paths, part_pairs).tolist()
+    return {"within": within, "between": between, "holes_outside": outside}
+
+
+def measure(words: str, args: argparse.Namespace) -> tuple[dict, list[np.ndarray]]:
+    source, target = words.split(":")
+    word = _child("word", source, target, args)
+    letters = _child("letters", source, target, args)
+    result = word.pop("result")
+    paths = [np.array(path) for path in result.pop("paths")]
+    cold, warm = word["cold"][0], word["warm"][0]
+    letters_cold, letters_warm = sum(letters["cold"]), sum(letters["warm"])
+    record = {
+        "words": words,
+        "parts": len(result["pairs"]),
+        "solved_parts": sum(pair["how"] == "geodesic" for pair in result["pairs"]),
+        "pairs": result["pairs"],
+        "part_points": [len(path[0]) for path in paths],
+        "cold_s": cold,
+        "warm_s": warm,
+        "compile_s": cold - warm,
+        "peak_mib": word["peak_mib"],
+        "letters": letters["jobs"],
+        "letters_cold_s": letters_cold,
+        "letters_warm_s": letters_warm,
+        "letters_peak_mib": letters["peak_mib"],
+        "ratio_warm": warm / letters_warm,
+        "ratio_cold": cold / letters_cold,
+        "status": result["status"],
+        "message": result["message"],
+        "iterations": result["iterations"],
+        "quality": step_quality(paths, result["pairs"]),
+    }
+    return record, paths
+
+
+def _per_step(values: list[int]) -> str:
+    return f"{sum(values)} ({' '.join(map(str, values))})"
+
+
+def markdown(records: list[dict]) -> str:
+    lines = [
+        "| words | parts (solved) | word: total s | compile s | warm s | peak MiB | "
+        "letters alone: total s | warm s | peak MiB | word / letters: total | warm | "
+        "crossings within | between parts | holes outside | status |",
+        "|" + "---|" * 15,
+    ]
+    for r in records:
+        q = r["quality"]
+        lines.append(
+            f"| {r['words'].replace(':', ' → ')} | {r['parts']} ({r['solved_parts']}) | "
+            f"{r['cold_s']:.1f} | {r['compile_s']:.1f} | {r['warm_s']:.1f} | "
+            f"{r['peak_mib']:.0f} | {r['letters_cold_s']:.1f} ({r['letters']}) | "
+            f"{r['letters_warm_s']:.1f} | {r['letters_peak_mib']:.0f} | "
+            f"{r['ratio_cold']:.2f} | {r['ratio_warm']:.2f} | {_per_step(q['within'])} | "
+            f"{_per_step(q['between'])} | {_per_step(q['holes_outside'])} | {r['status']} |"
+        )
+    return "\n".join(lines)
+
+
+def contact_sheet(records: list[dict], paths: dict, args: argparse.Namespace, path: Path):
+    """One panel per word pair: every step of every part overlaid, first to last dark to
+    light, the ends thick (as ``quality_bench``'s sheet)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    figure, axes = plt.subplots(len(records), 1, figsize=(16, 4.2 * len(records)), dpi=100)
+    axes = np.atleast_1d(axes)
+    colours = plt.get_cmap("viridis")(np.linspace(0.0, 0.9, args.steps))
+    for ax, record in zip(axes, records, strict=True):
+        for part in paths[record["words"]]:
+            for index, (curve, colour) in enumerate(zip(part, colours, strict=True)):
+                closed = np.concatenate([curve, curve[:1]])
+                end = index in (0, len(part) - 1)
+                ax.plot(*closed.T, color=colour, linewidth=2.0 if end else 0.8,
+                        zorder=3 if end else 2)  # fmt: skip
+        q = record["quality"]
+        ax.set_title(
+            f"{record['words'].replace(':', ' → ')}: {record['parts']} parts, "
+            f"{record['solved_parts']} solved; crossings within {sum(q['within'])}, between "
+            f"parts {sum(q['between'])}, holes outside {sum(q['holes_outside'])} (all steps)",
+            fontsize=13,
+        )
+        ax.set_aspect("equal")
+        ax.set_axis_off()
+    figure.suptitle(
+        f"{args.steps} steps × up to {args.points} points per part, first to last dark to light",
+        fontsize=12,
+    )
+    path.parent.mkdir(parents=True, exist_ok=True)
+    figure.savefig(path, bbox_inches="tight")
+    plt.close(figure)
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = _arguments(argv)
+    if args.child:
+        print(json.dumps(_run_child(json.loads(args.child))))
+        return 0
+    report = {
+        "date": datetime.datetime.now(datetime.UTC).isoformat(timespec="seconds"),
+        "commit": _git("rev-parse", "--short", "HEAD"),
+        # Others edit the solver while this runs: say whether it ran on committed code.
+        "solver_modified": bool(
+            _git("status", "--porcelain", "--untracked-files=no", "--", "solver_core")
+        ),
+        "machine": _machine(),
+        "steps": args.steps,
+        "points": args.points,
+        "records": [],
+    }
+    paths = {}
+    for words in args.words:
+        record, paths[words] = measure(words, args)
+        report["records"].append(record)
+        q = record["quality"]
+        print(
+            f"{words}: {record['parts']} parts ({record['solved_parts']} solved), "
+            f"{record['cold_s']:.1f} s (compile {record['compile_s']:.1f} s, warm "
+            f"{record['warm_s']:.1f} s), peak {record['peak_mib']:.0f} MiB; letters alone "
+            f"{record['letters_cold_s']:.1f} s (warm {record['letters_warm_s']:.1f} s); "
+            f"word / letters {record['ratio_cold']:.2f} (warm {record['ratio_warm']:.2f}); "
+            f"crossings within {sum(q['within'])}, between {sum(q['between'])}, holes "
+            f"outside {sum(q['holes_outside'])}; {record['message']}",
+            flush=True,
+        )
+    if args.markdown:
+        print(f"\n{report['date']} · commit {report['commit']} · {report['machine']}\n")
+        print(markdown(report["records"]))
+    if args.out:
+        args.out.parent.mkdir(parents=True, exist_ok=True)
+        args.out.write_text(json.dumps(report, indent=1) + "\n")
+    if args.sheet:
+        contact_sheet(report["records"], paths, args, args.sheet)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
