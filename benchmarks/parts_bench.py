@@ -8,7 +8,11 @@ Each word is every closed contour of its DejaVu Sans outline (``suite.text_conto
 islands and holes, one scale for the whole word), morphed by ``solver_core.morph_parts``
 with its automatic pairing. Beside it, the same letters alone: for each island pair of the
 word's morph, its island and holes on each side morphed by their own ``morph_parts`` (the
-letter pairs the word's pairing made, solved separately).
+letter pairs the word's pairing made, solved separately), twice: each letter at ``--points``
+for its own longest outline (as a user would morph it alone), and each at the points the
+word's morph gave it (its parts are sized against the word's longest outline, so a short
+letter gets half or a quarter): the same solves, so the word / letters ratio is the cost of
+morphing them as one word.
 
 Timing: each measurement runs in a fresh child process (``--child``), so that its peak
 memory (the kernel's high-water mark of that process, as ``solver_bench`` reads it) is its
@@ -16,11 +20,12 @@ own and its first morph compiles the solver from nothing. A child morphs once (c
 compilation included) and again (warm); compile time is cold minus warm. The letters'
 child does the same for all its letters in one process, cold pass then warm pass, and
 their times are summed: the cold sum compiles each array size once, as the word's morph
-does. The ratio word / letters is of the warm times (the solves themselves) and of the cold
-ones.
+does. The ratio word / letters (at the word's points) is of the cold times and of the warm
+ones (the solves themselves).
 
 Quality, per step of the word's morph: edge pairs where a part crosses itself, edge pairs
-where two parts cross each other, and holes outside their islands (first vertex outside,
+where two parts cross each other (and of those, a hole and its own island), and holes
+outside their islands (first vertex outside,
 as ``MorphResult.holes_outside`` counts them).
 
 Writes the JSON (every number, the date, commit and machine), prints a summary (with
@@ -90,9 +95,10 @@ def _git(*args: str) -> str:
         return ""
 
 
-def letter_groups(source: list, target: list) -> list[tuple[list[int], list[int]]]:
-    """Per island pair of the word's morph, its island and holes on each side as input
-    indices, ``(source_indices, target_indices)``: the letter pairs to morph alone."""
+def letter_groups(source: list, target: list) -> list[tuple[int, tuple[list[int], list[int]]]]:
+    """Per island pair of the word's morph, its index among the word's pairs and its island
+    and holes on each side as input indices, ``(index, (source_indices, target_indices))``:
+    the letter pairs to morph alone."""
     pairs = pair_parts(source, target)
     groups = []
     for index, pair in enumerate(pairs):
@@ -101,11 +107,27 @@ def letter_groups(source: list, target: list) -> list[tuple[list[int], list[int]
         members = [p for p in pairs if p.island == index]
         groups.append(
             (
-                [p.source for p in members if p.source is not None],
-                [p.target for p in members if p.target is not None],
+                index,
+                (
+                    [p.source for p in members if p.source is not None],
+                    [p.target for p in members if p.target is not None],
+                ),
             )
         )
     return groups
+
+
+def word_part_points(source: list, target: list, points: int) -> list[int]:
+    """The points each part of the word's morph gets (by its outline's length against the
+    word's longest, as ``morph_parts`` sizes them), in its pairs' order."""
+    lengths = [
+        max(
+            0.0 if p.source is None else _curves.curve_length(source[p.source]),
+            0.0 if p.target is None else _curves.curve_length(target[p.target]),
+        )
+        for p in pair_parts(source, target)
+    ]
+    return _parts.part_points(lengths, points)
 
 
 def _peak_mib() -> float:
@@ -131,21 +153,24 @@ def _run_child(config: dict) -> dict:
     source, target = text_contours(config["source"]), text_contours(config["target"])
     options = {"steps": config["steps"], "points": config["points"]}
     if config["what"] == "word":
-        jobs = [(source, target)]
+        jobs = [(source, target, options["points"])]
     else:
+        matched = config["what"] == "letters at the word's points"
+        word_points = word_part_points(source, target, options["points"])
         jobs = [
-            ([source[i] for i in s], [target[i] for i in t])
-            for s, t in letter_groups(source, target)
+            ([source[i] for i in s], [target[i] for i in t], word_points[island] if matched
+             else options["points"])
+            for island, (s, t) in letter_groups(source, target)
             # A letter that only grows or shrinks has nothing to solve; a morph needs a
             # curve on each side.
             if s and t
-        ]
+        ]  # fmt: skip
     passes, result = [], None
     for _ in ("cold", "warm"):
         seconds = []
-        for job_source, job_target in jobs:
+        for job_source, job_target, points in jobs:
             started = time.perf_counter()
-            result = morph_parts(job_source, job_target, **options)
+            result = morph_parts(job_source, job_target, **options | {"points": points})
             seconds.append(time.perf_counter() - started)
         passes.append(seconds)
     record = {"cold": passes[0], "warm": passes[1], "peak_mib": _peak_mib(), "jobs": len(jobs)}
@@ -177,13 +202,28 @@ def step_quality(paths: list[np.ndarray], pairs: list[dict]) -> dict:
     ]
     part_pairs = [_parts.PartPair(**pair) for pair in pairs]
     outside = _parts.holes_outside(paths, part_pairs).tolist()
-    return {"within": within, "between": between, "holes_outside": outside}
+    # A hole crossing its own island: what keeps a hole inside should make this 0.
+    hole_island = [
+        sum(
+            len(_parts.crossing_edge_pairs([path[k], paths[pair.island][k]])[0])
+            for path, pair in zip(paths, part_pairs, strict=True)
+            if pair.kind == "hole"
+        )
+        for k in range(steps)
+    ]
+    return {
+        "within": within,
+        "between": between,
+        "hole_island": hole_island,
+        "holes_outside": outside,
+    }
 
 
 def measure(words: str, args: argparse.Namespace) -> tuple[dict, list[np.ndarray]]:
     source, target = words.split(":")
     word = _child("word", source, target, args)
     letters = _child("letters", source, target, args)
+    matched = _child("letters at the word's points", source, target, args)
     result = word.pop("result")
     paths = [np.array(path) for path in result.pop("paths")]
     cold, warm = word["cold"][0], word["warm"][0]
@@ -204,6 +244,11 @@ def measure(words: str, args: argparse.Namespace) -> tuple[dict, list[np.ndarray
         "letters_peak_mib": letters["peak_mib"],
         "ratio_warm": warm / letters_warm,
         "ratio_cold": cold / letters_cold,
+        "matched_cold_s": sum(matched["cold"]),
+        "matched_warm_s": sum(matched["warm"]),
+        "matched_peak_mib": matched["peak_mib"],
+        "matched_ratio_warm": warm / sum(matched["warm"]),
+        "matched_ratio_cold": cold / sum(matched["cold"]),
         "status": result["status"],
         "message": result["message"],
         "iterations": result["iterations"],
@@ -217,21 +262,34 @@ def _per_step(values: list[int]) -> str:
 
 
 def markdown(records: list[dict]) -> str:
+    """Two tables: time and memory, then the quality per step."""
     lines = [
         "| words | parts (solved) | word: total s | compile s | warm s | peak MiB | "
-        "letters alone: total s | warm s | peak MiB | word / letters: total | warm | "
-        "crossings within | between parts | holes outside | status |",
-        "|" + "---|" * 15,
+        "letters alone, own points: total s | warm s | at the word's points: total s | "
+        "warm s | peak MiB | word / letters at its points: total | warm |",
+        "|" + "---|" * 13,
     ]
     for r in records:
-        q = r["quality"]
         lines.append(
             f"| {r['words'].replace(':', ' → ')} | {r['parts']} ({r['solved_parts']}) | "
             f"{r['cold_s']:.1f} | {r['compile_s']:.1f} | {r['warm_s']:.1f} | "
             f"{r['peak_mib']:.0f} | {r['letters_cold_s']:.1f} ({r['letters']}) | "
-            f"{r['letters_warm_s']:.1f} | {r['letters_peak_mib']:.0f} | "
-            f"{r['ratio_cold']:.2f} | {r['ratio_warm']:.2f} | {_per_step(q['within'])} | "
-            f"{_per_step(q['between'])} | {_per_step(q['holes_outside'])} | {r['status']} |"
+            f"{r['letters_warm_s']:.1f} | {r['matched_cold_s']:.1f} | "
+            f"{r['matched_warm_s']:.1f} | {r['matched_peak_mib']:.0f} | "
+            f"{r['matched_ratio_cold']:.2f} | {r['matched_ratio_warm']:.2f} |"
+        )
+    lines += [
+        "",
+        "| words | crossings within parts, per step | between parts | of them a hole and "
+        "its island | holes outside | status |",
+        "|" + "---|" * 6,
+    ]
+    for r in records:
+        q = r["quality"]
+        lines.append(
+            f"| {r['words'].replace(':', ' → ')} | {_per_step(q['within'])} | "
+            f"{_per_step(q['between'])} | {_per_step(q['hole_island'])} | "
+            f"{_per_step(q['holes_outside'])} | {r['status']} |"
         )
     return "\n".join(lines)
 
@@ -298,8 +356,10 @@ def main(argv: list[str] | None = None) -> int:
             f"{words}: {record['parts']} parts ({record['solved_parts']} solved), "
             f"{record['cold_s']:.1f} s (compile {record['compile_s']:.1f} s, warm "
             f"{record['warm_s']:.1f} s), peak {record['peak_mib']:.0f} MiB; letters alone "
-            f"{record['letters_cold_s']:.1f} s (warm {record['letters_warm_s']:.1f} s); "
-            f"word / letters {record['ratio_cold']:.2f} (warm {record['ratio_warm']:.2f}); "
+            f"{record['letters_cold_s']:.1f} s (warm {record['letters_warm_s']:.1f} s), at "
+            f"the word's points {record['matched_cold_s']:.1f} s (warm "
+            f"{record['matched_warm_s']:.1f} s); word / those "
+            f"{record['matched_ratio_cold']:.2f} (warm {record['matched_ratio_warm']:.2f}); "
             f"crossings within {sum(q['within'])}, between {sum(q['between'])}, holes "
             f"outside {sum(q['holes_outside'])}; {record['message']}",
             flush=True,
