@@ -14,7 +14,10 @@ cheap for a host application that only reads the result type.
 
 Not yet done: parts are solved one after another (a batched solve of the parts of equal size
 is the next lever for speed), and parts may cross *each other* on the way; such crossings
-are counted (:attr:`MorphResult.crossings`), not prevented.
+are counted (:attr:`MorphResult.crossings`), not prevented. That includes a hole paired
+with a hole: it is solved alone, and may cross its island in between. A hole that grows or
+shrinks is kept inside its island (:func:`hole_path`), though not away from the island's
+other holes.
 """
 
 from __future__ import annotations
@@ -941,14 +944,13 @@ def hole_path(curve: np.ndarray, island_path: np.ndarray, grow: bool) -> np.ndar
     far end (where the hole is tiny) the carried anchor if it is deep in the island there,
     else the deep interior point nearest to it (a grid point at least half as far from the
     outline as the deepest), carried likewise to every step; and the carried anchor. The
-    centre is their blend,
-    weighted by the smoothstep of the step (:func:`scale_schedule`'s easing), so it moves
-    smoothly from one to the other: each step moves it by the island's own motion plus a
-    share of the distance between the two points, and never by a jump chosen afresh at a
-    step. Where the hole at its scheduled scale does not fit at that blend (a narrowing
-    island), the centre slides along the segment towards the nearest deep point of that
-    step's island, to the first of ``HOLE_SLIDE`` points where it fits, or else to the one
-    where the largest scale fits.
+    centre is their blend, weighted by the smoothstep of the step (:func:`scale_schedule`'s
+    easing), so it moves smoothly from one to the other: each step moves it by the island's
+    own motion plus a share of the distance between the two points, and never by a jump
+    chosen afresh at a step. Where the hole at its scheduled scale does not fit at that
+    blend (a narrowing island), the centre slides along the segment towards the nearest
+    deep point of that step's island, to the first of ``HOLE_SLIDE`` points where it fits,
+    or else to the one where the largest scale fits.
 
     The scale is the schedule's, capped by what fits (:func:`_largest_fit`, with a margin
     of a quarter of the end hole's gap to its island, scaled with the hole): a hole stays
