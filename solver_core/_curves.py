@@ -85,6 +85,15 @@ def signed_area(curve: np.ndarray) -> float:
     return 0.5 * float(np.sum(x * np.roll(y, -1) - np.roll(x, -1) * y))
 
 
+def centroid(curve: np.ndarray) -> np.ndarray:
+    """Centre of the region a closed polygon encloses (either orientation), ``shape=[2]``:
+    not the mean of its vertices, which bunch where the curve bends."""
+    x, y = curve[:, 0], curve[:, 1]
+    xn, yn = np.roll(x, -1), np.roll(y, -1)
+    cross = x * yn - xn * y
+    return np.array([np.sum((x + xn) * cross), np.sum((y + yn) * cross)]) / (3.0 * np.sum(cross))
+
+
 def orient_counter_clockwise(curve: np.ndarray) -> np.ndarray:
     """Return the curve traversed counter-clockwise (same first vertex)."""
     if signed_area(curve) >= 0:

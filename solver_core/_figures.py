@@ -94,14 +94,16 @@ def figure_mu2_sweep(out: Path) -> list[dict]:
 
 
 def figure_second_start(out: Path) -> list[dict]:
-    """BV² on the articulated arm with exact ends: the default start against
-    ``second_start=True`` (not a figure of the paper: this project's exact ends)."""
+    """BV² on the articulated arm with exact ends and the paper's weights: the default start
+    against ``second_start=True`` (not a figure of the paper: this project's exact ends)."""
     import matplotlib.pyplot as plt
 
     figure, grid = plt.subplots(1, 2, figsize=(7, 3.9))
     records = []
     for axes, second in zip(grid, (False, True), strict=True):
-        source, target, result = _solve("articulated", "bv2", second_start=second)
+        # The paper's problem with exact ends: at its weights the default start misses the
+        # turn about the elbow (the default weights find it without a second start).
+        source, target, result = _solve("articulated", "bv2", second_start=second, **PAPER_PROBLEM)
         title = (
             f"BV², exact ends, second_start={second}\n"
             f"d={result.length:.3f}, E={result.energy:.1f}, "

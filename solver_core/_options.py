@@ -29,8 +29,10 @@ STIFFENINGS = ("auto", "on", "off")
 # ℓ = sqrt(μ2 / μ0); H²'s squared terms grow as the cube and the inverse of the size,
 # ℓ = (λ2 / λ0)^(1/4). ℓ = 0.1 of the normalised size (the ends' union has diameter 1).
 DEFAULT_WEIGHTS = {"bv2": (100.0, 0.0, 1.0), "h2": (10000.0, 0.0, 1.0)}
-# The paper's problem (§4.6): its weights for both metrics and no term against crossings.
-PAPER_PROBLEM = {"weights": (1.0, 0.0, 1.0), "self_avoid": False}
+# The paper's problem (§4.6): its weights for both metrics, no term against crossings, and the
+# travel between the curves' places measured by the metric (with exact ends, as every option
+# set here; ``exact_ends=False`` relaxes the end as the paper does).
+PAPER_PROBLEM = {"weights": (1.0, 0.0, 1.0), "self_avoid": False, "align_translation": False}
 
 
 @dataclass(frozen=True)
@@ -50,6 +52,12 @@ class SolverOptions:
             ``eps``. Equal to ``eps`` for a single stage.
         init: ``"linear"`` (natural bijection after aligning start point and winding) or
             ``"constant"`` (the paper's trivial start, every curve the source).
+        align_translation: solve the morph of the two curves moved onto one centre (their
+            areas' centroids), then move each in-between along the straight line between the
+            centres at constant speed: the metric measures the change of shape alone, so two
+            curves far apart keep their size on the way (the metrics' order-0 term would
+            shrink them to travel more cheaply). ``False`` measures the travel too, with every
+            point where it is (a joint stays in place; the paper's problem).
         align_rotation: match the curves up to a rotation when choosing the bijection, and
             let the initial path rotate.
         match: how the start point of the target is chosen: ``"energy"`` (the FFT
@@ -116,6 +124,7 @@ class SolverOptions:
     eps: float = 1e-2
     eps_start: float = 1e-2
     init: str = "linear"
+    align_translation: bool = True
     align_rotation: bool = False
     match: str = "energy"
     exact_ends: bool = True
@@ -238,6 +247,7 @@ class SolverOptions:
         if not 0 < float(self.corner_angle) < 180:
             raise InputError(f"corner_angle must be in (0, 180) degrees, got {self.corner_angle}")
         for name in (
+            "align_translation",
             "align_rotation",
             "exact_ends",
             "slide_end",

@@ -30,7 +30,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import _curves
+from . import _curves, _embedded
+from ._curves import centroid
 from ._errors import InputError
 from ._options import SolverOptions
 from ._result import GeodesicResult, Progress, Status
@@ -123,6 +124,10 @@ class MorphResult:
             island's curve (a hole that crosses its island shows in ``crossings`` too).
         min_edge_ratio: smallest edge over mean edge, over every curve of every part.
         options: the options of the job (``points`` the count of the longest part).
+        blend_crossings: ``shape=[N − 1]``, per step between neighbouring keys, the edge pairs
+            of any part that cross in a blend Blender plays between them, for some ``s``
+            (each part's own, as :attr:`GeodesicResult.blend_crossings`): all 0 means no part
+            crosses itself at any frame.
     """
 
     paths: tuple[np.ndarray, ...]
@@ -140,6 +145,9 @@ class MorphResult:
     holes_outside: np.ndarray
     min_edge_ratio: float
     options: SolverOptions
+    blend_crossings: np.ndarray = dataclasses.field(
+        default_factory=lambda: np.zeros(0, dtype=np.int64)
+    )
 
     @property
     def path(self) -> np.ndarray:
@@ -173,6 +181,7 @@ class MorphResult:
             "self_intersections": list(self.self_intersections),
             "crossings": self.crossings.tolist(),
             "holes_outside": self.holes_outside.tolist(),
+            "blend_crossings": np.asarray(self.blend_crossings).tolist(),
             "min_edge_ratio": self.min_edge_ratio,
             "options": dataclasses.asdict(self.options),
             "pairs": [dataclasses.asdict(pair) for pair in self.pairs],
@@ -187,15 +196,6 @@ class MorphResult:
 
 # ---------------------------------------------------------------------------------------
 # Geometry of sets of curves
-
-
-def centroid(curve: np.ndarray) -> np.ndarray:
-    """Area centroid of a closed polygon (either orientation), ``shape=[2]``."""
-    x, y = curve[:, 0], curve[:, 1]
-    xn, yn = np.roll(x, -1), np.roll(y, -1)
-    cross = x * yn - xn * y
-    area = 0.5 * np.sum(cross)
-    return np.array([np.sum((x + xn) * cross), np.sum((y + yn) * cross)]) / (6.0 * area)
 
 
 def points_inside(points: np.ndarray, polygon: np.ndarray, chunk: int = 256) -> np.ndarray:
@@ -1078,4 +1078,13 @@ def _summary(
             for path, part in zip(paths, parts, strict=True)
         ),
         options=options,
+        blend_crossings=sum(
+            (
+                _embedded.crossing_pairs(path[:-1], path[1:])
+                if part is None
+                else np.asarray(part.blend_crossings)
+                for path, part in zip(paths, parts, strict=True)
+            ),
+            np.zeros(len(paths[0]) - 1, dtype=np.int64),
+        ),
     )

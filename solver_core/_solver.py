@@ -117,6 +117,8 @@ class SolverState:
     stages: tuple[Stage, ...]
     offset: np.ndarray
     scale: float
+    # The target's centre minus the source's, travelled in a straight line (align_translation).
+    shift: np.ndarray
     target_polygon: np.ndarray
     initial_energy: float
     data: Problem
@@ -182,6 +184,12 @@ class GeodesicSolver:
         opts = self.options
         source_polygon = _curves.orient_counter_clockwise(_curves.as_curve(source, "source"))
         target_polygon = _curves.orient_counter_clockwise(_curves.as_curve(target, "target"))
+        # With align_translation the target is solved on the source's centre and the centre's
+        # straight travel is added back in postprocess.
+        shift = np.zeros(2)
+        if opts.align_translation:
+            shift = _curves.centroid(target_polygon) - _curves.centroid(source_polygon)
+            target_polygon = target_polygon - shift
         offset, scale = _curves.normalising_similarity(source_polygon, target_polygon)
         source_polygon = (source_polygon - offset) * scale
         target_polygon = (target_polygon - offset) * scale
@@ -249,6 +257,7 @@ class GeodesicSolver:
             stages=stages,
             offset=offset,
             scale=scale,
+            shift=shift,
             target_polygon=target_polygon,
             initial_energy=initial_energy,
             data=data,
@@ -617,7 +626,7 @@ class GeodesicSolver:
         converged = finite and met and not cancelled and status is not Status.FAILED
         history = np.concatenate(state.history) if state.history else np.zeros(0)
         return GeodesicResult(
-            path=path / state.scale + state.offset,
+            path=self._caller_path(path, state),
             energy=chosen["energy"],
             length=float(np.sum(speeds) / (opts.steps - 1)),
             speeds=speeds,
@@ -635,6 +644,12 @@ class GeodesicSolver:
             min_edge_ratio=min(_curves.min_edge_ratio(curve) for curve in path),
             options=opts,
         )
+
+    @staticmethod
+    def _caller_path(path: np.ndarray, state: SolverState) -> np.ndarray:
+        """A normalised path in the caller's coordinates, the centres' travel added back."""
+        travel = np.linspace(0.0, 1.0, len(path))[:, None, None] * state.shift
+        return path / state.scale + state.offset + travel
 
     def _start_name(self, branch: int) -> str:
         stages = [stage for stage in plan_stages(self.options) if stage.branch == branch]

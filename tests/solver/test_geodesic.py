@@ -152,10 +152,11 @@ def test_start_point_is_the_cheapest_linear_path_of_all_shifts(metric):
 
     source, target = (make() for make in _shapes.PAIRS["articulated"])
     # 64 points: the energy match compares its 64 best-correlated shifts, so every shift.
-    # The paper's weights, at which the best-correlated shift is far from the cheapest.
+    # The paper's weights, at which the best-correlated shift is far from the cheapest, and
+    # the curves where they are (the brute force below does not move the target's centre).
     weights = PAPER_PROBLEM["weights"]
     options = {"steps": 6, "points": 64, "max_iterations": 1, "relax_iterations": 1}
-    options["weights"] = weights
+    options.update(weights=weights, align_translation=False)
     chosen = geodesic(source, target, metric, **options).initial_energy
     correlated = geodesic(source, target, metric, match="correlation", **options)
     # Brute force over every start point of the resampled target, in the solver's units.
@@ -294,15 +295,40 @@ def test_the_default_weights_keep_the_size_of_the_in_betweens(metric):
     assert growth() < 1.1
 
 
+def test_curves_far_apart_morph_on_one_centre_that_travels_straight():
+    # A circle and a star 3.5 apart (the demo's placement): the centres travel in a straight
+    # line at constant speed and the shape changes as if both were in one place, instead of
+    # the in-betweens shrinking to travel cheaply (measured without: 0.27 times the smaller
+    # end's diameter halfway).
+    source, star = _shapes.circle(128), _shapes.star()
+    options = {"steps": 7, "points": 64}
+    away = geodesic(source, star + np.array([3.5, 0.0]), "bv2", **options)
+    here = geodesic(source, star, "bv2", **options)
+    travel = np.linspace(0.0, 1.0, 7)[:, None, None] * np.array([3.5, 0.0])
+    # The same problem once the target is moved onto the source's centre, up to the rounding
+    # of the shift, which thousands of iterations amplify along the energy's flat valleys:
+    # measured 6e-4 of the size apart, inside the 1% two machines' roundings may give
+    # (test_reproducible.py).
+    np.testing.assert_allclose(away.path, here.path + travel, atol=0.01 * 2.2)
+    centres = np.array([_curves.centroid(curve) for curve in away.path])
+    # The in-betweens' own centres wander a little about the travelling one (measured 0.01).
+    steps = np.diff(centres, axis=0)
+    assert np.abs(steps - steps[0]).max() < 0.05
+    sizes = np.array([_curves.diameter(curve) for curve in away.path])
+    assert sizes.min() > 0.9 * min(sizes[0], sizes[-1])
+    kept_in_place = geodesic(source, star + np.array([3.5, 0.0]), "bv2", align_translation=False,
+                             **options)  # fmt: skip
+    assert min(_curves.diameter(curve) for curve in kept_in_place.path) < 0.6 * sizes[0]
+
+
 def test_a_second_start_finds_the_articulated_motion_with_exact_ends():
-    # With the paper's weights at 10 × 256 the exact-ends solve of the articulated pair
+    # In the paper's problem at 10 × 256 the exact-ends solve of the articulated pair
     # thickens the rod (energy ~96); the paper's relaxed problem finds the arm turning about
     # the elbow, and `second_start` carries it to exact ends. Measured: 48.4 against 95.8,
     # the far half of the bar moving by at most ~0.1 (the other's: ~1).
     source, target = (make() for make in _shapes.PAIRS["articulated"])
-    paper_weights = {"weights": PAPER_PROBLEM["weights"]}
-    default = geodesic(source, target, metric="bv2", **paper_weights)
-    result = geodesic(source, target, metric="bv2", second_start=True, **paper_weights)
+    default = geodesic(source, target, metric="bv2", **PAPER_PROBLEM)
+    result = geodesic(source, target, metric="bv2", second_start=True, **PAPER_PROBLEM)
     assert result.energy < 0.6 * default.energy
     assert "the paper's relaxed problem gave the path kept" in result.message
     size = np.ptp(target, axis=0).max()
@@ -315,12 +341,13 @@ def test_a_second_start_finds_the_articulated_motion_with_exact_ends():
     assert result.energy == pytest.approx(np.sum(result.speeds**2) / 9, rel=1e-12)
 
 
-def test_the_default_weights_turn_the_arm_about_its_elbow(solve):
+def test_the_default_weights_turn_the_arm_about_its_elbow():
     # The default weights find the turn about the elbow from the linear start, without a
-    # second start: measured, the far half of the bar moves by 0.06 at most (0.82 with the
-    # paper's weights); 5% of the arm's length 6 is the bound the second start meets too.
-    target = _shapes.PAIRS["articulated"][1]()
-    result = solve("articulated", "bv2")
+    # second start, where the elbow is kept in place (Align Position off, the add-on's
+    # Articulated preset): measured, the far half of the bar moves by 0.06 at most (0.82 with
+    # the paper's weights); 5% of the arm's length 6 is the bound the second start meets too.
+    source, target = (make() for make in _shapes.PAIRS["articulated"])
+    result = geodesic(source, target, "bv2", align_translation=False)
     assert distance_to_polygon(result.path[-1], target).max() <= 1e-9 * 6.0
     np.testing.assert_array_equal(result.crossings, 0)
     far_bar = result.path[0][:, 0] < -1.0
@@ -472,7 +499,9 @@ def test_bv2_relaxed_solve_turns_the_arm_about_the_elbow_and_keeps_the_bar_still
     # as the relaxed solve does without the end stiffening (docs/method.md, "Relaxed
     # stages"), moves it by ~0.65.
     source, target = (make() for make in _shapes.PAIRS["articulated"])
-    result = geodesic(source, target, metric="bv2", steps=10, points=128, exact_ends=False)
+    result = geodesic(
+        source, target, metric="bv2", steps=10, points=128, exact_ends=False, **PAPER_PROBLEM
+    )
     far_bar = result.path[0][:, 0] < -1.0
     moved = np.linalg.norm(result.path[:, far_bar] - result.path[0][far_bar], axis=-1)
     assert moved.max() < 0.05 * 6.0

@@ -321,6 +321,8 @@ def test_one_part_each_side_is_exactly_the_geodesic(single):
     assert morph.energy == alone.energy and morph.length == alone.length
     assert morph.iterations == alone.iterations and morph.status == alone.status
     assert np.array_equal(morph.crossings, alone.crossings)
+    assert np.array_equal(morph.blend_crossings, alone.blend_crossings)
+    assert morph.blend_crossings.shape == (len(alone.path) - 1,)
     assert morph.min_edge_ratio == alone.min_edge_ratio
     assert morph.options == alone.options
 

@@ -89,9 +89,10 @@ def test_inputs_changed_in_their_last_bits_give_the_same_morph(pair: str, metric
     # The nudge did reach the solve (else this test would compare a solve with itself).
     assert not np.array_equal(result.path, nudged.path)
     _assert_same_morph(result.path, nudged.path, target)
-    # The energy is flat along the valley the two stop in: measured 1.2e-4 apart at most
-    # (BV² arm); a different morph would differ by percents.
-    assert nudged.energy == pytest.approx(result.energy, rel=5e-4)
+    # The energy is flat along the valley the two stop in, so it is held to the paths'
+    # tolerance: measured 0.37% apart at most (the H² arm); another valley is 30% off (the
+    # H² arm's two basins, docs/method.md).
+    assert nudged.energy == pytest.approx(result.energy, rel=AGREE)
 
 
 _OTHER_CPU = """
