@@ -291,6 +291,14 @@ SETTINGS: tuple[Setting, ...] = (
         ),
     ),
     _solver_option(
+        "align_translation",
+        Kind.BOOLEAN,
+        "Align Position",
+        "Morph the shapes on one centre while the centre travels in a straight line, so curves "
+        "far apart keep their size on the way; off measures the travel too (joints stay put)",
+        section=SOLVER,
+    ),
+    _solver_option(
         "align_rotation",
         Kind.BOOLEAN,
         "Align Rotation",
@@ -542,10 +550,11 @@ PRESETS: dict[str, Preset] = {
     "ARTICULATED": Preset(
         label="Articulated (BV²)",
         description=(
-            "BV² metric with Second Start: turns jointed parts about their joints and keeps "
-            "corners sharp, at three to eight times the time; poly output so corners stay corners"
+            "BV² metric with Align Position off, so a joint stays where it is: turns jointed "
+            "parts about their joints and keeps corners sharp; poly output so corners stay "
+            "corners"
         ),
-        values={"metric": "bv2", "output_type": "poly", "second_start": True},
+        values={"metric": "bv2", "output_type": "poly", "align_translation": False},
     ),
     "PAPER": Preset(
         label="Paper (BV²)",

@@ -213,6 +213,15 @@ class CURVE_MORPH_OT_geodesic_morph(bpy.types.Operator):
                 f"'{ob.name}': at steps {', '.join(map(str, outside))} a hole lies outside its "
                 "outline (parts are not yet kept apart); try another pairing",
             )
+        between = [int(step) for step in np.flatnonzero(result.blend_crossings)]
+        if between and not result.self_intersections:
+            # Blender blends neighbouring keys: those frames are what the viewer sees.
+            steps = ", ".join(f"{step}–{step + 1}" for step in between)
+            self.report(
+                {"WARNING"},
+                f"'{ob.name}': frames between steps {steps} cross themselves; turn Avoid "
+                "Crossings on, or add steps",
+            )
         if result.self_intersections:
             # Parts are not yet kept from crossing each other, only themselves.
             what = "cross themselves or each other" if record.parts > 1 else "cross themselves"

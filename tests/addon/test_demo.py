@@ -52,8 +52,10 @@ def test_the_committed_demo_is_what_build_demo_declares(extension, build_demo) -
     assert build_demo.describe_scene(scene) == expected
     # The glyph pairs (letters, what text animation morphs) are in it, and every declared
     # pair is a different morph.
-    assert {"Letter U → Letter V", "Letter L → Letter T"} <= set(expected["morphs"])
-    assert len(expected["morphs"]) == len(build_demo.PAIRS) == 6
+    assert {
+        "Letter U → Letter V", "Letter L → Letter T", "Letter S → Letter Z", "Letter M → Letter W"
+    } <= set(expected["morphs"])  # fmt: skip
+    assert len(expected["morphs"]) == len(build_demo.PAIRS) == 8
     # Renders show the morphs, not their inputs; the camera is the scene's.
     assert bpy.data.collections[build_demo.INPUTS].hide_render
     assert not bpy.data.collections[build_demo.MORPHS].hide_render

@@ -122,7 +122,8 @@ def test_presets_set_metric_and_reset_solver_options(extension) -> None:
     assert not settings.self_avoid
     assert not settings.second_start
     bpy.ops.curve_morph.apply_preset(preset="ARTICULATED")
-    assert (settings.metric, settings.output_type, settings.second_start) == ("BV2", "POLY", True)
+    assert (settings.metric, settings.output_type) == ("BV2", "POLY")
+    assert not settings.align_translation
     assert settings.use_metric_weights and settings.self_avoid  # reset again
 
 

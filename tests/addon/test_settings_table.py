@@ -71,13 +71,14 @@ def test_the_names_users_rely_on_stay(extension) -> None:
     assert extension.addon.properties.SETTINGS_PROPERTY_NAMES == (
         "metric", "steps", "points", "output_type", "timing", "use_scene_frame_range",
         "frame_start", "frame_end", "output_name", "use_metric_weights", "weights", "eps", "init",
-        "align_rotation",
+        "align_translation", "align_rotation",
         "second_start", "self_avoid", "method", "max_iterations", "tolerance_exponent", "rule",
         "kernel_sigma", "kernel_delta", "fidelity_weight", "pairing",
     )  # fmt: skip
     keys = {s.name for s in settings.MORPH_SETTINGS}
     assert keys == {
-        "metric", "steps", "points", "weights", "eps", "init", "align_rotation",
+        "metric", "steps", "points", "weights", "eps", "init", "align_translation",
+        "align_rotation",
         "second_start", "self_avoid", "method", "max_iterations", "tolerance", "rule",
         "kernel_sigma", "kernel_delta", "fidelity_weight", "frame_start", "frame_end", "timing",
         "output_type", "name", "pairing",
