@@ -110,9 +110,11 @@ bench-peer: $(STAMP) $(PEER_STAMP)
 
 # The morph-quality suite (letters, a horse silhouette, the star and the arm): crossings,
 # swelling and bunching of the solved morphs beside the linear blend, and a contact sheet.
+# The defaults beside the paper's problem (solver_core.PAPER_PROBLEM), both metrics.
 bench-quality: $(STAMP)
-	$(PY) benchmarks/quality_bench.py --markdown --out docs/quality.json \
-		--sheet docs/images/quality_suite.png
+	$(PY) benchmarks/quality_bench.py --metrics bv2 h2 --config default='{}' \
+		--config paper='{"weights":[1,0,1],"self_avoid":false,"align_translation":false}' \
+		--markdown --out docs/quality.json --sheet docs/images/quality_suite.png
 
 # Several parts: words morphed into words (islands and holes) against their letters morphed
 # one by one: time, compile time, peak memory, crossings per step, and a contact sheet.

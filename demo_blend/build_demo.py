@@ -176,7 +176,7 @@ class DemoPair:
     source: Shape
     target: Shape
     points: int = 96
-    second_start: bool = False
+    align_translation: bool = True
 
     @property
     def morph_name(self) -> str:
@@ -190,26 +190,27 @@ def _row(index: int, x: float) -> tuple[float, float, float]:
 
 PAIRS: tuple[DemoPair, ...] = (
     DemoPair("bv2", Shape("Circle", _circle, _row(0, 0.0)), Shape("Star", _star, _row(0, 3.5))),
-    # The arm with Second Start: the default start swells and tilts it, the paper's relaxed
-    # problem turns it about the elbow (docs/gallery.md).
+    # The arms bend in place, their elbows at one point, with Align Position off (the
+    # Articulated preset) so the elbow stays put: BV² turns the forearm about it, H² rounds
+    # the corner (docs/gallery.md).
     DemoPair(
         "bv2",
         Shape("Arm bent (BV²)", functools.partial(_arm, elbow_degrees=90), _row(1, 0.0)),
-        Shape("Arm straight (BV²)", functools.partial(_arm, elbow_degrees=0), _row(1, 3.5)),
-        second_start=True,
+        Shape("Arm straight (BV²)", functools.partial(_arm, elbow_degrees=0), _row(1, 0.0)),
+        align_translation=False,
     ),
     DemoPair(
         "h2",
-        Shape("Arm bent (H²)", functools.partial(_arm, elbow_degrees=90), _row(1, 8.0)),
-        Shape("Arm straight (H²)", functools.partial(_arm, elbow_degrees=0), _row(1, 11.5)),
+        Shape("Arm bent (H²)", functools.partial(_arm, elbow_degrees=90), _row(1, 5.0)),
+        Shape("Arm straight (H²)", functools.partial(_arm, elbow_degrees=0), _row(1, 5.0)),
+        align_translation=False,
     ),
     DemoPair(
         "bv2", Shape("Square", _square, _row(2, 0.0)), Shape("Circle 2", _circle, _row(2, 3.5))
     ),
     # Letters morph in place, as text animation does, and need more points than the blobs
-    # above to keep their thin strokes. U → V and L → T were picked from single-contour
-    # capitals because their in-betweens do not cross themselves (S → Z's and C → G's do:
-    # the metric has no term against it; docs/gallery.md).
+    # above to keep their thin strokes. S → Z's and M → W's linear blends fold through
+    # themselves (and M → W's geodesic: Avoid Crossings keeps it simple; docs/gallery.md).
     DemoPair(
         "bv2",
         Shape("Letter U", functools.partial(_glyph, "U"), _row(3, 0.0)),
@@ -220,6 +221,18 @@ PAIRS: tuple[DemoPair, ...] = (
         "bv2",
         Shape("Letter L", functools.partial(_glyph, "L"), _row(3, 5.0)),
         Shape("Letter T", functools.partial(_glyph, "T"), _row(3, 5.0)),
+        points=256,
+    ),
+    DemoPair(
+        "bv2",
+        Shape("Letter S", functools.partial(_glyph, "S"), _row(4, 0.0)),
+        Shape("Letter Z", functools.partial(_glyph, "Z"), _row(4, 0.0)),
+        points=256,
+    ),
+    DemoPair(
+        "bv2",
+        Shape("Letter M", functools.partial(_glyph, "M"), _row(4, 5.0)),
+        Shape("Letter W", functools.partial(_glyph, "W"), _row(4, 5.0)),
         points=256,
     ),
 )
@@ -309,7 +322,7 @@ def bake_pair(
     result = bpy.ops.curve_morph.geodesic_morph(
         source=source.name, target=target.name, metric=pair.metric.upper(),
         use_scene_frame_range=False, frame_start=FRAMES[0], frame_end=FRAMES[1],
-        steps=STEPS, points=pair.points, second_start=pair.second_start,
+        steps=STEPS, points=pair.points, align_translation=pair.align_translation,
     )  # fmt: skip
     if result != {"FINISHED"}:
         raise SystemExit(f"morph {pair.morph_name} failed")
@@ -356,8 +369,8 @@ def build(out: Path, render_dir: Path | None, movie: bool = True) -> None:
     # A top-down orthographic camera over all rows, and a flat Workbench look.
     camera = bpy.data.objects.new(CAMERA, bpy.data.cameras.new(CAMERA))
     camera.data.type = "ORTHO"
-    camera.data.ortho_scale = 26.0  # 26 × 14.6 units at 16:9: all four rows
-    camera.location = (5.75, -1.5 * ROW, 20.0)
+    camera.data.ortho_scale = 32.0  # 32 × 18 units at 16:9: all five rows
+    camera.location = (5.75, -2.0 * ROW, 20.0)
     scene.collection.objects.link(camera)
     scene.camera = camera
     scene.render.engine = "BLENDER_WORKBENCH"
