@@ -155,7 +155,9 @@ def _empty_frame_range():
 
 def _zero_weights():
     _pair()
-    return {"source": "A", "target": "B", "weights": (0.0, 0.0, 0.0)}
+    # Weights of one's own count only with the metric's own switched off, as a frame range
+    # of one's own does with the scene's.
+    return {"source": "A", "target": "B", "use_metric_weights": False, "weights": (0.0, 0.0, 0.0)}
 
 
 CASES = {
