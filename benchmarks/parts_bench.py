@@ -38,7 +38,6 @@ from __future__ import annotations
 import argparse
 import datetime
 import json
-import os
 import subprocess
 import sys
 import time
@@ -50,6 +49,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "benchmarks"))
 
+from provenance import git, machine  # noqa: E402
 from suite import text_contours  # noqa: E402
 
 from solver_core import _curves, _parts, pair_parts  # noqa: E402
@@ -72,27 +72,6 @@ def _arguments(argv: list[str] | None) -> argparse.Namespace:
         if not separator or not source.strip() or not target.strip():
             parser.error(f"--words: expected SOURCE:TARGET, got {words!r}")
     return args
-
-
-def _machine() -> dict:
-    model = "unknown"
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                model = line.split(":", 1)[1].strip()
-                break
-    except OSError:
-        pass
-    return {"cpu": model, "cores": os.cpu_count(), "load_average": list(os.getloadavg())}
-
-
-def _git(*args: str) -> str:
-    try:
-        return subprocess.run(
-            ["git", *args], cwd=ROOT, capture_output=True, text=True, check=True
-        ).stdout.strip()
-    except (OSError, subprocess.CalledProcessError):
-        return ""
 
 
 def letter_groups(source: list, target: list) -> list[tuple[int, tuple[list[int], list[int]]]]:
@@ -337,12 +316,12 @@ def main(argv: list[str] | None = None) -> int:
         return 0
     report = {
         "date": datetime.datetime.now(datetime.UTC).isoformat(timespec="seconds"),
-        "commit": _git("rev-parse", "--short", "HEAD"),
+        "commit": git("rev-parse", "--short", "HEAD"),
         # Others edit the solver while this runs: say whether it ran on committed code.
         "solver_modified": bool(
-            _git("status", "--porcelain", "--untracked-files=no", "--", "solver_core")
+            git("status", "--porcelain", "--untracked-files=no", "--", "solver_core")
         ),
-        "machine": _machine(),
+        "machine": machine(),
         "steps": args.steps,
         "points": args.points,
         "records": [],

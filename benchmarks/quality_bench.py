@@ -33,9 +33,7 @@ import argparse
 import dataclasses
 import datetime
 import json
-import os
 import statistics
-import subprocess
 import sys
 import time
 from pathlib import Path
@@ -46,6 +44,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "benchmarks"))
 
+from provenance import git, machine  # noqa: E402
 from suite import QUICK, SUITE  # noqa: E402
 
 from solver_core import GeodesicSolver, SolverOptions, _quality, _shapes  # noqa: E402
@@ -105,27 +104,6 @@ def _arguments(argv: list[str] | None) -> argparse.Namespace:
     if args.repeats < 1:
         parser.error("--repeats must be at least 1")
     return args
-
-
-def _machine() -> dict:
-    model = "unknown"
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                model = line.split(":", 1)[1].strip()
-                break
-    except OSError:
-        pass
-    return {"cpu": model, "cores": os.cpu_count(), "load_average": list(os.getloadavg())}
-
-
-def _git(*args: str) -> str:
-    try:
-        return subprocess.run(
-            ["git", *args], cwd=ROOT, capture_output=True, text=True, check=True
-        ).stdout.strip()
-    except (OSError, subprocess.CalledProcessError):
-        return ""
 
 
 def _options(metric: str, args: argparse.Namespace, config: dict) -> SolverOptions:
@@ -517,12 +495,12 @@ def main(argv: list[str] | None = None) -> int:
     paths: dict = {}
     report = {
         "date": datetime.datetime.now(datetime.UTC).isoformat(timespec="seconds"),
-        "commit": _git("rev-parse", "--short", "HEAD"),
+        "commit": git("rev-parse", "--short", "HEAD"),
         # Others edit the solver while the suite runs: say whether it ran on committed code.
         "solver_modified": bool(
-            _git("status", "--porcelain", "--untracked-files=no", "--", "solver_core")
+            git("status", "--porcelain", "--untracked-files=no", "--", "solver_core")
         ),
-        "machine": _machine(),
+        "machine": machine(),
         "steps": args.steps,
         "points": args.points,
         "subframes": args.subframes,

@@ -45,6 +45,24 @@ def _checked(curve: np.ndarray, name: str) -> np.ndarray:
     return curve
 
 
+def _contours(text: str) -> list[np.ndarray]:
+    """The closed contours of ``text`` in DejaVu Sans, one size for all (font units, y up),
+    as the font draws them: lines by their ends (corners stay exact), curves sampled."""
+    from matplotlib.font_manager import FontProperties
+    from matplotlib.path import Path as MplPath
+    from matplotlib.textpath import TextPath
+
+    outline = TextPath((0.0, 0.0), text, size=100.0, prop=FontProperties(family=FONT_FAMILY))
+    contours: list[list[np.ndarray]] = []
+    for segment, code in outline.iter_bezier():
+        if code == MplPath.MOVETO:
+            contours.append([segment.control_points[0]])
+            continue
+        samples = 1 if segment.degree == 1 else BEZIER_SAMPLES
+        contours[-1].extend(segment(np.arange(1, samples + 1) / samples))
+    return [np.array(points) for points in contours]
+
+
 @functools.cache
 def glyph(character: str) -> np.ndarray:
     """The outline of one DejaVu Sans character as a closed polygon (font units, y up).
@@ -53,25 +71,13 @@ def glyph(character: str) -> np.ndarray:
         ValueError: the character's outline has more than one contour (a hole, as in "A" or
             "O", or separate parts, as in "i"): a morph here is between single closed curves.
     """
-    from matplotlib.font_manager import FontProperties
-    from matplotlib.path import Path as MplPath
-    from matplotlib.textpath import TextPath
-
-    outline = TextPath((0.0, 0.0), character, size=100.0, prop=FontProperties(family=FONT_FAMILY))
-    contours: list[list[np.ndarray]] = []
-    for segment, code in outline.iter_bezier():
-        if code == MplPath.MOVETO:
-            contours.append([segment.control_points[0]])
-            continue
-        # Lines need only their end (corners stay exact); curves are sampled, end included.
-        samples = 1 if segment.degree == 1 else BEZIER_SAMPLES
-        contours[-1].extend(segment(np.arange(1, samples + 1) / samples))
+    contours = _contours(character)
     if len(contours) != 1:
         raise ValueError(
             f"glyph {character!r} of {FONT_FAMILY} has {len(contours)} contours; the suite "
             "takes single-contour glyphs only (no holes, no separate parts)"
         )
-    return _checked(np.array(contours[0]), f"glyph {character!r}")
+    return _checked(contours[0], f"glyph {character!r}")
 
 
 def text_contours(text: str) -> list[np.ndarray]:
@@ -85,23 +91,8 @@ def text_contours(text: str) -> list[np.ndarray]:
     Raises:
         ValueError: a contour crosses itself.
     """
-    from matplotlib.font_manager import FontProperties
-    from matplotlib.path import Path as MplPath
-    from matplotlib.textpath import TextPath
-
-    outline = TextPath((0.0, 0.0), text, size=100.0, prop=FontProperties(family=FONT_FAMILY))
-    contours: list[list[np.ndarray]] = []
-    for segment, code in outline.iter_bezier():
-        if code == MplPath.MOVETO:
-            contours.append([segment.control_points[0]])
-            continue
-        # As for one glyph: a line's end only, a curve sampled with its end.
-        samples = 1 if segment.degree == 1 else BEZIER_SAMPLES
-        contours[-1].extend(segment(np.arange(1, samples + 1) / samples))
-    return [
-        _checked(np.array(points), f"{text!r} contour {index}")
-        for index, points in enumerate(contours)
-    ]
+    contours = _contours(text)
+    return [_checked(points, f"{text!r} contour {index}") for index, points in enumerate(contours)]
 
 
 @functools.cache
