@@ -65,9 +65,9 @@ def _solve(pair: str, metric: str, nudge: float = 0.0):
         source = source + nudge * np.random.default_rng(0).standard_normal(source.shape)
     # The arm bends in place with its elbow kept where it is, as the add-on's Articulated
     # preset morphs it. Solved on one centre instead, its H² end slides along the straight
-    # bar and two roundings stop 1.2% of the size apart (the stopping test is on the
-    # objective, whose decrease along that slide is slow): docs/method.md, "The same result
-    # on every machine".
+    # bar, and a nudged re-solve stopped 1.2% of the size apart on Python 3.13 (the stopping
+    # test is on the objective, whose decrease along that slide is slow): docs/method.md,
+    # "The same result on every machine".
     options = {**SIZE, "align_translation": pair != "arm"}
     return geodesic(source, target, metric=metric, **options), source, target
 
