@@ -82,10 +82,10 @@ def _arguments(argv: list[str] | None) -> argparse.Namespace:
     )
     parser.add_argument("--repeats", type=int, default=1, help="solves per entry (timing)")
     parser.add_argument("--subframes", type=int, default=8, help="blends checked per step")
-    parser.add_argument("--out", type=Path, default=ROOT / "docs" / "quality.json")
-    parser.add_argument(
-        "--sheet", type=Path, default=ROOT / "docs" / "images" / "quality_suite.png"
-    )
+    # Into out/ unless told: a partial run must not replace the committed report (make
+    # bench-quality writes docs/).
+    parser.add_argument("--out", type=Path, default=ROOT / "out" / "quality.json")
+    parser.add_argument("--sheet", type=Path, default=ROOT / "out" / "quality_suite.png")
     parser.add_argument("--markdown", action="store_true", help="print a table per metric")
     parser.add_argument(
         "--table",
