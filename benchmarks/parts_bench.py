@@ -36,7 +36,6 @@ overlaid, coloured first to last.
 from __future__ import annotations
 
 import argparse
-import datetime
 import json
 import subprocess
 import sys
@@ -49,7 +48,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "benchmarks"))
 
-from provenance import git, machine  # noqa: E402
+from provenance import report_header  # noqa: E402
 from suite import text_contours  # noqa: E402
 
 from solver_core import _curves, _parts, pair_parts  # noqa: E402
@@ -315,13 +314,7 @@ def main(argv: list[str] | None = None) -> int:
         print(json.dumps(_run_child(json.loads(args.child))))
         return 0
     report = {
-        "date": datetime.datetime.now(datetime.UTC).isoformat(timespec="seconds"),
-        "commit": git("rev-parse", "--short", "HEAD"),
-        # Others edit the solver while this runs: say whether it ran on committed code.
-        "solver_modified": bool(
-            git("status", "--porcelain", "--untracked-files=no", "--", "solver_core")
-        ),
-        "machine": machine(),
+        **report_header(),
         "steps": args.steps,
         "points": args.points,
         "records": [],

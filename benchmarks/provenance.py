@@ -3,6 +3,7 @@
 
 from __future__ import annotations
 
+import datetime
 import os
 import subprocess
 from pathlib import Path
@@ -31,3 +32,16 @@ def git(*args: str) -> str:
         ).stdout.strip()
     except (OSError, subprocess.CalledProcessError):
         return ""
+
+
+def report_header() -> dict:
+    """The first keys of a benchmark's JSON report: when, at which commit, whether the
+    solver had uncommitted changes (others may edit it while a benchmark runs), and where."""
+    return {
+        "date": datetime.datetime.now(datetime.UTC).isoformat(timespec="seconds"),
+        "commit": git("rev-parse", "--short", "HEAD"),
+        "solver_modified": bool(
+            git("status", "--porcelain", "--untracked-files=no", "--", "solver_core")
+        ),
+        "machine": machine(),
+    }

@@ -31,7 +31,6 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import datetime
 import json
 import statistics
 import sys
@@ -44,7 +43,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "benchmarks"))
 
-from provenance import git, machine  # noqa: E402
+from provenance import report_header  # noqa: E402
 from suite import QUICK, SUITE  # noqa: E402
 
 from solver_core import GeodesicSolver, SolverOptions, _quality, _shapes  # noqa: E402
@@ -494,13 +493,7 @@ def main(argv: list[str] | None = None) -> int:
     records: list[dict] = []
     paths: dict = {}
     report = {
-        "date": datetime.datetime.now(datetime.UTC).isoformat(timespec="seconds"),
-        "commit": git("rev-parse", "--short", "HEAD"),
-        # Others edit the solver while the suite runs: say whether it ran on committed code.
-        "solver_modified": bool(
-            git("status", "--porcelain", "--untracked-files=no", "--", "solver_core")
-        ),
-        "machine": machine(),
+        **report_header(),
         "steps": args.steps,
         "points": args.points,
         "subframes": args.subframes,

@@ -100,6 +100,21 @@ def _segment_distances(points, first, second, following):
     return np.where(crossing, 0.0, nearest)
 
 
+def _following(i, n: int):
+    """The point after flat index ``i`` on its own closed curve of ``n`` points."""
+    return i - i % n + (i % n + 1) % n
+
+
+def _padded(values, size: int) -> jax.Array:
+    """Indices padded with 0 to a fixed ``size``, so a new count does not compile again."""
+    return jnp.asarray(np.pad(values, (0, size - len(values))), jnp.int32)
+
+
+def _mask(used: int, size: int) -> jax.Array:
+    """1 for the ``used`` real entries of a padded array, 0 for the padding."""
+    return jnp.asarray(np.arange(size) < used, jnp.float64)
+
+
 def build_contact(
     curves: np.ndarray,
     margin: float,
@@ -126,7 +141,7 @@ def build_contact(
     index = np.arange(len(points))
 
     def following(i):
-        return i - i % n + (i % n + 1) % n
+        return _following(i, n)
 
     def apart(i, j, steps):
         gap = np.abs(i % n - j % n)
@@ -157,23 +172,17 @@ def build_contact(
         nearest = np.argsort(distance, kind="stable")[:barrier_capacity]
         near, other = near[nearest], other[nearest]
 
-    def padded(values, size):
-        return jnp.asarray(np.pad(values, (0, size - len(values))), jnp.int32)
-
-    def mask(used, size):
-        return jnp.asarray(np.arange(size) < used, jnp.float64)
-
     return Contact(
-        first=padded(first, capacity),
-        first_end=padded(following(first), capacity),
-        second=padded(second, capacity),
-        second_end=padded(following(second), capacity),
-        pair_valid=mask(len(first), capacity),
-        near=padded(near, barrier_capacity),
-        near_end=padded(following(near), barrier_capacity),
-        other=padded(other, barrier_capacity),
-        other_end=padded(following(other), barrier_capacity),
-        near_valid=mask(len(near), barrier_capacity),
+        first=_padded(first, capacity),
+        first_end=_padded(following(first), capacity),
+        second=_padded(second, capacity),
+        second_end=_padded(following(second), capacity),
+        pair_valid=_mask(len(first), capacity),
+        near=_padded(near, barrier_capacity),
+        near_end=_padded(following(near), barrier_capacity),
+        other=_padded(other, barrier_capacity),
+        other_end=_padded(following(other), barrier_capacity),
+        near_valid=_mask(len(near), barrier_capacity),
         reference=jnp.asarray(points),
         trust_sq=jnp.asarray(trust * trust, jnp.float64),
         margin_sq=jnp.asarray(margin * margin, jnp.float64),
@@ -239,18 +248,12 @@ def build_path_contact(
     )
     first, second = first[:capacity], second[:capacity]
 
-    def following(i):
-        return i - i % n + (i % n + 1) % n
-
-    def padded(values):
-        return jnp.asarray(np.pad(values, (0, capacity - len(values))), jnp.int32)
-
     return contact._replace(
-        first=padded(first),
-        first_end=padded(following(first)),
-        second=padded(second),
-        second_end=padded(following(second)),
-        pair_valid=jnp.asarray(np.arange(capacity) < len(first), jnp.float64),
+        first=_padded(first, capacity),
+        first_end=_padded(_following(first, n), capacity),
+        second=_padded(second, capacity),
+        second_end=_padded(_following(second, n), capacity),
+        pair_valid=_mask(len(first), capacity),
         reference=jnp.asarray(path.reshape(-1, 2)),
     )
 

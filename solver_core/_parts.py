@@ -145,9 +145,7 @@ class MorphResult:
     holes_outside: np.ndarray
     min_edge_ratio: float
     options: SolverOptions
-    blend_crossings: np.ndarray = dataclasses.field(
-        default_factory=lambda: np.zeros(0, dtype=np.int64)
-    )
+    blend_crossings: np.ndarray
 
     @property
     def path(self) -> np.ndarray:

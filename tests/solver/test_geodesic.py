@@ -298,8 +298,7 @@ def test_the_default_weights_keep_the_size_of_the_in_betweens(metric):
 def test_curves_far_apart_morph_on_one_centre_that_travels_straight():
     # A circle and a star 3.5 apart (the demo's placement): the centres travel in a straight
     # line at constant speed and the shape changes as if both were in one place, instead of
-    # the in-betweens shrinking to travel cheaply (measured without: 0.27 times the smaller
-    # end's diameter halfway).
+    # the in-betweens shrinking to travel cheaply (as they do without it: asserted below).
     source, star = _shapes.circle(128), _shapes.star()
     options = {"steps": 7, "points": 64}
     away = geodesic(source, star + np.array([3.5, 0.0]), "bv2", **options)
