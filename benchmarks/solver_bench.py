@@ -325,22 +325,23 @@ def _quality(solved: dict) -> dict:
     from solver_core._curves import distance_to_polygon, rotate, turning_concentration
 
     report: dict = {}
-    print("\n## Symmetry d(a, b) against d(b, a) (H², circle-ellipse variant, 8 x 128)\n")
-    print("| slide_end | d(a, b) | d(b, a) | relative difference |")
-    print("|---|---|---|---|")
+    print("\n## Symmetry d(a, b) against d(b, a) (circle-ellipse variant, 10 x 256)\n")
+    print("| metric | slide_end | d(a, b) | d(b, a) | relative difference |")
+    print("|---|---|---|---|---|")
     a = _shapes.circle(200)
     b = _shapes.ellipse(200, 1.5, 0.5, centre=(0.3, 0.1))
+    for metric in ("bv2", "h2"):
+        for slide in (True, False):
+            forward = geodesic(a, b, metric=metric, slide_end=slide).length
+            backward = geodesic(b, a, metric=metric, slide_end=slide).length
+            gap = abs(forward - backward) / min(forward, backward)
+            report[f"symmetry_{metric}_slide_{slide}"] = {
+                "forward": forward,
+                "backward": backward,
+                "relative": gap,
+            }
+            print(f"| {metric} | {slide} | {forward:.4f} | {backward:.4f} | {100 * gap:.1f}% |")
     small = {"metric": "h2", "steps": 8, "points": 128}
-    for slide in (True, False):
-        forward = geodesic(a, b, slide_end=slide, **small).length
-        backward = geodesic(b, a, slide_end=slide, **small).length
-        gap = abs(forward - backward) / min(forward, backward)
-        report[f"symmetry_slide_{slide}"] = {
-            "forward": forward,
-            "backward": backward,
-            "relative": gap,
-        }
-        print(f"| {slide} | {forward:.4f} | {backward:.4f} | {100 * gap:.1f}% |")
 
     print("\n## Rotation, scale and translation of both inputs (H², 8 x 128)\n")
     angle, scale, shift = 0.8, 3.5, np.array([10.0, -4.0])
@@ -750,28 +751,46 @@ def _gradient_descent(repeats: int, quick: bool) -> dict:
     }
 
 
-def _first_call() -> dict:
-    """A first solve in a fresh process against the warm solve that follows it there, with
-    and without the persistent compilation cache; then a first solve of another size in a
-    process that has compiled one (what a new size costs beyond its warm solve)."""
-    print("\n## First call in a fresh process (circle-ellipse, BV², 10 x 256)\n")
-    size = {"metric": "bv2"}
-    other = {"metric": "bv2", "steps": 12, "points": 200}
-    rows = {}
-    with tempfile.TemporaryDirectory() as cache:
-        rows["none"] = _child("circle-ellipse", size, later=[size])
-        _child("circle-ellipse", size, cache=cache)  # fills the cache
-        rows["persistent, warm"] = _child("circle-ellipse", size, cache=cache, later=[size])
-    rows["none, then 12 x 200"] = _child("circle-ellipse", size, later=[other, other])
-    print("| compilation cache | first solve (s) | warm solve (s) | first minus warm (s) |")
-    print("|---|---|---|---|")
+def _first_call(repeats: int = 3) -> dict:
+    """A first solve in a fresh process against the warm solve that follows it there: with
+    the iteration loops compiled ahead (the default) and without (``compile_ahead=False``,
+    the baseline, run alternately with it), for a smooth pair and for one that runs the
+    self-avoiding stages too; with the persistent compilation cache warm; and a first solve
+    of another size in a process that has compiled one. Medians of ``repeats`` processes."""
+    print(f"\n## First call in a fresh process, 10 x 256 (median of {repeats} processes)\n")
+    other = {"steps": 12, "points": 200}
+    rows: dict[str, list] = {}
+
+    def measure(label, pair, options, cache=None, later=None):
+        row = _child(pair, options, cache=cache, later=later or [options])
+        if later:  # a first solve of another size, after one of the default size
+            row = {**row, "solve": row["later"][0], "later": row["later"][1:]}
+        rows.setdefault(label, []).append(row)
+
+    for _ in range(repeats):
+        for ahead in (False, True):
+            name = "ahead" if ahead else "not ahead"
+            for pair in ("circle-ellipse", "articulated"):
+                options = {"metric": "bv2", "compile_ahead": ahead}
+                measure(f"{pair} | {name} | none", pair, options)
+            options = {"metric": "bv2", "compile_ahead": ahead}
+            bigger = {**options, **other}
+            measure(f"circle-ellipse, then 12 x 200 | {name} | none", "circle-ellipse",
+                    options, later=[bigger, bigger])  # fmt: skip
+        with tempfile.TemporaryDirectory() as cache:
+            _child("circle-ellipse", {"metric": "bv2"}, cache=cache)  # fills the cache
+            measure("circle-ellipse | ahead | persistent, warm", "circle-ellipse",
+                    {"metric": "bv2"}, cache=cache)  # fmt: skip
+    print("| pair | iteration loops | compilation cache | first solve (s) | warm solve (s) |"
+          " first minus warm (s) |")  # fmt: skip
+    print("|---|---|---|---|---|---|")
     report = {}
-    for label, row in rows.items():
-        first, warm = (row["later"][0], row["later"][1]) if "then" in label else (
-            row["solve"], row["later"][0])  # fmt: skip
-        row.update(first=first, warm=warm, overhead=first - warm)
-        report[label] = row
-        print(f"| {label} | {first:.2f} | {warm:.2f} | {first - warm:.2f} |")
+    for label, runs in rows.items():
+        first = statistics.median(run["solve"] for run in runs)
+        warm = statistics.median(run["later"][0] for run in runs)
+        overhead = statistics.median(run["solve"] - run["later"][0] for run in runs)
+        report[label] = {"first": first, "warm": warm, "overhead": overhead, "runs": runs}
+        print(f"| {label} | {first:.2f} | {warm:.2f} | {overhead:.2f} |")
     return report
 
 

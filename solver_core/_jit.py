@@ -6,17 +6,21 @@ Promises: :func:`f64` makes arrays that never trigger a second compilation by th
 compilation cache and loaded by a later process, keyed by everything its trace depends on
 (:func:`export_key`), and never costs a solve when the disk copy fails; :func:`host_jit` is
 the same for the functions run a few times per solve; :func:`enable_compilation_cache`
-turns the cache on (docs/method.md, "Compilation").
+turns the cache on; :func:`compile_ahead` compiles a program on a background thread while
+the solve goes on, and :func:`await_ahead` waits for it where the solve needs it
+(docs/method.md, "Compilation").
 """
 
 from __future__ import annotations
 
+import concurrent.futures
 import contextlib
 import functools
 import hashlib
 import os
 import re
 import tempfile
+import threading
 from collections.abc import Callable
 from pathlib import Path
 
@@ -248,3 +252,54 @@ def host_jit(function):
     compilation cache, as the loop is (:class:`PersistentJit`).
     """
     return PersistentJit(function, compiler_options={"xla_cpu_use_fusion_emitters": False})
+
+
+# One worker: programs compiled ahead queue behind each other on one core, and the solve
+# keeps the other. Its thread is not a daemon, so a process that ends while it compiles
+# waits for it instead of tearing XLA down under it.
+_AHEAD = concurrent.futures.ThreadPoolExecutor(max_workers=1, thread_name_prefix="curve-morph-jit")
+_ahead: dict[tuple, concurrent.futures.Future] = {}
+_ahead_lock = threading.Lock()
+
+
+def _signature(function, args) -> tuple:
+    """What picks ``function``'s compiled program for ``args``: their structure and types."""
+    leaves, tree = jax.tree.flatten(args)
+    return (id(function), tree, tuple(str(jax.typeof(leaf)) for leaf in leaves))
+
+
+def compile_ahead(function, args) -> None:
+    """Call the jitted ``function(*args)`` on a background thread, so that its program is
+    compiled (or loaded from the cache) by the time the solve calls it with arguments of
+    the same shapes and types. ``args`` are placeholders of those shapes: what the call
+    returns is dropped, so it should do next to no work (an iteration budget of 0).
+
+    Nothing changes in what the solve computes: the solve's own call finds the same
+    program in JAX's cache that it would have compiled itself. A program already compiled
+    ahead, or on its way, is not compiled again; one whose compilation fails is compiled by
+    the solve's own call as before.
+    """
+    key = _signature(function, args)
+    with _ahead_lock:
+        if key in _ahead:
+            return
+        _ahead[key] = _AHEAD.submit(_call_and_drop, function, args)
+
+
+def _call_and_drop(function, args) -> None:
+    jax.block_until_ready(function(*args))
+
+
+def await_ahead(function, args) -> None:
+    """Wait until a program :func:`compile_ahead` is compiling for these arguments' shapes
+    is ready (at once when there is none), so the caller's call does not compile it a
+    second time beside it."""
+    if not _ahead:
+        return
+    key = _signature(function, args)
+    future = _ahead.get(key)
+    if future is not None:
+        # Its failure is the solve's own call's to meet: that call compiles it again.
+        concurrent.futures.wait([future])
+        with _ahead_lock:
+            _ahead.pop(key, None)

@@ -115,6 +115,11 @@ class SolverOptions:
             continuation down to ``eps`` before the exact ends; ``False`` reaches the last ε
             in the exact-ends stages, whose iterations skip the kernel (docs/method.md;
             for comparison only).
+        compile_ahead: compile the iteration loops on a background thread while the
+            set-up and the first stages run, so that a first solve waits less for them
+            (docs/method.md, "Compilation"); the same programs, so the same result.
+            ``False`` compiles each where the solve first needs it (for comparison, or in a
+            process that must start no thread).
     """
 
     metric: str = "bv2"
@@ -148,6 +153,7 @@ class SolverOptions:
     self_avoid: bool = True
     clearance: float = 1.0
     barrier_weight: float = 1e-3
+    compile_ahead: bool = True
 
     @classmethod
     def defaults(cls, metric: str = "bv2") -> SolverOptions:
@@ -255,6 +261,7 @@ class SolverOptions:
             "precondition",
             "relax_to_final_eps",
             "self_avoid",
+            "compile_ahead",
         ):
             if not isinstance(getattr(self, name), bool):
                 raise InputError(f"{name} must be True or False, got {getattr(self, name)!r}")

@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import threading
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -35,7 +36,7 @@ import numpy as np
 from . import _contact, _curves
 from ._embedded import embedded_path
 from ._errors import InputError
-from ._jit import enable_compilation_cache, enable_x64, f64
+from ._jit import await_ahead, compile_ahead, enable_compilation_cache, enable_x64, f64
 from ._objective import (
     distance,
     evaluator,
@@ -69,6 +70,10 @@ _NEIGHBOURS = 4
 _PAIRS_PER_POINT = 6
 _BARRIER_PAIRS_PER_POINT = 1
 _AVOID_CHUNK = 10
+
+# The runners and sizes compiled ahead in this process (GeodesicSolver._compile_ahead).
+_AHEAD_SIZES: set[tuple] = set()
+_AHEAD_LOCK = threading.Lock()
 
 
 @dataclass(frozen=True)
@@ -147,6 +152,8 @@ class SolverState:
     # Which end curves cross themselves ("the source", "the target", "both ends"), "" when
     # neither does: then no path avoids crossings, and the self-avoiding branch is skipped.
     crossing_ends: str = ""
+    # Whether the self-avoiding loop was sent to compile ahead (GeodesicSolver._compile_ahead).
+    avoid_ahead: bool = False
 
 
 class GeodesicSolver:
@@ -195,26 +202,49 @@ class GeodesicSolver:
         target_polygon = (target_polygon - offset) * scale
         start = _curves.resample_closed(source_polygon, opts.points, opts.corner_angle)
         target = _curves.resample_closed(target_polygon, opts.points, opts.corner_angle)
-        target, angle = match_ends(start, target, opts)
-        initial = initial_path(start, target, opts.steps, opts.init, angle)
-        crossing_ends = _crossing_ends(initial[0], initial[-1])
-
-        stages = plan_stages(opts)
-
-        sigma, delta = opts.kernel_sigma, opts.kernel_delta
-        terms = Fidelity(
-            target=f64(target),
-            target_self=self_inner(opts.fidelity)(f64(target), f64(sigma), f64(delta)),
-            sigma=f64(sigma),
-            delta=f64(delta),
-        )
         # The target with a vertex count from a few fixed sizes, so a new target does not
         # compile again; geometrically the same polygon.
         bucket = max(4 * opts.points, 1 << (len(target_polygon) - 1).bit_length())
         target_polygon = _curves.subdivide_to(target_polygon, bucket)
         closed = np.concatenate([target_polygon, target_polygon[:1]])
         knots = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(closed, axis=0), axis=1))])
+        stages = plan_stages(opts)
+        sigma, delta = opts.kernel_sigma, opts.kernel_delta
         weights = f64(opts.weights)
+        first_eps = f64(stages[0].eps)
+        # The iteration loop compiles on a background thread from here, while the rest of
+        # the set-up runs (its own small programs included): the sizes are known, and
+        # placeholders of those sizes stand in for values still to be computed.
+        size = (opts.steps, opts.points, bucket)
+        self._compile_ahead(
+            self._init,
+            self._run_chunk,
+            size,
+            lambda: _first_problem(
+                start,
+                target,
+                closed,
+                knots,
+                initial_path(start, target, opts.steps, "linear", 0.0),
+                weights,
+                first_eps,
+                f64(1.0),
+                Fidelity(f64(target), f64(0.0), f64(sigma), f64(delta)),
+                None,
+                opts,
+            ),
+        )
+
+        target, angle = match_ends(start, target, opts)
+        initial = initial_path(start, target, opts.steps, opts.init, angle)
+        crossing_ends = _crossing_ends(initial[0], initial[-1])
+
+        terms = Fidelity(
+            target=f64(target),
+            target_self=self_inner(opts.fidelity)(f64(target), f64(sigma), f64(delta)),
+            sigma=f64(sigma),
+            delta=f64(delta),
+        )
         # Figures of the initial path at the final ε, reported as `initial_energy`. The
         # end-fidelity weight is relative to the linear path's energy over the kernel
         # distance of the two curves, so it means the same for any pair of shapes: with
@@ -230,27 +260,25 @@ class GeodesicSolver:
             linear_energy = _energy(linear, weights, final_eps, terms, opts)
         start_distance = float(distance(opts.fidelity)(f64(start), terms))
         fidelity_weight = f64(opts.fidelity_weight * linear_energy / max(start_distance, 1e-300))
-        first_eps = f64(stages[0].eps)
         stiffening = self._end_stiffening(
             stages[0], initial, weights, first_eps, fidelity_weight, terms
         )
-        data = Problem(
-            start=f64(start),
-            fixed_end=f64(target),
-            end_free=f64(1.0),
-            end_slide=f64(0.0),
-            end_polygon=f64(closed),
-            end_knots=f64(knots),
-            corner_mask=jnp.zeros(opts.points),
-            corner_positions=jnp.zeros(opts.points),
-            end_matrix=f64(end_identity(opts.points)),
-            weights=weights,
-            eps=first_eps,
-            fidelity_weight=fidelity_weight,
-            fidelity=terms,
-            scales=preconditioner(initial[1:], opts, False, stiffening),
-            contact=_contact.no_contact(),
+        data = _first_problem(
+            start,
+            target,
+            closed,
+            knots,
+            initial,
+            weights,
+            first_eps,
+            fidelity_weight,
+            terms,
+            stiffening,
+            opts,
         )
+        # A path that crosses now will likely still cross after the first branch: the
+        # self-avoiding loop is then compiled ahead too.
+        avoid_ahead = self._compile_avoiding_ahead(initial, data, crossing_ends, size)
         variables = f64(precondition_inverse(initial[1:], data))
         return SolverState(
             options=opts,
@@ -267,7 +295,54 @@ class GeodesicSolver:
             initial_path=initial,
             initial_data=data,
             crossing_ends=crossing_ends,
+            avoid_ahead=avoid_ahead,
         )
+
+    def _compile_ahead(self, init, run, size: tuple, placeholder: Callable[[], Problem]) -> None:
+        """Compile ``run`` (a runner's chunk of iterations) on a background thread
+        (:func:`._jit.compile_ahead`) for the shapes of the problem ``placeholder()`` makes,
+        with placeholder variables, a fresh optimiser state and an iteration budget of 0;
+        once per ``size`` (steps, points, target vertices) and runner in a process, as the
+        program then is compiled."""
+        if not self.options.compile_ahead:
+            return
+        with _AHEAD_LOCK:
+            if (id(run), size) in _AHEAD_SIZES:
+                return
+            _AHEAD_SIZES.add((id(run), size))
+        data = placeholder()
+        variables = f64(np.zeros((self.options.steps - 1, self.options.points, 2)))
+        compile_ahead(
+            run, _chunk_arguments(variables, init(variables, data), data, 0, self.options)
+        )
+
+    def _compile_avoiding_ahead(
+        self, path: np.ndarray, data: Problem, crossing_ends: str, size: tuple
+    ) -> bool:
+        """Compile the self-avoiding stages' loop ahead when ``path`` crosses (and the
+        solve has such stages that can run); whether it was."""
+        opts = self.options
+        if (
+            not opts.compile_ahead
+            or not opts.self_avoid
+            or crossing_ends
+            or (id(self._run_avoiding), size) in _AHEAD_SIZES
+        ):
+            return False
+        if not path_crosses(path):
+            return False
+        # Placeholder contact data, of the shapes the stages' own have (every candidate list
+        # is padded to its capacity): built at the source held still, with a clearance so
+        # small that next to no pair is a candidate, it costs nothing to find.
+        contact = _contact.no_contact()._replace(margin_sq=f64(1e-12), weight=f64(1.0))
+        still = np.repeat(path[:1], len(path), axis=0)
+        self._compile_ahead(
+            self._init_avoiding,
+            self._run_avoiding,
+            size,
+            lambda: _contact_problem(still, data._replace(contact=contact)),
+        )
+        return True
 
     def terminate(self, state: SolverState) -> bool:
         """True once every stage has run, or the solve failed or was cancelled."""
@@ -296,16 +371,10 @@ class GeodesicSolver:
                 window=(math.inf, 0),
             )
             run = self._run_avoiding
-        arguments = (
-            state.variables,
-            state.optimiser_state,
-            state.data,
-            # Scalars as NumPy values: jit takes them on its fast path, where a device array
-            # made for each chunk (`f64`) costs a few hundred microseconds apiece.
-            (np.float64(state.window[0]), np.int32(state.window[1])),
-            np.int32(budget),
-            np.float64(opts.tolerance),
+        arguments = _chunk_arguments(
+            state.variables, state.optimiser_state, state.data, budget, opts, state.window
         )
+        await_ahead(run, arguments)
         variables, optimiser_state, value, history, done, window, met = run(*arguments)
         done = int(done)
         value = float(value)
@@ -350,19 +419,8 @@ class GeodesicSolver:
 
     def _with_contact(self, state: SolverState) -> Problem:
         """The problem with the self-avoidance data rebuilt at the current path."""
-        path = np.asarray(free_and_path(state.variables, state.data)[1])
-        margin = math.sqrt(float(state.data.contact.margin_sq))
-        points = path.shape[1] * 2 * (path.shape[0] - 1)
-        return state.data._replace(
-            contact=_contact.build_path_contact(
-                path,
-                margin=margin,
-                trust=_TRUST * margin,
-                exclude=_NEIGHBOURS,
-                capacity=_PAIRS_PER_POINT * points,
-                barrier_capacity=_BARRIER_PAIRS_PER_POINT * points,
-                weight=state.data.contact.weight,
-            )
+        return _contact_problem(
+            np.asarray(free_and_path(state.variables, state.data)[1]), state.data
         )
 
     @staticmethod
@@ -391,6 +449,13 @@ class GeodesicSolver:
             ):
                 return dataclasses.replace(state, stage_index=len(state.stages))
             return self._start_branch(state, stage)
+        if not state.avoid_ahead and self._compile_avoiding_ahead(
+            np.asarray(free_and_path(state.variables, state.data)[1]),
+            state.data,
+            state.crossing_ends,
+            (self.options.steps, self.options.points, len(state.target_polygon)),
+        ):
+            state = dataclasses.replace(state, avoid_ahead=True)
         return self._enter_stage(state, stage)
 
     def _enter_stage(self, state: SolverState, stage: Stage) -> SolverState:
@@ -673,6 +738,61 @@ class GeodesicSolver:
             "blend_crossings": _contact.blend_crossings(path),
             "finite": bool(np.all(np.isfinite(path)) and np.all(np.isfinite(speeds))),
         }
+
+
+def _first_problem(
+    start, target, closed, knots, initial, weights, eps, fidelity_weight, terms, stiffening, opts
+) -> Problem:
+    """The problem a solve starts with (the first stage's, relaxed end, no contact)."""
+    return Problem(
+        start=f64(start),
+        fixed_end=f64(target),
+        end_free=f64(1.0),
+        end_slide=f64(0.0),
+        end_polygon=f64(closed),
+        end_knots=f64(knots),
+        corner_mask=jnp.zeros(opts.points),
+        corner_positions=jnp.zeros(opts.points),
+        end_matrix=f64(end_identity(opts.points)),
+        weights=weights,
+        eps=eps,
+        fidelity_weight=fidelity_weight,
+        fidelity=terms,
+        scales=preconditioner(initial[1:], opts, False, stiffening),
+        contact=_contact.no_contact(),
+    )
+
+
+def _chunk_arguments(variables, optimiser_state, data, budget, opts, window=(math.inf, 0)):
+    """A runner's arguments for a chunk of at most ``budget`` iterations."""
+    return (
+        variables,
+        optimiser_state,
+        data,
+        # Scalars as NumPy values: jit takes them on its fast path, where a device array
+        # made for each chunk (`f64`) costs a few hundred microseconds apiece.
+        (np.float64(window[0]), np.int32(window[1])),
+        np.int32(budget),
+        np.float64(opts.tolerance),
+    )
+
+
+def _contact_problem(path: np.ndarray, data: Problem) -> Problem:
+    """``data`` with the self-avoidance data built at ``path`` (``[N, n, 2]``), keeping its
+    clearance and weight."""
+    margin = math.sqrt(float(data.contact.margin_sq))
+    points = path.shape[1] * 2 * (path.shape[0] - 1)
+    return data._replace(
+        contact=_contact.build_path_contact(
+            path,
+            margin=margin,
+            trust=_TRUST * margin,
+            exclude=_NEIGHBOURS,
+            capacity=_PAIRS_PER_POINT * points,
+            barrier_capacity=_BARRIER_PAIRS_PER_POINT * points,
+            weight=data.contact.weight,
+        )
+    )
 
 
 def path_crosses(path: np.ndarray) -> bool:

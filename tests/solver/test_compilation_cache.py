@@ -127,3 +127,51 @@ def test_only_functions_of_plain_settings_are_kept_on_disk(tmp_path):
     )
     subprocess.run([sys.executable, "-c", script, str(tmp_path)], cwd=REPO, timeout=120, check=True)
     assert [p.name.split("-")[0] for p in (tmp_path / "curve_morph").iterdir()] == ["jitted_lambda"]
+
+
+# A BV² morph of S into Z, small: its first branch's geodesic crosses, so the solve also runs
+# the self-avoiding stages (tests/solver/test_self_avoid.py). Prints, per compilation of an
+# iteration loop, the thread that compiled it.
+_AHEAD_CHILD = textwrap.dedent(
+    """
+    import json, logging
+    import jax
+    from solver_core import GeodesicSolver, SolverOptions
+    from tests.solver.test_self_avoid import SMALL, _letter_s, _letter_z
+
+    threads = []
+
+    class Compilations(logging.Handler):
+        def emit(self, record):
+            if record.getMessage().startswith("Finished XLA compilation of jit(run_chunk)"):
+                threads.append(record.threadName)
+
+    logging.getLogger("jax").addHandler(Compilations())
+    jax.config.update("jax_log_compiles", True)
+    solver = GeodesicSolver(SolverOptions.create(**SMALL))
+    state = solver.init(_letter_s(), _letter_z())
+    stages = set()
+    while not solver.terminate(state):
+        stages.add(state.stages[state.stage_index].name)
+        state = solver.step(state)
+    print(json.dumps({"threads": threads, "stages": sorted(stages)}))
+    """
+)
+
+
+def test_both_iteration_loops_compile_ahead_on_a_worker_and_only_once():
+    completed = subprocess.run(
+        [sys.executable, "-c", _AHEAD_CHILD],
+        capture_output=True,
+        text=True,
+        cwd=REPO,
+        timeout=300,
+        check=True,
+    )
+    report = json.loads(completed.stdout.strip().splitlines()[-1])
+    assert any("untangle" in name for name in report["stages"])  # both loops ran
+    # Each loop compiled once, on the worker, while the set-up and the first branch ran: a
+    # placeholder of other shapes or types than the solve's own arguments would make the
+    # solve compile it a second time, on the main thread.
+    assert len(report["threads"]) == 2
+    assert all(name.startswith("curve-morph-jit") for name in report["threads"])
