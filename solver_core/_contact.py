@@ -50,12 +50,12 @@ def contact_curves(path):
     return xp.concatenate([path[1:], 0.5 * (path[1:] + path[:-1])])
 
 
-def contact_crossings(path: np.ndarray) -> np.ndarray:
+def contact_crossings(path: np.ndarray, closed: bool = True) -> np.ndarray:
     """Crossing edge pairs of each contact curve of a path (NumPy, on the host)."""
-    return np.array([_curves.segment_crossings(curve) for curve in contact_curves(path)])
+    return np.array([_curves.segment_crossings(curve, closed) for curve in contact_curves(path)])
 
 
-def blend_crossings(path: np.ndarray) -> np.ndarray:
+def blend_crossings(path: np.ndarray, closed: bool = True) -> np.ndarray:
     """Edge pairs of each step's blends that cross for some ``s`` in ``[0, 1]``,
     ``shape=[N − 1]`` int (NumPy, on the host: the check that decides whether the
     self-avoiding branch runs, its start, and the result's figures).
@@ -70,9 +70,12 @@ def blend_crossings(path: np.ndarray) -> np.ndarray:
     guard of :func:`blends_cross` may let a blend between the keys, which no barrier holds
     apart, come as close as rounding, and a test that then found a crossing its own
     rounding put there would throw the crossing-free path away.
+
+    ``closed=False``: open curves, whose first and last edges are not neighbours and which
+    have no edge from the last point back to the first.
     """
     array = np.asarray(path, dtype=np.float64)
-    return _embedded.crossing_pairs(array[:-1], array[1:], _TOUCHING)
+    return _embedded.crossing_pairs(array[:-1], array[1:], _TOUCHING, closed)
 
 
 def _segment_distances(points, first, second, following):
@@ -123,6 +126,7 @@ def build_contact(
     capacity: int,
     barrier_capacity: int,
     weight,
+    closed: bool = True,
 ) -> Contact:
     """The self-avoidance data at ``curves`` (``[C, n, 2]``, NumPy), valid while no point
     moves more than ``trust`` from where it is now.
@@ -135,19 +139,25 @@ def build_contact(
     before. Where the candidates would not fit in ``capacity``, ``trust`` is halved until
     they do; the barrier keeps its ``barrier_capacity`` nearest pairs (one it misses weakens
     the barrier, never the test).
+
+    ``closed=False``: open curves. No edge runs from a curve's last point to its first, and
+    indices along a curve do not wrap, so its two ends are far apart, not neighbours.
     """
     count, n, _ = curves.shape
     points = curves.reshape(-1, 2)
     index = np.arange(len(points))
+    # Edges by their first point: an open curve's last point starts none.
+    real_edge = np.ones(len(points), bool) if closed else index % n != n - 1
 
     def following(i):
         return _following(i, n)
 
     def apart(i, j, steps):
         gap = np.abs(i % n - j % n)
-        return np.minimum(gap, n - gap) > steps
+        return (np.minimum(gap, n - gap) if closed else gap) > steps
 
-    longest = float(np.linalg.norm(points[following(index)] - points, axis=1).max())
+    lengths = np.linalg.norm(points[following(index)] - points, axis=1)
+    longest = float(lengths[real_edge].max())
     # Each curve shifted far from the others: one tree finds the pairs of all of them, and
     # no pair joins two curves.
     spread = 10.0 * (np.ptp(points, axis=0).max() + margin + 4 * trust + longest) + 1.0
@@ -157,7 +167,7 @@ def build_contact(
         reach = margin + 2 * trust
         pairs = tree.query_pairs(reach + longest, output_type="ndarray")
         first, second = pairs[:, 0], pairs[:, 1]
-        keep = apart(first, second, 1)
+        keep = apart(first, second, 1) & real_edge[first] & real_edge[second]
         first, second = first[keep], second[keep]
         close = _segment_distances(points, first, second, following) <= reach
         first, second = first[close], second[close]
@@ -190,7 +200,7 @@ def build_contact(
     )
 
 
-def _swept_pairs(path: np.ndarray, reach: float, pieces: int):
+def _swept_pairs(path: np.ndarray, reach: float, pieces: int, closed: bool = True):
     """Edge pairs ``(e, f)`` of a step that come within ``reach`` of each other (per axis)
     for some ``s`` in ``[0, 1]``, as indices into ``path``'s flattened points of the step's
     first key (``e < f``, sorted, each once).
@@ -207,7 +217,7 @@ def _swept_pairs(path: np.ndarray, reach: float, pieces: int):
     low, high = np.minimum(blends, ends), np.maximum(blends, ends)
     low = np.minimum(low[:, :-1], low[:, 1:]) - 0.5 * reach
     high = np.maximum(high[:, :-1], high[:, 1:]) + 0.5 * reach
-    i, j = _curves.overlapping_edge_pairs(low.reshape(-1, 2), high.reshape(-1, 2), n)
+    i, j = _curves.overlapping_edge_pairs(low.reshape(-1, 2), high.reshape(-1, 2), n, closed)
     step = i // (pieces * n)
     e, f = np.minimum(i % n, j % n), np.maximum(i % n, j % n)
     keys = np.unique((step * n + e) * n + f)
@@ -223,6 +233,7 @@ def build_path_contact(
     barrier_capacity: int,
     weight,
     pieces: int = 8,
+    closed: bool = True,
 ) -> Contact:
     """The self-avoidance data at ``path`` (``[N, n, 2]``, NumPy) for :func:`blends_cross`,
     valid while no point of the path moves more than ``trust`` from where it is now.
@@ -234,17 +245,18 @@ def build_path_contact(
     every point moved at most ``trust`` were within ``2 · trust`` at that ``s`` before.
     ``reference`` is the path's points, and ``first`` … ``second_end`` index them at the
     step's first key (the same edge of the next key is ``n`` points on). ``trust`` is halved
-    until the candidates fit in ``capacity``, as in :func:`build_contact`.
+    until the candidates fit in ``capacity``, as in :func:`build_contact`. ``closed=False``:
+    open curves (see :func:`build_contact`).
     """
     path = np.asarray(path, dtype=np.float64)
     n = path.shape[1]
     while True:
-        first, second = _swept_pairs(path, 2 * trust, pieces)
+        first, second = _swept_pairs(path, 2 * trust, pieces, closed)
         if len(first) <= capacity or trust < 1e-3 * margin:
             break
         trust /= 2
     contact = build_contact(
-        contact_curves(path), margin, trust, exclude, capacity, barrier_capacity, weight
+        contact_curves(path), margin, trust, exclude, capacity, barrier_capacity, weight, closed
     )
     first, second = first[:capacity], second[:capacity]
 

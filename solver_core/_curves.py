@@ -1,9 +1,11 @@
 # SPDX-License-Identifier: GPL-3.0-or-later
-"""Plain numpy geometry of closed planar polygons.
+"""Plain numpy geometry of planar polygons, closed and open.
 
 Everything here runs before or after the optimisation (validation, resampling, alignment,
 projection, quality checks), so it is numpy, not JAX: it is called once per solve and never
-traced. Curves are ``(n, 2)`` float64 arrays of vertices, periodic, last point not repeated.
+traced. Curves are ``(n, 2)`` float64 arrays of vertices. A closed curve is periodic, its last
+point not repeated; an open one (``closed=False``, a stroke) has ``n − 1`` edges and no edge
+from its last point back to its first (docs/method.md, "Open curves").
 """
 
 from __future__ import annotations
@@ -16,22 +18,24 @@ from ._errors import InputError
 _DUPLICATE_RTOL = 1e-12
 
 
-def as_curve(points: object, name: str = "curve") -> np.ndarray:
-    """Validate a closed curve given as a point list and return it cleaned.
+def as_curve(points: object, name: str = "curve", closed: bool = True) -> np.ndarray:
+    """Validate a curve given as a point list and return it cleaned.
 
-    Consecutive repeated points (the closing point repeated too) are removed rather than
-    divided by later.
+    Consecutive repeated points (for a closed curve, the closing point repeated too) are
+    removed rather than divided by later.
 
     Args:
-        points: array-like, ``shape=[m, 2]``, ``m >= 3``.
+        points: array-like, ``shape=[m, 2]``, ``m >= 3`` (closed) or ``m >= 2`` (open).
         name: what to call the curve in error messages ("source", "target").
+        closed: a closed curve (it must enclose an area) or an open polyline (a stroke: any
+            two distinct points will do).
 
     Returns:
         float64 array ``shape=[m', 2]`` with no consecutive repeated points.
 
     Raises:
-        InputError: wrong shape, non-finite values, fewer than 3 distinct points, zero length
-            or zero area.
+        InputError: wrong shape, non-finite values, too few distinct points, zero length,
+            or, closed, zero area.
     """
     try:
         curve = np.array(points, dtype=np.float64)
@@ -50,6 +54,8 @@ def as_curve(points: object, name: str = "curve") -> np.ndarray:
             f"{name}: {bad} point(s) have NaN or infinite coordinates; remove or fix them"
         )
     size = float(np.max(np.ptp(curve, axis=0))) if len(curve) else 0.0
+    if not closed:
+        return _as_open_curve(curve, name, size)
     if len(curve) >= 1:
         step = np.linalg.norm(np.roll(curve, -1, axis=0) - curve, axis=1)
         keep = step > _DUPLICATE_RTOL * max(size, np.finfo(float).tiny)
@@ -69,14 +75,31 @@ def as_curve(points: object, name: str = "curve") -> np.ndarray:
     return curve
 
 
-def edge_vectors(curve: np.ndarray) -> np.ndarray:
-    """Forward differences ``Δ⁺γ_j = γ_{j+1} − γ_j``, ``shape=[..., n, 2]``."""
+def _as_open_curve(curve: np.ndarray, name: str, size: float) -> np.ndarray:
+    """The open polyline with consecutive repeated points removed (its first point kept)."""
+    if len(curve) >= 1:
+        step = np.linalg.norm(np.diff(curve, axis=0), axis=1)
+        keep = np.concatenate([[True], step > _DUPLICATE_RTOL * max(size, np.finfo(float).tiny)])
+        curve = curve[keep]
+    if len(curve) < 2 or size == 0.0:
+        raise InputError(
+            f"{name}: an open curve needs at least 2 distinct points, got {len(curve)} "
+            "after removing repeated points"
+        )
+    return curve
+
+
+def edge_vectors(curve: np.ndarray, closed: bool = True) -> np.ndarray:
+    """Forward differences ``Δ⁺γ_j = γ_{j+1} − γ_j``, ``shape=[..., n, 2]`` for a closed
+    curve, ``shape=[..., n − 1, 2]`` for an open one (no edge back to the first point)."""
+    if not closed:
+        return np.diff(curve, axis=-2)
     return np.roll(curve, -1, axis=-2) - curve
 
 
-def curve_length(curve: np.ndarray) -> float:
-    """Perimeter of a closed polygon."""
-    return float(np.sum(np.linalg.norm(edge_vectors(curve), axis=-1)))
+def curve_length(curve: np.ndarray, closed: bool = True) -> float:
+    """Perimeter of a closed polygon, or length of an open polyline."""
+    return float(np.sum(np.linalg.norm(edge_vectors(curve, closed), axis=-1)))
 
 
 def signed_area(curve: np.ndarray) -> float:
@@ -85,9 +108,14 @@ def signed_area(curve: np.ndarray) -> float:
     return 0.5 * float(np.sum(x * np.roll(y, -1) - np.roll(x, -1) * y))
 
 
-def centroid(curve: np.ndarray) -> np.ndarray:
-    """Centre of the region a closed polygon encloses (either orientation), ``shape=[2]``:
-    not the mean of its vertices, which bunch where the curve bends."""
+def centroid(curve: np.ndarray, closed: bool = True) -> np.ndarray:
+    """Centre of the region a closed polygon encloses (either orientation), or of an open
+    polyline's arc length (an open stroke encloses nothing), ``shape=[2]``: not the mean of
+    its vertices, which bunch where the curve bends."""
+    if not closed:
+        lengths = np.linalg.norm(np.diff(curve, axis=0), axis=1)
+        midpoints = 0.5 * (curve[1:] + curve[:-1])
+        return np.sum(midpoints * lengths[:, None], axis=0) / np.sum(lengths)
     x, y = curve[:, 0], curve[:, 1]
     xn, yn = np.roll(x, -1), np.roll(y, -1)
     cross = x * yn - xn * y
@@ -101,8 +129,14 @@ def orient_counter_clockwise(curve: np.ndarray) -> np.ndarray:
     return np.concatenate([curve[:1], curve[:0:-1]])
 
 
-def turning_angles(curve: np.ndarray) -> np.ndarray:
-    """Absolute turning angle at each vertex, radians in ``[0, π]``."""
+def turning_angles(curve: np.ndarray, closed: bool = True) -> np.ndarray:
+    """Absolute turning angle at each vertex, radians in ``[0, π]``; an open polyline does
+    not turn at its two endpoints (0 there)."""
+    if not closed:
+        angles = np.zeros(len(curve))
+        if len(curve) > 2:
+            angles[1:-1] = turning_angles(curve, True)[1:-1]
+        return angles
     incoming = curve - np.roll(curve, 1, axis=0)
     outgoing = np.roll(curve, -1, axis=0) - curve
     cross = incoming[:, 0] * outgoing[:, 1] - incoming[:, 1] * outgoing[:, 0]
@@ -110,30 +144,48 @@ def turning_angles(curve: np.ndarray) -> np.ndarray:
     return np.abs(np.arctan2(cross, dot))
 
 
-def find_corners(curve: np.ndarray, corner_angle_degrees: float) -> np.ndarray:
-    """Indices of the vertices where the polygon turns by more than the given angle."""
-    return np.flatnonzero(turning_angles(curve) > np.radians(corner_angle_degrees))
+def find_corners(curve: np.ndarray, corner_angle_degrees: float, closed: bool = True) -> np.ndarray:
+    """Indices of the vertices where the polygon turns by more than the given angle (an
+    open polyline's endpoints are never corners)."""
+    return np.flatnonzero(turning_angles(curve, closed) > np.radians(corner_angle_degrees))
 
 
-def _cumulative_length(curve: np.ndarray) -> np.ndarray:
-    """Arc length at each vertex and at the closing vertex, ``shape=[m + 1]``."""
-    lengths = np.linalg.norm(edge_vectors(curve), axis=1)
+def _cumulative_length(curve: np.ndarray, closed: bool = True) -> np.ndarray:
+    """Arc length at each vertex and, closed, at the closing vertex: ``shape=[m + 1]``
+    (closed) or ``shape=[m]`` (open)."""
+    lengths = np.linalg.norm(edge_vectors(curve, closed), axis=1)
     return np.concatenate([[0.0], np.cumsum(lengths)])
 
 
-def evaluate_at_arclength(curve: np.ndarray, arclength: np.ndarray) -> np.ndarray:
-    """Points of the closed polygon at the given arc lengths (taken modulo its length)."""
-    knots = _cumulative_length(curve)
+def evaluate_at_arclength(
+    curve: np.ndarray, arclength: np.ndarray, closed: bool = True
+) -> np.ndarray:
+    """Points of the polygon at the given arc lengths: taken modulo the length of a closed
+    polygon, clamped to ``[0, length]`` on an open one."""
+    knots = _cumulative_length(curve, closed)
+    if not closed:
+        return np.stack(
+            [np.interp(arclength, knots, curve[:, 0]), np.interp(arclength, knots, curve[:, 1])],
+            -1,
+        )
     closed = np.concatenate([curve, curve[:1]])
     s = np.mod(arclength, knots[-1])
     return np.stack([np.interp(s, knots, closed[:, 0]), np.interp(s, knots, closed[:, 1])], -1)
 
 
-def tangents_at_arclength(curve: np.ndarray, arclength: np.ndarray) -> np.ndarray:
-    """Unit tangents of the closed polygon's segments at the given arc lengths.
+def tangents_at_arclength(
+    curve: np.ndarray, arclength: np.ndarray, closed: bool = True
+) -> np.ndarray:
+    """Unit tangents of the polygon's segments at the given arc lengths.
 
-    A point exactly on a vertex gets the tangent of the segment that starts there.
+    A point exactly on a vertex gets the tangent of the segment that starts there (on an
+    open polyline, its last point that of the last segment).
     """
+    if not closed:
+        knots = _cumulative_length(curve, False)
+        segment = np.clip(np.searchsorted(knots, arclength, side="right") - 1, 0, len(curve) - 2)
+        direction = curve[segment + 1] - curve[segment]
+        return direction / np.linalg.norm(direction, axis=-1, keepdims=True)
     knots = _cumulative_length(curve)
     closed = np.concatenate([curve, curve[:1]])
     s = np.mod(arclength, knots[-1])
@@ -194,6 +246,55 @@ def resample_closed(
         ]
     )
     return evaluate_at_arclength(curve, arclength)
+
+
+def resample_open(curve: np.ndarray, points: int, corner_angle_degrees: float = 35.0) -> np.ndarray:
+    """Resample an open polyline to ``points`` vertices, uniformly in arc length, both
+    endpoints kept: the first sample is its first point, the last its last.
+
+    Corners (interior vertices turning by more than ``corner_angle_degrees``) each receive a
+    sample, as in :func:`resample_closed`, the ``points − 1`` intervals shared between the
+    corner-to-corner pieces in proportion to their lengths; with more corners than half the
+    points, plain arc-length sampling.
+
+    Args:
+        curve: ``shape=[m, 2]``, already validated (``as_curve(..., closed=False)``).
+        points: number of output vertices ``n``.
+        corner_angle_degrees: turning angle above which a vertex is a corner.
+
+    Returns:
+        ``shape=[n, 2]`` float64.
+    """
+    knots = _cumulative_length(curve, False)
+    total = knots[-1]
+    corners = find_corners(curve, corner_angle_degrees, False)
+    if len(corners) > points // 2:
+        corners = corners[:0]
+    breaks = np.concatenate([[0.0], knots[corners], [total]])
+    piece_lengths = np.diff(breaks)
+    counts = _allocate(piece_lengths, points - 1)
+    arclength = np.concatenate(
+        [
+            *(
+                start + length * np.arange(count) / count
+                for start, length, count in zip(breaks[:-1], piece_lengths, counts, strict=True)
+            ),
+            [total],
+        ]
+    )
+    resampled = evaluate_at_arclength(curve, arclength, False)
+    # The endpoints themselves, not interpolations of them: the morph's ends are exact.
+    resampled[0], resampled[-1] = curve[0], curve[-1]
+    return resampled
+
+
+def resample(
+    curve: np.ndarray, points: int, corner_angle_degrees: float = 35.0, closed: bool = True
+) -> np.ndarray:
+    """:func:`resample_closed` or :func:`resample_open`, as ``closed`` says."""
+    if closed:
+        return resample_closed(curve, points, corner_angle_degrees)
+    return resample_open(curve, points, corner_angle_degrees)
 
 
 def _convex_hull(points: np.ndarray) -> np.ndarray:
@@ -285,7 +386,7 @@ def rotate(points: np.ndarray, angle: float | np.ndarray) -> np.ndarray:
 
 
 def _nearest_on_polygon(
-    points: np.ndarray, polygon: np.ndarray, chunk: int = 64
+    points: np.ndarray, polygon: np.ndarray, chunk: int = 64, closed: bool = True
 ) -> tuple[np.ndarray, np.ndarray]:
     """Arc length of, and distance to, the closest polygon point for each of ``points``.
 
@@ -293,16 +394,17 @@ def _nearest_on_polygon(
     1024-vertex polygon keep each chunk's temporaries in the CPU's cache, which took half the
     time of 256 rows on the development machine (the same numbers: each row is its own).
     """
-    edges = edge_vectors(polygon)
+    edges = edge_vectors(polygon, closed)
     edge_sq = np.maximum(np.sum(edges**2, axis=1), np.finfo(float).tiny)
-    knots = _cumulative_length(polygon)
+    knots = _cumulative_length(polygon, closed)
+    starts = polygon[: len(edges)]
     arclength = np.empty(len(points))
     distance = np.empty(len(points))
     for first in range(0, len(points), chunk):
         block = points[first : first + chunk]
-        rel = block[:, None, :] - polygon[None, :, :]
+        rel = block[:, None, :] - starts[None, :, :]
         t = np.clip(np.sum(rel * edges[None], axis=-1) / edge_sq[None], 0.0, 1.0)
-        nearest = polygon[None] + t[..., None] * edges[None]
+        nearest = starts[None] + t[..., None] * edges[None]
         squared = np.sum((block[:, None, :] - nearest) ** 2, axis=-1)
         edge = np.argmin(squared, axis=1)
         rows = np.arange(len(block))
@@ -311,14 +413,14 @@ def _nearest_on_polygon(
     return arclength, distance
 
 
-def closest_arclength(points: np.ndarray, polygon: np.ndarray) -> np.ndarray:
+def closest_arclength(points: np.ndarray, polygon: np.ndarray, closed: bool = True) -> np.ndarray:
     """Arc length along ``polygon`` of the closest polygon point to each of ``points``."""
-    return _nearest_on_polygon(points, polygon)[0]
+    return _nearest_on_polygon(points, polygon, closed=closed)[0]
 
 
-def distance_to_polygon(points: np.ndarray, polygon: np.ndarray) -> np.ndarray:
-    """Distance from each of ``points`` to the closed polygon, ``shape=[n]``."""
-    return _nearest_on_polygon(points, polygon)[1]
+def distance_to_polygon(points: np.ndarray, polygon: np.ndarray, closed: bool = True) -> np.ndarray:
+    """Distance from each of ``points`` to the polygon (closed or open), ``shape=[n]``."""
+    return _nearest_on_polygon(points, polygon, closed=closed)[1]
 
 
 def arclength_in_order(
@@ -362,13 +464,55 @@ def arclength_in_order(
     return positions, at_corner
 
 
-def subdivide_to(polygon: np.ndarray, size: int) -> np.ndarray:
+def arclength_in_order_open(
+    points: np.ndarray, polygon: np.ndarray, corner_angle_degrees: float = 35.0
+) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`arclength_in_order` for an open curve landing on an open polyline.
+
+    The first point goes to the polyline's first point and the last to its last (both
+    pinned: the morph ends exactly on the target's endpoints); each other point to its
+    closest polyline point, held where it would step backwards, and each interior corner
+    captures the nearest point along the curve.
+
+    Returns:
+        ``(positions, at_corner)``: non-decreasing arc lengths in ``[0, length]`` and the mask
+        of the pinned points (the two endpoints and the corners).
+    """
+    knots = _cumulative_length(polygon, False)
+    total = knots[-1]
+    s = closest_arclength(points, polygon, closed=False)
+    s[0], s[-1] = 0.0, total
+    positions = np.minimum(np.maximum.accumulate(s), total)
+    positions[-1] = total
+    at_corner = np.zeros(len(points), dtype=bool)
+    at_corner[[0, -1]] = True
+    captured: dict[int, float] = {}
+    for corner in find_corners(polygon, corner_angle_degrees, False):
+        position = knots[corner]
+        gap = np.abs(positions - position)
+        gap[[0, -1]] = np.inf  # the endpoints stay on the polyline's ends
+        index = int(np.argmin(gap))
+        if index not in captured or gap[index] < captured[index]:
+            captured[index] = gap[index]
+            positions[index] = position
+            at_corner[index] = True
+    # A captured point may have moved past its neighbours: they give way, the order kept.
+    for index in np.flatnonzero(at_corner):
+        positions[:index] = np.minimum(positions[:index], positions[index])
+        positions[index + 1 :] = np.maximum(positions[index + 1 :], positions[index])
+    return positions, at_corner
+
+
+def subdivide_to(polygon: np.ndarray, size: int, closed: bool = True) -> np.ndarray:
     """The same polygon with ``size`` vertices: extra vertices inserted along its edges.
 
     Geometrically nothing changes (every new vertex lies on an old edge), so a point on
     the result is a point on the input. Used to give every target the same array size,
-    so that a new target does not make JAX compile again.
+    so that a new target does not make JAX compile again. An open polyline keeps its first
+    and last points.
     """
+    if not closed:
+        return _subdivide_open(polygon, size)
     m = len(polygon)
     if size < m:
         raise ValueError(f"cannot subdivide {m} vertices down to {size}")
@@ -383,10 +527,30 @@ def subdivide_to(polygon: np.ndarray, size: int) -> np.ndarray:
     return np.concatenate(parts)
 
 
-def overlapping_edge_pairs(low: np.ndarray, high: np.ndarray, n: int):
+def _subdivide_open(polygon: np.ndarray, size: int) -> np.ndarray:
+    """:func:`subdivide_to` for an open polyline: ``size − 1`` points along its edges, then
+    its last point."""
+    m = len(polygon)
+    if size < m:
+        raise ValueError(f"cannot subdivide {m} vertices down to {size}")
+    edges = edge_vectors(polygon, False)
+    lengths = np.linalg.norm(edges, axis=1)
+    pieces = _allocate(lengths, size - 1) if size > m else np.ones(m - 1, dtype=int)
+    parts = [
+        start + edge * (np.arange(count) / count)[:, None]
+        for start, edge, count in zip(polygon[:-1], edges, pieces, strict=True)
+    ]
+    return np.concatenate([*parts, polygon[-1:]])
+
+
+def overlapping_edge_pairs(low: np.ndarray, high: np.ndarray, n: int, closed: bool = True):
     """Pairs ``(i, j)`` of edges whose boxes overlap, of ``m`` closed curves of ``n`` edges
     each (``low``, ``high``: ``[m·n, 2]``, the boxes' corners, curve by curve), within one
     curve and not neighbours along it.
+
+    ``closed=False``: the curves are open, so edge ``n − 1`` of each (from its last point
+    back to its first) is no edge and pairs nothing, and its first and last edges are not
+    neighbours.
 
     Sweep and prune on x: only edges whose x-ranges overlap are paired, ``O(n)`` pairs for a
     curve rather than ``n²``; the curves are moved apart along x so one sweep does them all.
@@ -405,21 +569,25 @@ def overlapping_edge_pairs(low: np.ndarray, high: np.ndarray, n: int):
     later = earlier + 1 + np.arange(total) - np.repeat(np.cumsum(counts) - counts, counts)
     i, j = order[earlier], order[later]
     gap = np.abs(i - j)
-    keep = (gap > 1) & (gap != n - 1)  # the shift keeps curves apart; neighbours share a point
+    if closed:
+        keep = (gap > 1) & (gap != n - 1)  # the shift keeps curves apart; neighbours share a point
+    else:
+        keep = (gap > 1) & (i % n != n - 1) & (j % n != n - 1)
     i, j = i[keep], j[keep]
     keep = (low[i, 1] <= high[j, 1]) & (low[j, 1] <= high[i, 1])
     return i[keep], j[keep]
 
 
-def segment_crossings(curve: np.ndarray) -> int:
-    """Number of pairs of non-adjacent edges of a closed polygon that cross.
+def segment_crossings(curve: np.ndarray, closed: bool = True) -> int:
+    """Number of pairs of non-adjacent edges of a polygon (closed, or an open polyline)
+    that cross.
 
     Only edge pairs whose boxes overlap are tested (:func:`overlapping_edge_pairs`).
     Touching without crossing does not count.
     """
     a = curve
     b = np.roll(curve, -1, axis=0)
-    i, j = overlapping_edge_pairs(np.minimum(a, b), np.maximum(a, b), len(curve))
+    i, j = overlapping_edge_pairs(np.minimum(a, b), np.maximum(a, b), len(curve), closed)
 
     def orientation(p: np.ndarray, q: np.ndarray, r: np.ndarray) -> np.ndarray:
         return (q[:, 0] - p[:, 0]) * (r[:, 1] - p[:, 1]) - (q[:, 1] - p[:, 1]) * (r[:, 0] - p[:, 0])
@@ -441,7 +609,7 @@ def turning_concentration(curve: np.ndarray, corners: int) -> float:
     return float(np.sort(turning)[::-1][:corners].sum() / turning.sum())
 
 
-def min_edge_ratio(curve: np.ndarray) -> float:
+def min_edge_ratio(curve: np.ndarray, closed: bool = True) -> float:
     """Shortest edge over mean edge: near 0 means points are bunching up."""
-    lengths = np.linalg.norm(edge_vectors(curve), axis=-1)
+    lengths = np.linalg.norm(edge_vectors(curve, closed), axis=-1)
     return float(lengths.min() / lengths.mean())

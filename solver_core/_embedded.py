@@ -512,7 +512,7 @@ def _crossing_blends(first: np.ndarray, second: np.ndarray) -> np.ndarray:
 
 
 def crossing_pairs(
-    first: np.ndarray, second: np.ndarray, rounding: float = _ROUNDING
+    first: np.ndarray, second: np.ndarray, rounding: float = _ROUNDING, closed: bool = True
 ) -> np.ndarray:
     """Edge pairs of ``(1 − s) first[k] + s second[k]`` that cross for some ``s`` in
     ``[0, 1]``, counted per blend.
@@ -525,7 +525,8 @@ def crossing_pairs(
     interval finds every ``s`` at which the pair crosses (a crossing is strict, so it lasts
     over an interval). Edges that only touch, or overlap along one line, do not cross, as
     for :func:`~solver_core._curves.segment_crossings`; side values below ``rounding`` times
-    the coordinates' size times the edges' reach count as zero (touching).
+    the coordinates' size times the edges' reach count as zero (touching). ``closed=False``:
+    the curves are open, with no edge from the last point to the first.
     """
     n = first.shape[1]
     broken = ~(np.isfinite(first).all(axis=(1, 2)) & np.isfinite(second).all(axis=(1, 2)))
@@ -534,13 +535,13 @@ def crossing_pairs(
         # Not a curve at all: counted as crossing, and the rest checked without it.
         counts[broken] = 1
         if not broken.all():
-            counts[~broken] = crossing_pairs(first[~broken], second[~broken], rounding)
+            counts[~broken] = crossing_pairs(first[~broken], second[~broken], rounding, closed)
         return counts
     starts = np.stack([first, second])  # each edge's first point, at s = 0 and s = 1
     ends = np.roll(starts, -1, axis=2)
     low = np.minimum(starts, ends).min(axis=0).reshape(-1, 2)
     high = np.maximum(starts, ends).max(axis=0).reshape(-1, 2)
-    e, f = _curves.overlapping_edge_pairs(low, high, n)
+    e, f = _curves.overlapping_edge_pairs(low, high, n, closed)
     if len(e) == 0:
         return counts
     at_0, at_1 = starts[0].reshape(-1, 2), starts[1].reshape(-1, 2)

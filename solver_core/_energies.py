@@ -6,7 +6,9 @@ The formulas are those of docs/method.md, "Energies" and "End condition" (the pa
 
 All functions are pure and shape-polymorphic over leading axes: a ``curve`` is
 ``shape=[..., n, 2]``, a ``field`` on it the same, a ``path`` is ``shape=[N, n, 2]``.
-Indices are periodic along the point axis.
+Indices are periodic along the point axis; with ``closed=False`` (a static flag) the curves
+are open polylines, their ``n − 1`` edges without the one from the last point back to the
+first, and no difference wraps around (docs/method.md, "Open curves").
 """
 
 from __future__ import annotations
@@ -32,7 +34,13 @@ def _smoothed_norm(x: jax.Array, eps: jax.Array | float) -> jax.Array:
     return jnp.sqrt(jnp.sum(x * x, axis=-1) + eps * eps)
 
 
-def bv2_norm(curve: jax.Array, field: jax.Array, weights: jax.Array, eps: jax.Array | float):
+def bv2_norm(
+    curve: jax.Array,
+    field: jax.Array,
+    weights: jax.Array,
+    eps: jax.Array | float,
+    closed: bool = True,
+):
     r"""ε-smoothed BV² norm of a field on a polygon (paper §4.2 and §4.4; docs/method.md).
 
     .. math::
@@ -48,10 +56,14 @@ def bv2_norm(curve: jax.Array, field: jax.Array, weights: jax.Array, eps: jax.Ar
         field: ``shape=[..., n, 2]``, the velocity at each vertex.
         weights: ``shape=[3]``, ``(μ0, μ1, μ2)``.
         eps: smoothing; 0 gives the exact (non-smooth) norm.
+        closed: ``False``: the open form, the sums over the ``n − 1`` edges (``J0``, ``J1``)
+            and the ``n − 2`` interior vertices (``J2``).
 
     Returns:
         ``shape=[...]``, the norm (not squared).
     """
+    if not closed:
+        return _open_bv2_norm(curve, field, weights, eps)
     n = curve.shape[-2]
     edge_length = _smoothed_norm(_forward(curve), eps / n)
     speed = _smoothed_norm(field, eps)
@@ -63,7 +75,20 @@ def bv2_norm(curve: jax.Array, field: jax.Array, weights: jax.Array, eps: jax.Ar
     return weights[0] * j0 + weights[1] * j1 + weights[2] * j2
 
 
-def h2_norm_squared(curve: jax.Array, field: jax.Array, weights: jax.Array):
+def _open_bv2_norm(curve, field, weights, eps):
+    """:func:`bv2_norm` of an open polyline: no term joins its last point to its first."""
+    n = curve.shape[-2]
+    edge_length = _smoothed_norm(jnp.diff(curve, axis=-2), eps / n)
+    speed = _smoothed_norm(field, eps)
+    field_step = jnp.diff(field, axis=-2)
+    j0 = 0.5 * jnp.sum(edge_length * (speed[..., :-1] + speed[..., 1:]), axis=-1)
+    j1 = jnp.sum(_smoothed_norm(field_step, eps / n), axis=-1)
+    derivative = field_step / edge_length[..., None]
+    j2 = jnp.sum(_smoothed_norm(jnp.diff(derivative, axis=-2), eps), axis=-1)
+    return weights[0] * j0 + weights[1] * j1 + weights[2] * j2
+
+
+def h2_norm_squared(curve: jax.Array, field: jax.Array, weights: jax.Array, closed: bool = True):
     r"""Squared H² (Sobolev) norm of a field on a polygon, by finite differences.
 
     .. math::
@@ -77,10 +102,15 @@ def h2_norm_squared(curve: jax.Array, field: jax.Array, weights: jax.Array):
         curve: ``shape=[..., n, 2]``.
         field: ``shape=[..., n, 2]``.
         weights: ``shape=[3]``, ``(λ0, λ1, λ2)``.
+        closed: ``False``: the open form, ``n − 1`` edges, the endpoints' weights
+            :math:`\bar ℓ` half their one edge, :math:`D^2v` at the ``n − 2`` interior
+            vertices.
 
     Returns:
         ``shape=[...]``, the squared norm.
     """
+    if not closed:
+        return _open_h2_norm_squared(curve, field, weights)
     edge_length = jnp.sqrt(jnp.sum(_forward(curve) ** 2, axis=-1) + _EDGE_FLOOR_SQ)
     vertex_weight = 0.5 * (jnp.roll(edge_length, 1, axis=-1) + edge_length)
     first = _forward(field) / edge_length[..., None]
@@ -91,8 +121,29 @@ def h2_norm_squared(curve: jax.Array, field: jax.Array, weights: jax.Array):
     return weights[0] * l2 + weights[1] * d1 + weights[2] * d2
 
 
+def _open_h2_norm_squared(curve, field, weights):
+    """:func:`h2_norm_squared` of an open polyline: no term joins its last point to its first."""
+    edge_length = jnp.sqrt(jnp.sum(jnp.diff(curve, axis=-2) ** 2, axis=-1) + _EDGE_FLOOR_SQ)
+    no_edge = jnp.zeros_like(edge_length[..., :1])
+    # An endpoint's weight is half of its one edge: the trapezoid rule on an open polyline.
+    vertex_weight = 0.5 * (
+        jnp.concatenate([no_edge, edge_length], -1) + jnp.concatenate([edge_length, no_edge], -1)
+    )
+    first = jnp.diff(field, axis=-2) / edge_length[..., None]
+    second = jnp.diff(first, axis=-2) / vertex_weight[..., 1:-1, None]
+    l2 = jnp.sum(vertex_weight * jnp.sum(field**2, axis=-1), axis=-1)
+    d1 = jnp.sum(edge_length * jnp.sum(first**2, axis=-1), axis=-1)
+    d2 = jnp.sum(vertex_weight[..., 1:-1] * jnp.sum(second**2, axis=-1), axis=-1)
+    return weights[0] * l2 + weights[1] * d1 + weights[2] * d2
+
+
 def step_speeds(
-    path: jax.Array, metric: str, weights: jax.Array, eps: jax.Array | float, rule: str
+    path: jax.Array,
+    metric: str,
+    weights: jax.Array,
+    eps: jax.Array | float,
+    rule: str,
+    closed: bool = True,
 ) -> jax.Array:
     """Metric speed ``‖v_i‖_{Γ_i}`` of each step of a path, ``shape=[N − 1]``.
 
@@ -100,29 +151,40 @@ def step_speeds(
     curve ``(Γ_i + Γ_{i+1})/2`` (``rule="midpoint"``, symmetric) or at ``Γ_i``
     (``rule="left"``, the paper's choice).
     """
-    squared = _step_speeds_squared(path, metric, weights, eps, rule)
+    squared = _step_speeds_squared(path, metric, weights, eps, rule, closed)
     return jnp.sqrt(squared)
 
 
-def _step_speeds_squared(path, metric, weights, eps, rule):
+def _step_speeds_squared(path, metric, weights, eps, rule, closed=True):
     steps = path.shape[0] - 1
     velocity = (path[1:] - path[:-1]) * steps
     base = 0.5 * (path[1:] + path[:-1]) if rule == "midpoint" else path[:-1]
     if metric == "bv2":
-        return bv2_norm(base, velocity, weights, eps) ** 2
-    return h2_norm_squared(base, velocity, weights)
+        return bv2_norm(base, velocity, weights, eps, closed) ** 2
+    return h2_norm_squared(base, velocity, weights, closed)
 
 
 def path_energy_jax(
-    path: jax.Array, metric: str, weights: jax.Array, eps: jax.Array | float, rule: str
+    path: jax.Array,
+    metric: str,
+    weights: jax.Array,
+    eps: jax.Array | float,
+    rule: str,
+    closed: bool = True,
 ) -> jax.Array:
     r"""Geodesic energy :math:`E(Γ) = Δt \sum_{i=1}^{N−1} \|v_i\|^2_{Γ_i}`."""
     steps = path.shape[0] - 1
-    return jnp.sum(_step_speeds_squared(path, metric, weights, eps, rule)) / steps
+    return jnp.sum(_step_speeds_squared(path, metric, weights, eps, rule, closed)) / steps
 
 
-def _edge_midpoints_and_vectors(curve: jax.Array) -> tuple[jax.Array, jax.Array]:
+def _edge_midpoints_and_vectors(curve: jax.Array, closed: bool = True):
+    """Edge midpoints and vectors, ``[n, 2]`` each. An open curve's edge from its last point
+    back to its first is the zero vector (at the last point): as a current it weighs
+    nothing, so every kernel sum keeps its ``n`` rows and blocks."""
     edges = _forward(curve)
+    if not closed:
+        real = (jnp.arange(curve.shape[-2]) < curve.shape[-2] - 1).astype(curve.dtype)
+        edges = edges * real[:, None]
     return curve + 0.5 * edges, edges
 
 
@@ -164,7 +226,9 @@ _DENSE_LIMIT = 1024 * 1024
 _BLOCK_ROWS = 256
 
 
-def kernel_inner(a: jax.Array, b: jax.Array, sigma, delta, kind: str = "currents") -> jax.Array:
+def kernel_inner(
+    a: jax.Array, b: jax.Array, sigma, delta, kind: str = "currents", closed: bool = True
+) -> jax.Array:
     r"""Kernel inner product of two polygons seen as currents (or varifolds).
 
     .. math::
@@ -175,9 +239,10 @@ def kernel_inner(a: jax.Array, b: jax.Array, sigma, delta, kind: str = "currents
 
     Args:
         a: ``shape=[n, 2]``; b: ``shape=[m, 2]``.
+        closed: ``False``: both are open polylines (``n − 1`` and ``m − 1`` edges).
     """
-    centres_a, edges_a = _edge_midpoints_and_vectors(a)
-    centres_b, edges_b = _edge_midpoints_and_vectors(b)
+    centres_a, edges_a = _edge_midpoints_and_vectors(a, closed)
+    centres_b, edges_b = _edge_midpoints_and_vectors(b, closed)
     rows = a.shape[0]
     if rows * b.shape[0] <= _DENSE_LIMIT or rows % _BLOCK_ROWS != 0:
         return _block_inner(centres_a, edges_a, centres_b, edges_b, sigma, delta, kind)
@@ -191,12 +256,12 @@ def kernel_inner(a: jax.Array, b: jax.Array, sigma, delta, kind: str = "currents
     return jnp.sum(jax.lax.map(block, (centres_a.reshape(shape), edges_a.reshape(shape))))
 
 
-def _reference_fidelity(curve, target, target_self, sigma, delta, kind):
+def _reference_fidelity(curve, target, target_self, sigma, delta, kind, closed=True):
     """The fidelity by plain autodiff-able sums: its derivative in anything but the curve."""
     return (
-        kernel_inner(curve, curve, sigma, delta, kind)
+        kernel_inner(curve, curve, sigma, delta, kind, closed)
         + target_self
-        - 2.0 * kernel_inner(curve, target, sigma, delta, kind)
+        - 2.0 * kernel_inner(curve, target, sigma, delta, kind, closed)
     )
 
 
@@ -276,15 +341,17 @@ def _safe_norms(edges):
     return jnp.maximum(jnp.linalg.norm(edges, axis=-1), 1e-300)
 
 
-def _fidelity_value_and_gradient(curve, target, sigma, delta, kind, gradient=True):
+def _fidelity_value_and_gradient(curve, target, sigma, delta, kind, gradient=True, closed=True):
     """``H(curve, target) − ⟨target, target⟩`` and its gradient in ``curve``'s vertices.
 
     One pass of the curve's edges against the curve's and the target's together: the value
     weighs them ``1`` and ``−2``; the gradient ``2`` (the self term is symmetric, so both of
     its factors contribute) and ``−2``. With ``gradient=False`` the gradient is ``None``.
+    ``closed=False``: open polylines, whose last edge slot is the zero edge (no vertex
+    moves it, so its gradient is dropped).
     """
-    centres, edges = _edge_midpoints_and_vectors(curve)
-    target_centres, target_edges = _edge_midpoints_and_vectors(target)
+    centres, edges = _edge_midpoints_and_vectors(curve, closed)
+    target_centres, target_edges = _edge_midpoints_and_vectors(target, closed)
     n, m = curve.shape[0], target.shape[0]
     others = jnp.concatenate([centres, target_centres])
     other_edges = jnp.concatenate([edges, target_edges])
@@ -309,30 +376,39 @@ def _fidelity_value_and_gradient(curve, target, sigma, delta, kind, gradient=Tru
         value, grad_c, grad_e = jnp.sum(values), grad_c.reshape(n, 2), grad_e.reshape(n, 2)
     if not gradient:
         return value, None
+    if not closed:
+        # The open curve's zero edge slot is a constant, not a function of its vertices.
+        real = (jnp.arange(n) < n - 1).astype(curve.dtype)[:, None]
+        grad_c, grad_e = grad_c * real, grad_e * real
     # Back to vertices: c_i = (γ_i + γ_{i+1})/2 and e_i = γ_{i+1} − γ_i, so vertex i
     # meets edges i − 1 and i.
     previous_c, previous_e = jnp.roll(grad_c, 1, axis=0), jnp.roll(grad_e, 1, axis=0)
     return value, 0.5 * (grad_c + previous_c) + previous_e - grad_e
 
 
-@functools.partial(jax.custom_jvp, nondiff_argnums=(5,))
-def fidelity_jax(curve, target, target_self, sigma, delta, kind: str = "currents"):
+@functools.partial(jax.custom_jvp, nondiff_argnums=(5, 6))
+def fidelity_jax(
+    curve, target, target_self, sigma, delta, kind: str = "currents", closed: bool = True
+):
     r"""Squared RKHS distance :math:`H(γ, λ) = ⟨γ,γ⟩ + ⟨λ,λ⟩ − 2⟨γ,λ⟩`.
 
     ``target_self`` is :math:`⟨λ, λ⟩`, a constant computed once per solve. Differentiable
     in every argument but ``kind``; its derivative in ``curve`` (all the solver needs) is
     computed with the value in one fused pass (:func:`_fidelity_value_and_gradient`), and
     the value alone by the same sums, so that a line search compares like with like.
+    ``closed=False``: both curves are open polylines.
     """
-    value, _ = _fidelity_value_and_gradient(curve, target, sigma, delta, kind, gradient=False)
+    value, _ = _fidelity_value_and_gradient(
+        curve, target, sigma, delta, kind, gradient=False, closed=closed
+    )
     return value + target_self
 
 
 @functools.partial(fidelity_jax.defjvp, symbolic_zeros=True)
-def _fidelity_jvp(kind, primals, tangents):
+def _fidelity_jvp(kind, closed, primals, tangents):
     curve, target, target_self, sigma, delta = primals
     d_curve, d_target, d_self, d_sigma, d_delta = tangents
-    value, gradient = _fidelity_value_and_gradient(curve, target, sigma, delta, kind)
+    value, gradient = _fidelity_value_and_gradient(curve, target, sigma, delta, kind, closed=closed)
     value = value + target_self
     tangent = jnp.zeros_like(value)
     if not isinstance(d_curve, SymbolicZero):
@@ -342,7 +418,7 @@ def _fidelity_jvp(kind, primals, tangents):
     if not all(isinstance(t, SymbolicZero) for t in (d_target, d_sigma, d_delta)):
         # Derivatives in the target or the kernel widths: rare, so by plain autodiff.
         def others(target, sigma, delta):
-            return _reference_fidelity(curve, target, target_self, sigma, delta, kind)
+            return _reference_fidelity(curve, target, target_self, sigma, delta, kind, closed)
 
         def dense(t, like):
             return jnp.zeros_like(like) if isinstance(t, SymbolicZero) else t

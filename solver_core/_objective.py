@@ -7,7 +7,9 @@ Promises: :func:`objective` is ``w_H H(Γ_N, γ_1) + E_ε(Γ)`` of the path that
 ``init`` of the optimiser's state and ``run_chunk``, which runs at most ``chunk`` iterations
 and says whether the stage converged; :func:`evaluator`, :func:`distance`,
 :func:`self_inner` and :func:`path_energy_jit` are the jitted figures of a path. Each is
-cached per configuration: a second solve of the same size compiles nothing.
+cached per configuration: a second solve of the same size compiles nothing. Each takes the
+static ``closed`` flag of the curves (``False``: open polylines, docs/method.md, "Open
+curves"), closed by default.
 """
 
 from __future__ import annotations
@@ -31,20 +33,22 @@ from ._precondition import precondition
 from ._problem import Fidelity, Problem
 
 
-def assemble_path(free: jax.Array, data: Problem) -> jax.Array:
+def assemble_path(free: jax.Array, data: Problem, closed: bool = True) -> jax.Array:
     """The full path from the free curves ``Γ_2 … Γ_N`` and the end mode of the stage.
 
     The last slot holds the end curve itself (relaxed stages), is ignored in favour of
     ``fixed_end`` (exact ends, fixed), or holds the end's arc-length positions along the
     target polygon in its first column (exact ends, sliding): then the end lies on the
     target by construction while its parametrisation is optimised, except at the points
-    pinned to the target's corners.
+    pinned to the target's corners (and, open, to its two endpoints).
     """
     slot = free[-1]
     pinned = data.corner_mask
     positions = (1.0 - pinned) * slot[:, 0] + pinned * data.corner_positions
     knots, polygon = data.end_knots, data.end_polygon
-    s = jnp.mod(positions, knots[-1])
+    # Around a closed target the positions wrap; along an open one `interp` holds them at
+    # its ends.
+    s = jnp.mod(positions, knots[-1]) if closed else positions
     slid = jnp.stack([jnp.interp(s, knots, polygon[:, 0]), jnp.interp(s, knots, polygon[:, 1])], -1)
     fixed = 1.0 - data.end_free - data.end_slide
     end = data.end_free * slot + data.end_slide * slid + fixed * data.fixed_end
@@ -58,8 +62,27 @@ def free_and_path(variables: jax.Array, data: Problem) -> tuple[jax.Array, jax.A
     return free, assemble_path(free, data)
 
 
+@host_jit
+def open_free_and_path(variables: jax.Array, data: Problem) -> tuple[jax.Array, jax.Array]:
+    """:func:`free_and_path` of open curves."""
+    free = precondition(variables, data, False)
+    return free, assemble_path(free, data, False)
+
+
+def free_and_path_of(closed: bool):
+    """:func:`free_and_path` for closed curves, :func:`open_free_and_path` for open ones."""
+    return free_and_path if closed else open_free_and_path
+
+
 def objective(
-    variables: jax.Array, data: Problem, *, metric: str, rule: str, kind: str, avoid: bool = False
+    variables: jax.Array,
+    data: Problem,
+    *,
+    metric: str,
+    rule: str,
+    kind: str,
+    avoid: bool = False,
+    closed: bool = True,
 ):
     """The stage's objective at the optimiser's ``variables``: the path energy at
     ``data.eps`` plus, while its weight is positive, the weighted end fidelity.
@@ -71,13 +94,13 @@ def objective(
     complete, so no line search accepts one: the barrier keeps the curves apart, the test
     makes sure of it at every frame Blender can play (a step can jump over a contact).
     """
-    path = assemble_path(precondition(variables, data), data)
-    energy = path_energy_jax(path, metric, data.weights, data.eps, rule)
+    path = assemble_path(precondition(variables, data, closed), data, closed)
+    energy = path_energy_jax(path, metric, data.weights, data.eps, rule, closed)
     terms = data.fidelity
 
     def with_fidelity():
         return data.fidelity_weight * fidelity_jax(
-            path[-1], terms.target, terms.target_self, terms.sigma, terms.delta, kind
+            path[-1], terms.target, terms.target_self, terms.sigma, terms.delta, kind, closed
         )
 
     # The exact-ends stage sets the weight to 0: skip the O(n²) kernel there.
@@ -109,7 +132,14 @@ WINDOW = 10
 
 @functools.cache
 def runners(
-    metric: str, rule: str, kind: str, method: str, memory: int, chunk: int, avoid: bool = False
+    metric: str,
+    rule: str,
+    kind: str,
+    method: str,
+    memory: int,
+    chunk: int,
+    avoid: bool = False,
+    closed: bool = True,
 ):
     """Jitted ``init`` and ``run_chunk`` for one configuration (cached: no retrace).
 
@@ -118,7 +148,9 @@ def runners(
     code for them costs 14–33% more per iteration than over the same numbers flat (three
     runs of docs/benchmarks.md's "Optimiser overhead"). The objective reshapes them back.
     """
-    stage_objective = functools.partial(objective, metric=metric, rule=rule, kind=kind, avoid=avoid)
+    stage_objective = functools.partial(
+        objective, metric=metric, rule=rule, kind=kind, avoid=avoid, closed=closed
+    )
 
     if method == "lbfgs":
         # Backtracking where a trial path may cross: such a path is infinite, and halving the
@@ -199,7 +231,8 @@ def runners(
             stop = converged | ~jnp.isfinite(value)
             if avoid:
                 # Half way to the trust radius: back to the host for new candidates.
-                path = assemble_path(precondition(variables.reshape(shape), data), data)
+                free = precondition(variables.reshape(shape), data, closed)
+                path = assemble_path(free, data, closed)
                 moved = displacement_sq(path, data.contact)
                 stop = stop | (moved > 0.25 * data.contact.trust_sq)
             window = (reference, counted)
@@ -219,19 +252,19 @@ def runners(
         variables, state = args[0], args[1]
         return variables, state, 0, 0, 0, (0, 0), 0
 
-    config = (metric, rule, kind, method, memory, chunk, avoid)
+    config = (metric, rule, kind, method, memory, chunk, avoid, closed)
     return jax.jit(init), PersistentJit(run_chunk, config, outputs)
 
 
 @functools.cache
-def evaluator(metric: str, rule: str, kind: str):
+def evaluator(metric: str, rule: str, kind: str, closed: bool = True):
     """Jitted figures of a finished path: ``(step speeds, end fidelity)`` of
     ``(path, weights, eps, fidelity)``."""
 
     def evaluate(path, weights, eps, terms: Fidelity):
-        speeds = step_speeds(path, metric, weights, eps, rule)
+        speeds = step_speeds(path, metric, weights, eps, rule, closed)
         fidelity = fidelity_jax(
-            path[-1], terms.target, terms.target_self, terms.sigma, terms.delta, kind
+            path[-1], terms.target, terms.target_self, terms.sigma, terms.delta, kind, closed
         )
         return speeds, fidelity
 
@@ -239,22 +272,26 @@ def evaluator(metric: str, rule: str, kind: str):
 
 
 @functools.cache
-def distance(kind: str):
+def distance(kind: str, closed: bool = True):
     """Jitted kernel distance of a curve to the problem's target: ``(curve, fidelity)``."""
     return host_jit(
         lambda curve, terms: fidelity_jax(
-            curve, terms.target, terms.target_self, terms.sigma, terms.delta, kind
+            curve, terms.target, terms.target_self, terms.sigma, terms.delta, kind, closed
         )
     )
 
 
 @functools.cache
-def self_inner(kind: str):
+def self_inner(kind: str, closed: bool = True):
     """Jitted kernel inner product of a curve with itself: ``(curve, sigma, delta)``."""
-    return host_jit(lambda curve, sigma, delta: kernel_inner(curve, curve, sigma, delta, kind))
+    return host_jit(
+        lambda curve, sigma, delta: kernel_inner(curve, curve, sigma, delta, kind, closed)
+    )
 
 
 @functools.cache
-def path_energy_jit(metric: str, rule: str):
+def path_energy_jit(metric: str, rule: str, closed: bool = True):
     """Jitted path energy ``Δt Σ ‖v_i‖²``: ``(path, weights, eps)``."""
-    return host_jit(lambda path, weights, eps: path_energy_jax(path, metric, weights, eps, rule))
+    return host_jit(
+        lambda path, weights, eps: path_energy_jax(path, metric, weights, eps, rule, closed)
+    )

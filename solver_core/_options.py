@@ -40,6 +40,11 @@ class SolverOptions:
     """Options of :func:`solver_core.geodesic`; every field has a documented default.
 
     Attributes:
+        closed: ``True`` (default) for closed curves; ``False`` morphs two open polylines
+            (strokes): the open forms of the metrics and the end fidelity, both endpoints
+            kept by resampling, the direction matched end to end instead of a start point,
+            and the first and last points ending exactly on the target's (docs/method.md,
+            "Open curves").
         metric: ``"bv2"`` (Finsler, keeps corners) or ``"h2"`` (Sobolev, smooths).
         steps: ``N``, curves in the path, both ends included.
         points: ``n``, vertices of every curve.
@@ -148,6 +153,7 @@ class SolverOptions:
     self_avoid: bool = True
     clearance: float = 1.0
     barrier_weight: float = 1e-3
+    closed: bool = True
 
     @classmethod
     def defaults(cls, metric: str = "bv2") -> SolverOptions:
@@ -247,6 +253,7 @@ class SolverOptions:
         if not 0 < float(self.corner_angle) < 180:
             raise InputError(f"corner_angle must be in (0, 180) degrees, got {self.corner_angle}")
         for name in (
+            "closed",
             "align_translation",
             "align_rotation",
             "exact_ends",

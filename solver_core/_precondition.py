@@ -9,6 +9,10 @@ end fidelity stiffens the end curve's smoothest modes, for the relaxed problem's
 :func:`slide_scale` is the sliding end's change of variables, from the band of the energy's
 Hessian in the end's arc-length positions (:func:`position_curvature`,
 :func:`banded_hessian`). Nothing here changes the problem: only how it is parametrised.
+
+Along a closed curve the modes are Fourier modes (FFT); along an open one (``closed=False``)
+they are the cosine modes of the orthonormal DCT-II, the eigenvectors of a second difference
+with free ends, as the Fourier modes are of a periodic one (docs/method.md, "Open curves").
 """
 
 from __future__ import annotations
@@ -17,7 +21,9 @@ import functools
 
 import jax
 import jax.numpy as jnp
+import jax.scipy.fft
 import numpy as np
+import scipy.fft
 
 from . import _curves
 from ._energies import fidelity_jax, path_energy_jax
@@ -38,7 +44,23 @@ def mix_in_time(spectrum, low, shared, xp):
     return xp.concatenate([smooth, fine], axis=1)
 
 
-def precondition(variables: jax.Array, data: Problem) -> jax.Array:
+def _to_modes(curves, closed: bool, xp):
+    """The curves' modes along the point axis: Fourier (closed) or cosine (open)."""
+    if closed:
+        return xp.fft.rfft(curves, axis=-2)
+    dct = jax.scipy.fft.dct if xp is jnp else scipy.fft.dct
+    return dct(curves, type=2, axis=-2, norm="ortho")
+
+
+def _from_modes(spectrum, n: int, closed: bool, xp):
+    """The inverse of :func:`_to_modes`, ``n`` points per curve."""
+    if closed:
+        return xp.fft.irfft(spectrum, n=n, axis=-2)
+    idct = jax.scipy.fft.idct if xp is jnp else scipy.fft.idct
+    return idct(spectrum, type=2, axis=-2, norm="ortho")
+
+
+def precondition(variables: jax.Array, data: Problem, closed: bool = True) -> jax.Array:
     """The free curves from the optimiser's variables: ``free = A^{-1/2} (T_ω^{-1/2} ⊗ I) y``.
 
     ``T_ω`` is the energy's coupling in time (a second difference), per Fourier mode ``ω``
@@ -51,14 +73,17 @@ def precondition(variables: jax.Array, data: Problem) -> jax.Array:
 
     While the end slides, its slot holds arc-length positions (first column) and has a
     change of variables of its own, ``end_matrix`` (see :func:`slide_scale`).
+
+    ``closed=False``: open curves, whose modes are cosine modes (``data.scales`` built by
+    :func:`preconditioner` with ``opts.closed`` false).
     """
     n = variables.shape[-2]
-    # The coupling in time is per Fourier mode: in relaxed stages the end fidelity stiffens
-    # the end curve's smoothest modes (see preconditioner).
+    # The coupling in time is per mode: in relaxed stages the end fidelity stiffens the end
+    # curve's smoothest modes (see preconditioner).
     spectrum = mix_in_time(
-        jnp.fft.rfft(variables, axis=-2), data.scales.time_scale_low, data.scales.time_scale, jnp
+        _to_modes(variables, closed, jnp), data.scales.time_scale_low, data.scales.time_scale, jnp
     )
-    free = jnp.fft.irfft(spectrum * data.scales.space_scale[:, :, None], n=n, axis=-2)
+    free = _from_modes(spectrum * data.scales.space_scale[:, :, None], n, closed, jnp)
     end_scale = data.end_matrix  # a matrix, or a vector (diagonal) for long curves (static)
     # While sliding, the end slot is decoupled in time: its variables are its own.
     if end_scale.ndim == 2:
@@ -70,8 +95,11 @@ def precondition(variables: jax.Array, data: Problem) -> jax.Array:
     return free.at[-1].set(end)
 
 
-def mean_edges(curves: np.ndarray) -> np.ndarray:
-    """Mean edge length of each closed curve of ``shape=[k, n, 2]``."""
+def mean_edges(curves: np.ndarray, closed: bool = True) -> np.ndarray:
+    """Mean edge length of each curve of ``shape=[k, n, 2]`` (closed, or open: its
+    ``n − 1`` edges)."""
+    if not closed:
+        return np.linalg.norm(np.diff(curves, axis=1), axis=-1).mean(axis=1)
     return np.linalg.norm(np.roll(curves, -1, axis=1) - curves, axis=-1).mean(axis=1)
 
 
@@ -101,10 +129,17 @@ def preconditioner(
     the energy alone says). The model per mode is then
     ``D^{1/2} (T + r_ω T_NN e eᵀ) D^{1/2}`` with ``D`` the curves' symbols, and the change
     of variables ``D^{-1/2} (T + r_ω T_NN e eᵀ)^{-1/2}``.
+
+    Open curves (``opts.closed`` false) have the same symbols at the cosine modes
+    ``k = 0 … n − 1``, ``s = 4 sin²(πk/2n)``: the eigenvalues of a second difference with
+    free ends, whose eigenvectors those modes are.
     """
     n, steps = opts.points, opts.steps
-    h = mean_edges(curves)[:, None]
-    s = 4.0 * np.sin(np.pi * np.arange(n // 2 + 1) / n) ** 2
+    h = mean_edges(curves, opts.closed)[:, None]
+    if opts.closed:
+        s = 4.0 * np.sin(np.pi * np.arange(n // 2 + 1) / n) ** 2
+    else:
+        s = 4.0 * np.sin(0.5 * np.pi * np.arange(n) / n) ** 2
     w0, w1, w2 = opts.weights
     if opts.metric == "h2":
         symbol = w0 + w1 * s / h**2 + w2 * s**2 / h**4
@@ -143,17 +178,18 @@ def preconditioner(
     )
 
 
-def precondition_inverse(free: np.ndarray, data: Problem) -> np.ndarray:
+def precondition_inverse(free: np.ndarray, data: Problem, closed: bool = True) -> np.ndarray:
     """The optimiser's variables for given free curves (inverse of :func:`precondition`)."""
     n = free.shape[-2]
-    spectrum = np.fft.rfft(free, axis=-2) * np.asarray(data.scales.space_scale_inverse)[:, :, None]
+    scale_inverse = np.asarray(data.scales.space_scale_inverse)[:, :, None]
+    spectrum = _to_modes(free, closed, np) * scale_inverse
     spectrum = mix_in_time(
         spectrum,
         np.asarray(data.scales.time_scale_low_inverse),
         np.asarray(data.scales.time_scale_inverse),
         np,
     )
-    variables = np.fft.irfft(spectrum, n=n, axis=-2)
+    variables = _from_modes(spectrum, n, closed, np)
     if float(data.end_slide) > 0:
         # The end slot holds positions, decoupled in time: its variables are its own.
         end_scale = np.asarray(data.end_matrix)
@@ -166,7 +202,7 @@ def precondition_inverse(free: np.ndarray, data: Problem) -> np.ndarray:
 
 
 @functools.cache
-def position_curvature(metric: str, rule: str):
+def position_curvature(metric: str, rule: str, closed: bool = True):
     """Jitted band of the path energy's Hessian in the sliding end's arc-length positions.
 
     A point at arc length ``s`` on a segment with unit tangent ``t`` moves by ``t ds``, so
@@ -185,7 +221,7 @@ def position_curvature(metric: str, rule: str):
     def curvature(path, tangents, weights, eps):
         def gradient(end):
             energy = functools.partial(path_energy_jax, metric=metric, weights=weights, eps=eps,
-                                       rule=rule)  # fmt: skip
+                                       rule=rule, closed=closed)  # fmt: skip
             return jax.grad(lambda end: energy(path.at[-1].set(end)))(end)
 
         colours = _colours(path.shape[1])
@@ -211,7 +247,7 @@ _STIFF_MODES = 1
 
 
 @functools.cache
-def end_stiffness(metric: str, rule: str, kind: str):
+def end_stiffness(metric: str, rule: str, kind: str, closed: bool = True):
     """Jitted ``r_ω``: the end fidelity's curvature over the energy's, per smooth mode.
 
     Each mode ``ω ≤ _STIFF_MODES`` of a displacement of the end curve is probed along x
@@ -241,11 +277,11 @@ def end_stiffness(metric: str, rule: str, kind: str):
 
         def energy(end):
             full = path.at[-1].set(end)
-            return path_energy_jax(full, metric, weights, eps, rule)
+            return path_energy_jax(full, metric, weights, eps, rule, closed)
 
         def fidelity(end):
             return fidelity_weight * fidelity_jax(
-                end, terms.target, terms.target_self, terms.sigma, terms.delta, kind
+                end, terms.target, terms.target_self, terms.sigma, terms.delta, kind, closed
             )
 
         end = path[-1]
@@ -273,7 +309,7 @@ def end_stiffening(
 ) -> np.ndarray:
     """The measured ``r_ω`` of :func:`preconditioner` at ``path`` (:func:`end_stiffness`),
     finite and not negative (the fidelity is not convex everywhere)."""
-    measure = end_stiffness(opts.metric, opts.rule, opts.fidelity)
+    measure = end_stiffness(opts.metric, opts.rule, opts.fidelity, opts.closed)
     ratios = np.asarray(measure(f64(path), weights, eps, fidelity_weight, terms))
     return np.clip(np.nan_to_num(ratios, nan=0.0, posinf=1e8), 0.0, 1e8)
 
@@ -284,15 +320,20 @@ def _colours(n: int) -> np.ndarray:
     return np.where(np.arange(n) < regular, np.arange(n) % 5, 5 + np.arange(n) - regular)
 
 
-def banded_hessian(products: np.ndarray) -> np.ndarray:
-    """The (cyclic, five-diagonal) band from :func:`position_curvature`'s products."""
+def banded_hessian(products: np.ndarray, closed: bool = True) -> np.ndarray:
+    """The five-diagonal band from :func:`position_curvature`'s products: cyclic for a
+    closed curve, not wrapping for an open one (its ends are not neighbours)."""
     n = products.shape[1]
     colours = _colours(n)
     band = np.zeros((n, n))
     rows = np.arange(n)
     for offset in range(-2, 3):
-        columns = (rows + offset) % n
-        band[rows, columns] = products[colours[columns], rows]
+        if closed:
+            rows_in, columns = rows, (rows + offset) % n
+        else:
+            rows_in = rows[(rows + offset >= 0) & (rows + offset < n)]
+            columns = rows_in + offset
+        band[rows_in, columns] = products[colours[columns], rows_in]
     return 0.5 * (band + band.T)
 
 
@@ -333,12 +374,12 @@ def slide_scale(
     """
     pinned = np.asarray(data.corner_mask)
     positions = np.asarray(data.corner_positions)
-    tangents = _curves.tangents_at_arclength(target_polygon, positions)
+    tangents = _curves.tangents_at_arclength(target_polygon, positions, opts.closed)
     tangents = tangents * (1.0 - pinned)[:, None]  # pinned points do not move
-    curvature = position_curvature(opts.metric, opts.rule)
+    curvature = position_curvature(opts.metric, opts.rule, opts.closed)
     products = np.asarray(curvature(f64(path), f64(tangents), data.weights, data.eps))
     if opts.points <= DENSE_SLIDE_POINTS:
-        return inverse_square_root(banded_hessian(products))
+        return inverse_square_root(banded_hessian(products, opts.closed))
     # An n × n matrix would cost O(n²) memory and time per evaluation: keep the band's
     # diagonal alone (a Jacobi scale), read straight off the products.
     n = products.shape[1]

@@ -1,8 +1,10 @@
 # SPDX-License-Identifier: GPL-3.0-or-later
-"""How good a morph looks: crossings, ballooning and bunching of a path of closed curves.
+"""How good a morph looks: crossings, ballooning and bunching of a path of curves.
 
 A path is ``shape=[N, n, 2]``: ``N`` curves, the source first and the target last, each with
-the same ``n`` vertices in corresponding order, last point not repeated. Every figure here is
+the same ``n`` vertices in corresponding order, last point not repeated. The curves are
+closed, or with ``closed=False`` open strokes, whose size is their diameter alone (an open
+curve encloses no area). Every figure here is
 a ratio or a count, so it does not change when the whole path is moved, turned or scaled: a
 path in the solver's normalised coordinates scores the same as in the caller's.
 
@@ -34,12 +36,12 @@ def _require_inbetweens(curves: int) -> None:
         raise ValueError(f"the path has {curves} curves: no in-betweens to measure")
 
 
-def crossing_curves(path: object) -> np.ndarray:
+def crossing_curves(path: object, closed: bool = True) -> np.ndarray:
     """Whether each curve of the path crosses itself, ``shape=[N]`` bool."""
-    return np.array([_curves.segment_crossings(curve) > 0 for curve in _as_path(path)])
+    return np.array([_curves.segment_crossings(curve, closed) > 0 for curve in _as_path(path)])
 
 
-def subframe_crossings(path: object, subframes: int = 8) -> int:
+def subframe_crossings(path: object, subframes: int = 8, closed: bool = True) -> int:
     """Crossing curves among the blends Blender shows between neighbouring keys.
 
     Blender plays a baked morph as linear blends ``(1 − s) Γ_k + s Γ_{k+1}`` of neighbouring
@@ -57,7 +59,7 @@ def subframe_crossings(path: object, subframes: int = 8) -> int:
     count = 0
     for first, second in itertools.pairwise(array):
         for blend in (1.0 - s) * first + s * second:
-            count += _curves.segment_crossings(blend) > 0
+            count += _curves.segment_crossings(blend, closed) > 0
     return int(count)
 
 
@@ -78,8 +80,19 @@ def size_ratios(path: object) -> tuple[float, float]:
     areas = np.abs(_areas(array))
     diameters = np.array([_curves.diameter(curve) for curve in array])
     area_ratio = np.max(areas[1:-1]) / max(areas[0], areas[-1])
-    diameter_ratio = np.max(diameters[1:-1]) / max(diameters[0], diameters[-1])
-    return float(area_ratio), float(diameter_ratio)
+    return float(area_ratio), _diameter_ratio(diameters)
+
+
+def diameter_ratio(path: object) -> float:
+    """The ``diameter_ratio`` of :func:`size_ratios` alone: the size figure of a path of
+    open curves, which enclose no area."""
+    array = _as_path(path)
+    _require_inbetweens(len(array))
+    return _diameter_ratio(np.array([_curves.diameter(curve) for curve in array]))
+
+
+def _diameter_ratio(diameters: np.ndarray) -> float:
+    return float(np.max(diameters[1:-1]) / max(diameters[0], diameters[-1]))
 
 
 def inside_out(path: object) -> int:
@@ -97,8 +110,11 @@ def inside_out(path: object) -> int:
     return int(np.sum(np.sign(areas[1:-1]) == -ends[0]))
 
 
-def path_quality(path: object, subframes: int = 8) -> dict:
+def path_quality(path: object, subframes: int = 8, closed: bool = True) -> dict:
     """Every figure of the path's quality, as plain ``int``/``float`` (JSON-ready).
+
+    With ``closed=False`` (open curves) ``area_ratio`` and ``inside_out`` are ``None``: an
+    open curve has no area nor winding, and its size is its diameter.
 
     Keys:
         inbetweens: ``N − 2``, the curves between the ends.
@@ -115,16 +131,19 @@ def path_quality(path: object, subframes: int = 8) -> dict:
         inside_out: :func:`inside_out`.
     """
     array = _as_path(path)
-    crossing = crossing_curves(array)
-    area_ratio, diameter_ratio = size_ratios(array)
+    crossing = crossing_curves(array, closed)
+    if closed:
+        area_ratio, diameters = size_ratios(array)
+    else:
+        area_ratio, diameters = None, diameter_ratio(array)
     return {
         "inbetweens": len(array) - 2,
         "crossing_inbetweens": int(np.sum(crossing[1:-1])),
         "subframe_blends": (len(array) - 1) * (int(subframes) - 1),
-        "subframe_crossings": subframe_crossings(array, subframes),
-        "crossing_steps": int(np.count_nonzero(_contact.blend_crossings(array))),
+        "subframe_crossings": subframe_crossings(array, subframes, closed),
+        "crossing_steps": int(np.count_nonzero(_contact.blend_crossings(array, closed))),
         "area_ratio": area_ratio,
-        "diameter_ratio": diameter_ratio,
-        "min_edge_ratio": float(min(_curves.min_edge_ratio(curve) for curve in array)),
-        "inside_out": inside_out(array),
+        "diameter_ratio": diameters,
+        "min_edge_ratio": float(min(_curves.min_edge_ratio(curve, closed) for curve in array)),
+        "inside_out": inside_out(array) if closed else None,
     }

@@ -40,7 +40,7 @@ from ._objective import (
     distance,
     evaluator,
     forget_value,
-    free_and_path,
+    free_and_path_of,
     path_energy_jit,
     runners,
     self_inner,
@@ -56,7 +56,7 @@ from ._precondition import (
 )
 from ._problem import Fidelity, Problem
 from ._result import GeodesicResult, Progress, Status
-from ._start import initial_path, match_ends
+from ._start import initial_path, match_direction, match_ends
 
 ProgressCallback = Callable[[Progress], object]
 
@@ -147,6 +147,9 @@ class SolverState:
     # Which end curves cross themselves ("the source", "the target", "both ends"), "" when
     # neither does: then no path avoids crossings, and the self-avoiding branch is skipped.
     crossing_ends: str = ""
+    # Open curves whose linear start crosses: no crossing-free start is known for them (the
+    # embedded start flows closed curves), so the self-avoiding branch is skipped.
+    no_crossing_free_start: bool = False
 
 
 class GeodesicSolver:
@@ -173,47 +176,73 @@ class GeodesicSolver:
             self.options.lbfgs_memory,
             self.options.chunk,
         )
-        self._init, self._run_chunk = runners(*config)
+        closed = self.options.closed
+        self._init, self._run_chunk = runners(*config, False, closed)
         # The self-avoiding stages' loop (compiled only when a solve needs it).
-        self._init_avoiding, self._run_avoiding = runners(*config, True)
+        self._init_avoiding, self._run_avoiding = runners(*config, True, closed)
+        self._free_and_path = free_and_path_of(closed)
 
     def init(self, source: object, target: object) -> SolverState:
         """Validate and normalise the inputs, build the initial path and the first stage."""
         enable_x64()
         started = time.perf_counter()
         opts = self.options
-        source_polygon = _curves.orient_counter_clockwise(_curves.as_curve(source, "source"))
-        target_polygon = _curves.orient_counter_clockwise(_curves.as_curve(target, "target"))
+        closed = opts.closed
+        source_polygon = _curves.as_curve(source, "source", closed)
+        target_polygon = _curves.as_curve(target, "target", closed)
+        if closed:
+            # An open stroke keeps its direction: match_ends may reverse the target instead.
+            source_polygon = _curves.orient_counter_clockwise(source_polygon)
+            target_polygon = _curves.orient_counter_clockwise(target_polygon)
         # With align_translation the target is solved on the source's centre and the centre's
         # straight travel is added back in postprocess.
         shift = np.zeros(2)
         if opts.align_translation:
-            shift = _curves.centroid(target_polygon) - _curves.centroid(source_polygon)
+            shift = _curves.centroid(target_polygon, closed) - _curves.centroid(
+                source_polygon, closed
+            )
             target_polygon = target_polygon - shift
         offset, scale = _curves.normalising_similarity(source_polygon, target_polygon)
         source_polygon = (source_polygon - offset) * scale
         target_polygon = (target_polygon - offset) * scale
-        start = _curves.resample_closed(source_polygon, opts.points, opts.corner_angle)
-        target = _curves.resample_closed(target_polygon, opts.points, opts.corner_angle)
-        target, angle = match_ends(start, target, opts)
+        start = _curves.resample(source_polygon, opts.points, opts.corner_angle, closed)
+        target = _curves.resample(target_polygon, opts.points, opts.corner_angle, closed)
+        if closed:
+            target, angle = match_ends(start, target, opts)
+        else:
+            target, angle, reversed_target = match_direction(start, target, opts)
+            if reversed_target:
+                # The end lands on the polygon reversed: its arc length runs with the target.
+                target_polygon = target_polygon[::-1].copy()
         initial = initial_path(start, target, opts.steps, opts.init, angle)
-        crossing_ends = _crossing_ends(initial[0], initial[-1])
+        crossing_ends = _crossing_ends(initial[0], initial[-1], closed)
+        no_crossing_free_start = (
+            not closed
+            and opts.self_avoid
+            and not crossing_ends
+            and bool(np.any(_contact.blend_crossings(initial, closed)))
+        )
 
         stages = plan_stages(opts)
 
         sigma, delta = opts.kernel_sigma, opts.kernel_delta
         terms = Fidelity(
             target=f64(target),
-            target_self=self_inner(opts.fidelity)(f64(target), f64(sigma), f64(delta)),
+            target_self=self_inner(opts.fidelity, closed)(f64(target), f64(sigma), f64(delta)),
             sigma=f64(sigma),
             delta=f64(delta),
         )
         # The target with a vertex count from a few fixed sizes, so a new target does not
         # compile again; geometrically the same polygon.
         bucket = max(4 * opts.points, 1 << (len(target_polygon) - 1).bit_length())
-        target_polygon = _curves.subdivide_to(target_polygon, bucket)
-        closed = np.concatenate([target_polygon, target_polygon[:1]])
-        knots = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(closed, axis=0), axis=1))])
+        target_polygon = _curves.subdivide_to(target_polygon, bucket, closed)
+        # The polygon the sliding end moves along, its first point repeated at the end when
+        # it is closed (the positions wrap around it).
+        end_polygon = (
+            np.concatenate([target_polygon, target_polygon[:1]]) if closed else target_polygon
+        )
+        steps_along = np.linalg.norm(np.diff(end_polygon, axis=0), axis=1)
+        knots = np.concatenate([[0.0], np.cumsum(steps_along)])
         weights = f64(opts.weights)
         # Figures of the initial path at the final ε, reported as `initial_energy`. The
         # end-fidelity weight is relative to the linear path's energy over the kernel
@@ -228,7 +257,7 @@ class GeodesicSolver:
         else:
             linear = initial_path(start, target, opts.steps, "linear", angle)
             linear_energy = _energy(linear, weights, final_eps, terms, opts)
-        start_distance = float(distance(opts.fidelity)(f64(start), terms))
+        start_distance = float(distance(opts.fidelity, closed)(f64(start), terms))
         fidelity_weight = f64(opts.fidelity_weight * linear_energy / max(start_distance, 1e-300))
         first_eps = f64(stages[0].eps)
         stiffening = self._end_stiffening(
@@ -239,7 +268,7 @@ class GeodesicSolver:
             fixed_end=f64(target),
             end_free=f64(1.0),
             end_slide=f64(0.0),
-            end_polygon=f64(closed),
+            end_polygon=f64(end_polygon),
             end_knots=f64(knots),
             corner_mask=jnp.zeros(opts.points),
             corner_positions=jnp.zeros(opts.points),
@@ -251,7 +280,7 @@ class GeodesicSolver:
             scales=preconditioner(initial[1:], opts, False, stiffening),
             contact=_contact.no_contact(),
         )
-        variables = f64(precondition_inverse(initial[1:], data))
+        variables = f64(precondition_inverse(initial[1:], data, closed))
         return SolverState(
             options=opts,
             stages=stages,
@@ -267,6 +296,7 @@ class GeodesicSolver:
             initial_path=initial,
             initial_data=data,
             crossing_ends=crossing_ends,
+            no_crossing_free_start=no_crossing_free_start,
         )
 
     def terminate(self, state: SolverState) -> bool:
@@ -350,7 +380,7 @@ class GeodesicSolver:
 
     def _with_contact(self, state: SolverState) -> Problem:
         """The problem with the self-avoidance data rebuilt at the current path."""
-        path = np.asarray(free_and_path(state.variables, state.data)[1])
+        path = np.asarray(self._free_and_path(state.variables, state.data)[1])
         margin = math.sqrt(float(state.data.contact.margin_sq))
         points = path.shape[1] * 2 * (path.shape[0] - 1)
         return state.data._replace(
@@ -362,12 +392,13 @@ class GeodesicSolver:
                 capacity=_PAIRS_PER_POINT * points,
                 barrier_capacity=_BARRIER_PAIRS_PER_POINT * points,
                 weight=state.data.contact.weight,
+                closed=self.options.closed,
             )
         )
 
-    @staticmethod
-    def _crosses(variables, data: Problem) -> bool:
-        return path_crosses(np.asarray(free_and_path(variables, data)[1]))
+    def _crosses(self, variables, data: Problem) -> bool:
+        path = np.asarray(self._free_and_path(variables, data)[1])
+        return path_crosses(path, self.options.closed)
 
     def _stage_limit(self, state: SolverState) -> int:
         # Relaxed stages before a branch's last are warm starts: a short budget is enough.
@@ -387,7 +418,9 @@ class GeodesicSolver:
             # The geodesic found crosses nowhere: it is the answer. With an end that crosses
             # itself every path crosses: there is nothing to avoid, and no embedded start.
             if stage.avoid and (
-                state.crossing_ends or not self._crosses(state.variables, state.data)
+                state.crossing_ends
+                or state.no_crossing_free_start
+                or not self._crosses(state.variables, state.data)
             ):
                 return dataclasses.replace(state, stage_index=len(state.stages))
             return self._start_branch(state, stage)
@@ -396,15 +429,16 @@ class GeodesicSolver:
     def _enter_stage(self, state: SolverState, stage: Stage) -> SolverState:
         """The state set up for ``stage``: its ε and end mode, and fresh variables."""
         data = state.data._replace(eps=f64(stage.eps))
-        free, path = (np.array(x) for x in free_and_path(state.variables, state.data))
+        free, path = (np.array(x) for x in self._free_and_path(state.variables, state.data))
         curves = path[1:]  # what each slot stands for (the end slot may hold positions)
+        closed = self.options.closed
         if stage.end == "fixed":
             # Land the relaxed end on the target polygon itself, keeping its order, so the
-            # morph ends exactly on the target; then the end is fixed.
-            positions, at_corner = _curves.arclength_in_order(
-                free[-1], state.target_polygon, self.options.corner_angle
-            )
-            end = _curves.evaluate_at_arclength(state.target_polygon, positions)
+            # morph ends exactly on the target; then the end is fixed. An open end's two
+            # endpoints land on the target's.
+            land = _curves.arclength_in_order if closed else _curves.arclength_in_order_open
+            positions, at_corner = land(free[-1], state.target_polygon, self.options.corner_angle)
+            end = _curves.evaluate_at_arclength(state.target_polygon, positions, closed)
             data = data._replace(
                 fixed_end=f64(end),
                 end_free=f64(0.0),
@@ -449,9 +483,11 @@ class GeodesicSolver:
         initial = state.initial_path
         # The guard refuses any path with a crossing blend, so the start must have none at
         # any s (the embedded start's promise), not only at the keys and mid-blends.
-        if np.any(_contact.blend_crossings(initial)):
+        closed = self.options.closed
+        # (Open curves reach here only with a linear start that crosses at no s.)
+        if closed and np.any(_contact.blend_crossings(initial)):
             initial = embedded_path(initial[0], initial[-1], self.options.steps)
-        spacing = 0.5 * (mean_edges(initial[[0, -1]]).sum())
+        spacing = 0.5 * (mean_edges(initial[[0, -1]], closed).sum())
         data = state.data
         energy = _energy(initial, data.weights, data.eps, data.fidelity, self.options)
         contact = _contact.no_contact()._replace(
@@ -463,7 +499,7 @@ class GeodesicSolver:
         state = dataclasses.replace(
             state,
             data=data._replace(contact=contact),
-            variables=f64(precondition_inverse(initial[1:], data)),
+            variables=f64(precondition_inverse(initial[1:], data, closed)),
         )
         return self._enter_stage(state, stage)
 
@@ -504,7 +540,7 @@ class GeodesicSolver:
                 stage, path, data.weights, data.eps, data.fidelity_weight, data.fidelity
             )
         data = data._replace(scales=preconditioner(curves, self.options, not relaxed, stiffening))
-        variables = f64(precondition_inverse(free, data))
+        variables = f64(precondition_inverse(free, data, self.options.closed))
         init = self._init_avoiding if stage.avoid else self._init
         return dataclasses.replace(
             state,
@@ -522,11 +558,10 @@ class GeodesicSolver:
         soft by the fourth power of the ratio. Changing variables drops L-BFGS's memory, so
         it is done only past a 25% drift.
         """
-        free, path = (np.array(x) for x in free_and_path(state.variables, state.data))
+        free, path = (np.array(x) for x in self._free_and_path(state.variables, state.data))
         curves = path[1:]
-        drift = np.max(
-            np.abs(np.log(mean_edges(curves) / np.asarray(state.data.scales.edge_scale)))
-        )
+        edges = mean_edges(curves, self.options.closed)
+        drift = np.max(np.abs(np.log(edges / np.asarray(state.data.scales.edge_scale))))
         if drift > math.log(1.25):
             return self._reset_variables(state, free, curves)
         return state
@@ -620,6 +655,11 @@ class GeodesicSolver:
         if state.crossing_ends and avoiding:
             verb = "cross themselves" if state.crossing_ends == "both ends" else "crosses itself"
             message += f"; {state.crossing_ends} {verb}, so crossings were not avoided"
+        elif avoiding and state.no_crossing_free_start:
+            message += (
+                "; the linear start of these open curves crosses itself and no crossing-free "
+                "start is known for open curves, so crossings were not avoided"
+            )
         elif avoiding and ranks[best][1] and not (state.cancelled or stopped_early):
             message += "; the path kept crosses itself at some frame (see blend_crossings)"
         cancelled = state.cancelled or stopped_early
@@ -641,7 +681,7 @@ class GeodesicSolver:
             history=history,
             crossings=chosen["crossings"],
             blend_crossings=chosen["blend_crossings"],
-            min_edge_ratio=min(_curves.min_edge_ratio(curve) for curve in path),
+            min_edge_ratio=min(_curves.min_edge_ratio(curve, opts.closed) for curve in path),
             options=opts,
         )
 
@@ -660,8 +700,8 @@ class GeodesicSolver:
     def _figures(self, state: SolverState, variables, data: Problem) -> dict:
         """A branch's path (normalised) and its figures, at the final ε."""
         opts = self.options
-        path = np.asarray(free_and_path(variables, data)[1])
-        evaluate = evaluator(opts.metric, opts.rule, opts.fidelity)
+        path = np.asarray(self._free_and_path(variables, data)[1])
+        evaluate = evaluator(opts.metric, opts.rule, opts.fidelity, opts.closed)
         figures = evaluate(f64(path), data.weights, f64(state.stages[-1].eps), data.fidelity)
         speeds, fidelity = (np.asarray(x) for x in figures)
         return {
@@ -669,22 +709,27 @@ class GeodesicSolver:
             "speeds": speeds,
             "fidelity": float(fidelity),
             "energy": float(np.sum(speeds**2) / (opts.steps - 1)),
-            "crossings": np.array([_curves.segment_crossings(curve) for curve in path]),
-            "blend_crossings": _contact.blend_crossings(path),
+            "crossings": np.array(
+                [_curves.segment_crossings(curve, opts.closed) for curve in path]
+            ),
+            "blend_crossings": _contact.blend_crossings(path, opts.closed),
             "finite": bool(np.all(np.isfinite(path)) and np.all(np.isfinite(speeds))),
         }
 
 
-def path_crosses(path: np.ndarray) -> bool:
+def path_crosses(path: np.ndarray, closed: bool = True) -> bool:
     """Whether some frame Blender can play of ``path`` (``[N, n, 2]``) crosses itself: a
     key, or a blend ``(1 − s) Γ_k + s Γ_{k+1}`` for any ``s`` in ``[0, 1]``. This decides
     whether the self-avoiding branch runs, so a geodesic whose keys are clean but whose
     blends between them cross is untangled too (the contact curves' count is asked as
     well, should rounding ever tell the two tests apart)."""
-    return bool(np.any(_contact.blend_crossings(path)) or np.any(_contact.contact_crossings(path)))
+    return bool(
+        np.any(_contact.blend_crossings(path, closed))
+        or np.any(_contact.contact_crossings(path, closed))
+    )
 
 
-def _crossing_ends(source: np.ndarray, target: np.ndarray) -> str:
+def _crossing_ends(source: np.ndarray, target: np.ndarray, closed: bool = True) -> str:
     """Which of the resampled ends crosses itself (or has no positive area, so it cannot
     be a simple counter-clockwise curve): ``"the source"``, ``"the target"``, ``"both
     ends"``, or ``""``.
@@ -693,7 +738,8 @@ def _crossing_ends(source: np.ndarray, target: np.ndarray) -> str:
     crossing term off, and the result's message says so (docs/method.md, "Self-avoidance").
     """
     crossing = [
-        _curves.segment_crossings(curve) > 0 or _curves.signed_area(curve) <= 0
+        _curves.segment_crossings(curve, closed) > 0
+        or (closed and _curves.signed_area(curve) <= 0)  # an open stroke bounds no area
         for curve in (source, target)
     ]
     return {
@@ -770,7 +816,8 @@ def _branch(opts: SolverOptions, relaxed_eps, paper: bool, branch: int) -> tuple
 
 def _energy(path: np.ndarray, weights, eps, terms: Fidelity, opts: SolverOptions) -> float:
     """Discrete energy ``Δt Σ ‖v_i‖²`` of a normalised path."""
-    speeds, _ = evaluator(opts.metric, opts.rule, opts.fidelity)(f64(path), weights, eps, terms)
+    evaluate = evaluator(opts.metric, opts.rule, opts.fidelity, opts.closed)
+    speeds, _ = evaluate(f64(path), weights, eps, terms)
     return float(jnp.sum(speeds**2)) / (opts.steps - 1)
 
 
@@ -787,12 +834,16 @@ def geodesic(
     progress: ProgressCallback | None = None,
     **options: object,
 ) -> GeodesicResult:
-    """Geodesic between two closed planar curves under the BV² or H² metric.
+    """Geodesic between two planar curves under the BV² or H² metric: closed curves, or with
+    ``closed=False`` two open polylines (strokes).
 
     Args:
         source: ``shape=[m, 2]``, any ``m >= 3``, closed (last point not repeated), either
-            orientation, any start point.
-        target: ``shape=[k, 2]``, likewise; ``k`` need not equal ``m``.
+            orientation, any start point; with ``closed=False`` an open polyline of ``m >= 2``
+            distinct points, from its first point to its last.
+        target: ``shape=[k, 2]``, likewise; ``k`` need not equal ``m``. An open target may
+            be morphed to end to end reversed, whichever matches the source best; either way
+            the path ends exactly on it, endpoints on endpoints.
         metric: ``"bv2"`` (Finsler; keeps corners sharp) or ``"h2"`` (Sobolev; smooths).
         steps: ``N``, curves in the path, both ends included.
         points: ``n``, vertices of each curve.
@@ -804,7 +855,7 @@ def geodesic(
         exact_ends: land the end exactly on the target (docs/method.md, "Optimisation").
         progress: called between chunks as ``progress(Progress(...))``; a true return value
             stops the solve (the result then has ``cancelled=True``).
-        **options: any other field of :class:`SolverOptions`.
+        **options: any other field of :class:`SolverOptions`, such as ``closed``.
 
     Returns:
         A :class:`GeodesicResult`.
@@ -838,6 +889,7 @@ def path_energy(
     eps: float | None = None,
     rule: str = "midpoint",
     normalise: bool = True,
+    closed: bool = True,
 ) -> float:
     """Discrete geodesic energy ``Δt Σ ‖v_i‖²`` of any path (docs/method.md, "Energies").
 
@@ -851,9 +903,12 @@ def path_energy(
         normalise: first map the path by the similarity that normalises its two end curves
             (docs/method.md, "Objects and normalisation"), so the value is in the units
             :func:`geodesic` reports.
+        closed: ``False``: the curves are open polylines (the open forms of the metrics).
     """
     enable_x64()
-    settings = SolverOptions.create(metric=metric, weights=weights, eps=eps, rule=rule)
+    settings = SolverOptions.create(
+        metric=metric, weights=weights, eps=eps, rule=rule, closed=closed
+    )
     try:
         array = np.array(path, dtype=np.float64)
     except (TypeError, ValueError) as error:
@@ -869,7 +924,7 @@ def path_energy(
         array = (array - offset) * scale
     eps_value = settings.eps if settings.metric == "bv2" else 0.0
     return float(
-        path_energy_jit(settings.metric, settings.rule)(
+        path_energy_jit(settings.metric, settings.rule, settings.closed)(
             jnp.asarray(array), jnp.asarray(settings.weights), eps_value
         )
     )

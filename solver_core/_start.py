@@ -2,7 +2,9 @@
 """Where a solve starts: the target's start point and the initial path.
 
 Promises: :func:`match_ends` rolls the resampled target so that its first point corresponds
-to the source's (and gives the rotation between them when asked); :func:`initial_path` is
+to the source's (and gives the rotation between them when asked); for open curves
+:func:`match_direction` keeps the target or its reverse, whichever the source's ends match
+best; :func:`initial_path` is
 the starting guess from there (docs/method.md, "Initialisation"). Both are deterministic
 functions of their inputs.
 """
@@ -32,7 +34,11 @@ def match_ends(start: np.ndarray, target: np.ndarray, opts: SolverOptions):
     solve then keeps the twist (docs/method.md, "Initialisation"). With ``match="energy"`` the
     best-ranked candidates are compared by the energy of their linear paths, in the solve's own
     metric, and the cheapest is kept.
+
+    Open curves have no start point to choose: :func:`match_direction` instead.
     """
+    if not opts.closed:
+        return match_direction(start, target, opts)[:2]
     count = _CANDIDATE_SHIFTS if opts.match == "energy" else 1
     shifts, angles = _curves.cyclic_shift_candidates(start, target, opts.align_rotation, count)
     if len(shifts) > 1:
@@ -48,11 +54,43 @@ def match_ends(start: np.ndarray, target: np.ndarray, opts: SolverOptions):
     return np.roll(target, -int(shifts[0]), axis=0), float(angles[0])
 
 
+def match_direction(start: np.ndarray, target: np.ndarray, opts: SolverOptions):
+    """An open target as it is or reversed (its last point first), the angle, and whether
+    it was reversed.
+
+    An open curve's ends must go to the other's ends, so the only correspondences are the two
+    directions. They are ranked as the closed curves' start points are (:func:`match_ends`):
+    by the correlation of the centred curves at no shift (its real part, or its modulus with
+    ``align_rotation``), and with ``match="energy"`` by the energy of the two linear paths.
+    On a tie the target is kept as given.
+    """
+    candidates = np.stack([target, target[::-1]])
+    a = _as_complex(start - start.mean(axis=0))
+    b = _as_complex(candidates - candidates.mean(axis=1, keepdims=True))
+    correlation = np.sum(np.conj(a)[None] * b, axis=1)
+    angles = np.angle(correlation) if opts.align_rotation else np.zeros(2)
+    if opts.match == "energy":
+        paths = initial_path(start, candidates, opts.steps, "linear", angles)
+        eps = opts.eps if opts.metric == "bv2" else 0.0
+        energies = _candidate_energies(opts.metric, opts.rule, False)(
+            f64(paths), f64(opts.weights), f64(eps)
+        )
+        score = -np.where(np.isfinite(energies), np.asarray(energies), np.inf)
+    else:
+        score = np.abs(correlation) if opts.align_rotation else correlation.real
+    best = int(np.argmax(score))  # the first on a tie: the target as given
+    return candidates[best], float(angles[best]), best == 1
+
+
+def _as_complex(points: np.ndarray) -> np.ndarray:
+    return points[..., 0] + 1j * points[..., 1]
+
+
 @functools.cache
-def _candidate_energies(metric: str, rule: str):
+def _candidate_energies(metric: str, rule: str, closed: bool = True):
     def energies(paths, weights, eps):
         def one(path):
-            return path_energy_jax(path, metric, weights, eps, rule)
+            return path_energy_jax(path, metric, weights, eps, rule, closed)
 
         # A few paths at a time: memory stays small for long curves and many steps.
         return jax.lax.map(one, paths, batch_size=8)
