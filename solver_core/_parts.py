@@ -1,5 +1,5 @@
 # SPDX-License-Identifier: GPL-3.0-or-later
-"""Morphs between two *sets* of closed curves: text and logos, islands with holes.
+"""Morphs between two *sets* of curves: text and logos, islands with holes, and strokes.
 
 A word in Blender's font is several closed splines: islands (the letters' outlines) and holes
 (the counters of A, B, O, P, 8, e). :func:`morph_parts` finds which curve is an island and
@@ -7,6 +7,10 @@ which a hole of which island (even-odd containment, as Blender fills 2D curves),
 parts of the source with those of the target, solves one :func:`solver_core.geodesic` per
 pair, lets an unpaired part grow from a point or shrink into one, and reports the figures of
 the whole morph in one :class:`MorphResult`.
+
+Open curves (strokes, ``source_closed``/``target_closed``) take part as islands of their
+own: they contain nothing and lie in nothing (an open stroke is not filled), may cross other
+curves, and pair only with open curves (docs/method.md, "Open curves").
 
 Everything here but :func:`morph_parts`' solves is NumPy (and SciPy's assignment solver,
 imported when a pairing is made): the module imports no JAX, so ``import solver_core`` stays
@@ -84,6 +88,8 @@ class PartPair:
             own index for an island).
         how: ``"geodesic"`` (both ends exist: a solve), ``"grow"`` (target only) or
             ``"shrink"`` (source only).
+        closed: the part's curves are closed; ``False`` for an open stroke (always an
+            island of its own).
     """
 
     source: int | None
@@ -91,6 +97,7 @@ class PartPair:
     kind: str
     island: int
     how: str
+    closed: bool = True
 
 
 @dataclass(frozen=True)
@@ -102,7 +109,8 @@ class MorphResult:
 
     Attributes:
         paths: one ``shape=[N, n_k, 2]`` float64 array per pair, in :attr:`pairs` order, in
-            the caller's coordinates; every curve counter-clockwise (as ``geodesic``'s).
+            the caller's coordinates; every closed curve counter-clockwise (as
+            ``geodesic``'s), every open one from its first point to its last.
         pairs: the :class:`PartPair` of each path: islands, each followed by its holes.
         parts: the :class:`GeodesicResult` of each pair solved as a geodesic, ``None`` for a
             part that grows or shrinks (or that a cancel left unsolved).
@@ -217,20 +225,31 @@ def points_inside(points: np.ndarray, polygon: np.ndarray, chunk: int = 256) -> 
     return inside
 
 
-def crossing_edge_pairs(curves: Sequence[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+def crossing_edge_pairs(
+    curves: Sequence[np.ndarray], closed: Sequence[bool] | None = None
+) -> tuple[np.ndarray, np.ndarray]:
     """Which curves cross which: one entry per pair of edges of *different* curves that
     cross, ``(first, second)`` the two curves' indices, ``first < second``.
 
     Sweep and prune on x over all edges at once (as :func:`_curves.overlapping_edge_pairs`
     does within one curve): only edges whose boxes overlap are tested. Touching without
-    crossing does not count, as in :func:`_curves.segment_crossings`.
+    crossing does not count, as in :func:`_curves.segment_crossings`. ``closed``, per
+    curve (all closed by default): an open curve has no edge from its last point back to
+    its first.
     """
     if len(curves) < 2:
         empty = np.zeros(0, dtype=int)
         return empty, empty
-    a = np.concatenate(curves)
-    b = np.concatenate([np.roll(curve, -1, axis=0) for curve in curves])
-    owner = np.repeat(np.arange(len(curves)), [len(curve) for curve in curves])
+    closed = [True] * len(curves) if closed is None else list(closed)
+    # Each edge by its first point: an open curve's last point starts none.
+    starts = [curve if shut else curve[:-1] for curve, shut in zip(curves, closed, strict=True)]
+    ends = [
+        np.roll(curve, -1, axis=0) if shut else curve[1:]
+        for curve, shut in zip(curves, closed, strict=True)
+    ]
+    a = np.concatenate(starts)
+    b = np.concatenate(ends)
+    owner = np.repeat(np.arange(len(curves)), [len(start) for start in starts])
     low, high = np.minimum(a, b), np.maximum(a, b)
     order = np.argsort(low[:, 0], kind="stable")
     upper = np.searchsorted(low[order, 0], high[order, 0], side="right")
@@ -253,7 +272,9 @@ def crossing_edge_pairs(curves: Sequence[np.ndarray]) -> tuple[np.ndarray, np.nd
 
 
 def morph_crossings(
-    paths: Sequence[np.ndarray], self_crossings: Sequence[np.ndarray | None] | None = None
+    paths: Sequence[np.ndarray],
+    self_crossings: Sequence[np.ndarray | None] | None = None,
+    closed: Sequence[bool] | None = None,
 ) -> np.ndarray:
     """Crossings of a morph at each step, ``shape=[N]`` int.
 
@@ -262,6 +283,7 @@ def morph_crossings(
         self_crossings: optionally, per part, its self-crossing counts ``shape=[N]``
             already known (a solved part's :attr:`GeodesicResult.crossings`), or ``None``
             to count them here.
+        closed: per part, whether its curves are closed (all, by default).
 
     Returns:
         Per step, the self-crossing edge pairs of every part's curve plus the edge pairs of
@@ -269,13 +291,14 @@ def morph_crossings(
     """
     steps = len(paths[0])
     known = self_crossings if self_crossings is not None else [None] * len(paths)
+    shut = [True] * len(paths) if closed is None else list(closed)
     counts = np.zeros(steps, dtype=int)
-    for path, crossings in zip(paths, known, strict=True):
+    for path, crossings, part_closed in zip(paths, known, shut, strict=True):
         if crossings is None:
-            crossings = [_curves.segment_crossings(curve) for curve in path]
+            crossings = [_curves.segment_crossings(curve, part_closed) for curve in path]
         counts += np.asarray(crossings, dtype=int)
     for step in range(steps):
-        counts[step] += len(crossing_edge_pairs([path[step] for path in paths])[0])
+        counts[step] += len(crossing_edge_pairs([path[step] for path in paths], shut)[0])
     return counts
 
 
@@ -334,10 +357,39 @@ class Structure:
     kinds: tuple[str, ...]
     islands: tuple[int, ...]
     depth: tuple[int, ...]
+    closed: tuple[bool, ...] = ()
+
+    def is_closed(self, index: int) -> bool:
+        """Whether curve ``index`` is closed (every curve is, when ``closed`` is empty)."""
+        return not self.closed or self.closed[index]
 
 
-def validated_curves(curves: object, name: str) -> list[np.ndarray]:
-    """Each curve checked by :func:`_curves.as_curve` and made counter-clockwise.
+def closed_flags(flags: object, count: int, name: str, default: bool = True) -> list[bool]:
+    """Per curve, whether it is closed: ``flags`` checked (one bool per curve), or
+    ``default`` for every curve when ``flags`` is ``None``.
+
+    Raises:
+        InputError: not a sequence of ``count`` bools.
+    """
+    if flags is None:
+        return [default] * count
+    try:
+        values = list(flags)  # type: ignore[call-overload]
+    except TypeError:
+        raise InputError(f"{name}_closed: expected one True or False per curve") from None
+    if len(values) != count or not all(isinstance(v, bool | np.bool_) for v in values):
+        raise InputError(
+            f"{name}_closed: expected {count} values of True or False (one per {name} curve), "
+            f"got {values!r}"
+        )
+    return [bool(v) for v in values]
+
+
+def validated_curves(
+    curves: object, name: str, closed: Sequence[bool] | None = None
+) -> list[np.ndarray]:
+    """Each curve checked by :func:`_curves.as_curve` and, closed, made counter-clockwise
+    (an open one keeps its direction). ``closed``: per curve (all closed by default).
 
     Raises:
         InputError: not a sequence of curves, no curve, or a bad curve (named by index).
@@ -353,25 +405,39 @@ def validated_curves(curves: object, name: str) -> list[np.ndarray]:
         raise InputError(f"{name} curves: expected a sequence of (m, 2) arrays") from None
     if not items:
         raise InputError(f"{name} curves: no curve given; a morph needs at least one each side")
-    return [
-        _curves.orient_counter_clockwise(_curves.as_curve(curve, f"{name} curve {index}"))
-        for index, curve in enumerate(items)
-    ]
+    shut = closed_flags(closed, len(items), name)
+    checked = []
+    for index, (curve, is_closed) in enumerate(zip(items, shut, strict=True)):
+        kind = "curve" if is_closed else "open curve"
+        valid = _curves.as_curve(curve, f"{name} {kind} {index}", is_closed)
+        checked.append(_curves.orient_counter_clockwise(valid) if is_closed else valid)
+    return checked
 
 
-def find_structure(curves: Sequence[np.ndarray], name: str = "curves") -> Structure:
+def find_structure(
+    curves: Sequence[np.ndarray], name: str = "curves", closed: Sequence[bool] | None = None
+) -> Structure:
     """Islands and holes by containment, as Blender fills a 2D curve (even-odd).
 
     A curve inside an odd number of the others is a hole of the innermost curve containing
     it (an island); inside an even number (0, or inside a hole) it is an island.
 
+    An open curve (``closed``, per curve; all closed by default) is an island of its own:
+    it bounds nothing, so it contains no curve and lies in none, and it may cross others.
+
     Args:
-        curves: validated closed curves (:func:`validated_curves`), ``shape=[m_i, 2]`` each.
+        curves: validated curves (:func:`validated_curves`), ``shape=[m_i, 2]`` each.
         name: ``"source"`` or ``"target"``, for error messages.
+        closed: per curve, whether it is closed.
 
     Raises:
-        InputError: two curves cross each other, or coincide, naming their indices.
+        InputError: two closed curves cross each other, or coincide, naming their indices.
     """
+    shut = closed_flags(closed, len(curves), name)
+    outlines = [index for index, is_closed in enumerate(shut) if is_closed]
+    if len(outlines) < len(curves):
+        inner = find_structure([curves[i] for i in outlines], name) if outlines else None
+        return _with_strokes(inner, outlines, shut)
     first, second = crossing_edge_pairs(curves)
     if len(first):
         pairs = sorted({(int(i), int(j)) for i, j in zip(first, second, strict=True)})
@@ -419,20 +485,38 @@ def find_structure(curves: Sequence[np.ndarray], name: str = "curves") -> Struct
     return Structure(tuple(kinds), tuple(islands), tuple(int(d) for d in depth))
 
 
+def _with_strokes(outlines: Structure | None, indices: Sequence[int], closed) -> Structure:
+    """The structure of all curves from that of the closed ones (``outlines``, of the
+    curves ``indices``): every open curve an island of depth 0, indices mapped back."""
+    kinds, islands, depth = ["island"] * len(closed), list(range(len(closed))), [0] * len(closed)
+    if outlines is not None:
+        for local, index in enumerate(indices):
+            kinds[index] = outlines.kinds[local]
+            islands[index] = indices[outlines.islands[local]]
+            depth[index] = outlines.depth[local]
+    return Structure(tuple(kinds), tuple(islands), tuple(depth), tuple(closed))
+
+
 # ---------------------------------------------------------------------------------------
 # Pairing
 
 
-def _features(curves: Sequence[np.ndarray], members: Sequence[int], frame: np.ndarray):
-    """Centroid and size (sqrt area) of the member curves in the frame that maps the box
-    ``frame = [low, high]`` to the unit square, ``shape=[len(members), 3]``."""
+def _features(
+    curves: Sequence[np.ndarray], members: Sequence[int], frame: np.ndarray, closed: bool = True
+):
+    """Centroid and size (sqrt area; an open curve's diameter) of the member curves in the
+    frame that maps the box ``frame = [low, high]`` to the unit square,
+    ``shape=[len(members), 3]``."""
     low, high = frame
     extent = np.maximum(high - low, np.finfo(float).tiny)
     rows = []
     for index in members:
         curve = curves[index]
-        position = (centroid(curve) - low) / extent
-        size = math.sqrt(abs(_curves.signed_area(curve)) / (extent[0] * extent[1]))
+        position = (centroid(curve, closed) - low) / extent
+        if closed:
+            size = math.sqrt(abs(_curves.signed_area(curve)) / (extent[0] * extent[1]))
+        else:
+            size = _curves.diameter(curve) / math.sqrt(extent[0] * extent[1])
         rows.append([*position, size])
     return np.array(rows).reshape(-1, 3)
 
@@ -473,17 +557,32 @@ def auto_pairing(
     sizes (sqrt area), both in those frames; :func:`scipy.optimize.linear_sum_assignment`
     minimises the total (rectangular: the extra islands of the larger set are left
     unpaired). The holes of two paired islands pair the same way, in the frames of the two
-    islands' boxes.
+    islands' boxes. Open curves pair among themselves the same way (their size their
+    diameter), never with a closed one.
     """
-    s_islands = [i for i, kind in enumerate(source_structure.kinds) if kind == "island"]
-    t_islands = [i for i, kind in enumerate(target_structure.kinds) if kind == "island"]
-    island_pairs = _assign(
-        _features(source, s_islands, _box(source)), _features(target, t_islands, _box(target))
-    )
+    island_pairs = []
+    for closed in (True, False):
+        s_islands = [
+            i
+            for i, kind in enumerate(source_structure.kinds)
+            if kind == "island" and source_structure.is_closed(i) == closed
+        ]
+        t_islands = [
+            i
+            for i, kind in enumerate(target_structure.kinds)
+            if kind == "island" and target_structure.is_closed(i) == closed
+        ]
+        if not s_islands and not t_islands:
+            continue
+        island_pairs += [
+            (None if r is None else s_islands[r], None if c is None else t_islands[c])
+            for r, c in _assign(
+                _features(source, s_islands, _box(source), closed),
+                _features(target, t_islands, _box(target), closed),
+            )
+        ]
     result: list[tuple[int | None, int | None]] = []
-    for r, c in island_pairs:
-        s = None if r is None else s_islands[r]
-        t = None if c is None else t_islands[c]
+    for s, t in island_pairs:
         result.append((s, t))
         s_holes = [] if s is None else _holes_of(source_structure, s)
         t_holes = [] if t is None else _holes_of(target_structure, t)
@@ -559,6 +658,14 @@ def check_pairing(
         if s is None and t is None:
             raise InputError(f"pairing entry {position}: (None, None) pairs nothing")
         if s is not None and t is not None:
+            s_open, t_open = not source_structure.is_closed(s), not target_structure.is_closed(t)
+            if s_open != t_open:
+                raise InputError(
+                    f"pairing entry {position} ({entry!r}): source curve {s} is "
+                    f"{'open' if s_open else 'closed'} and target curve {t} is "
+                    f"{'open' if t_open else 'closed'}; an open curve pairs only with an open "
+                    "one (pair each with None to shrink one and grow the other)"
+                )
             s_kind, t_kind = source_structure.kinds[s], target_structure.kinds[t]
             if s_kind != t_kind:
                 raise InputError(
@@ -603,6 +710,9 @@ def ordered_pairs(
     def kind_of(s: int | None, t: int | None) -> str:
         return source_structure.kinds[s] if s is not None else target_structure.kinds[t]
 
+    def closed_of(s: int | None, t: int | None) -> bool:
+        return source_structure.is_closed(s) if s is not None else target_structure.is_closed(t)
+
     def key(entry: tuple[int | None, int | None]) -> tuple[int, int]:
         s, t = entry
         return (0, s) if s is not None else (1, t)  # type: ignore[return-value]
@@ -620,7 +730,7 @@ def ordered_pairs(
     pairs: list[PartPair] = []
     for island in islands:
         index = len(pairs)
-        pairs.append(PartPair(*island, "island", index, _how(*island)))
+        pairs.append(PartPair(*island, "island", index, _how(*island), closed_of(*island)))
         for hole in sorted((h for h in holes if island_entry(h) == island), key=key):
             pairs.append(PartPair(*hole, "hole", index, _how(*hole)))
     return tuple(pairs)
@@ -688,13 +798,21 @@ def scaled_path(curve: np.ndarray, centres: np.ndarray, anchor: np.ndarray, grow
     return path
 
 
-def _straight_path(source, target, points: int, steps: int, corner_angle: float):
+def _straight_path(
+    source, target, points: int, steps: int, corner_angle: float, closed: bool = True
+):
     """A straight blend of the two ends resampled: the stand-in path of a part that a
     cancel left unsolved."""
-    start = _curves.resample_closed(source, points, corner_angle)
-    end = _curves.resample_closed(target, points, corner_angle)
-    shift, _ = _curves.best_cyclic_shift(start, end)
-    end = np.roll(end, -shift, axis=0)
+    start = _curves.resample(source, points, corner_angle, closed)
+    end = _curves.resample(target, points, corner_angle, closed)
+    if closed:
+        shift, _ = _curves.best_cyclic_shift(start, end)
+        end = np.roll(end, -shift, axis=0)
+    else:
+        # The direction whose ends lie nearer the source's, as the solve would match it.
+        flipped = end[::-1]
+        if np.sum((flipped - start) ** 2) < np.sum((end - start) ** 2):
+            end = flipped
     t = np.linspace(0.0, 1.0, steps)[:, None, None]
     return (1.0 - t) * start[None] + t * end[None]
 
@@ -703,11 +821,11 @@ def _straight_path(source, target, points: int, steps: int, corner_angle: float)
 # The morph
 
 
-def _plan(source_curves, target_curves, pairing):
-    source = validated_curves(source_curves, "source")
-    target = validated_curves(target_curves, "target")
-    source_structure = find_structure(source, "source")
-    target_structure = find_structure(target, "target")
+def _plan(source_curves, target_curves, pairing, source_closed=None, target_closed=None):
+    source = validated_curves(source_curves, "source", source_closed)
+    target = validated_curves(target_curves, "target", target_closed)
+    source_structure = find_structure(source, "source", source_closed)
+    target_structure = find_structure(target, "target", target_closed)
     if pairing is None:
         entries = auto_pairing(source, target, source_structure, target_structure)
     else:
@@ -720,6 +838,8 @@ def pair_parts(
     target_curves: Sequence[object],
     *,
     pairing: Sequence[tuple[int | None, int | None]] | None = None,
+    source_closed: Sequence[bool] | None = None,
+    target_closed: Sequence[bool] | None = None,
 ) -> tuple[PartPair, ...]:
     """The parts :func:`morph_parts` would make, in its order, without solving anything
     (NumPy and SciPy only: for showing the pairing before a solve).
@@ -727,7 +847,7 @@ def pair_parts(
     Raises:
         InputError: as :func:`morph_parts`, for the curves and the pairing.
     """
-    return _plan(source_curves, target_curves, pairing)[2]
+    return _plan(source_curves, target_curves, pairing, source_closed, target_closed)[2]
 
 
 def morph_parts(
@@ -736,9 +856,11 @@ def morph_parts(
     *,
     pairing: Sequence[tuple[int | None, int | None]] | None = None,
     progress: ProgressCallback | None = None,
+    source_closed: Sequence[bool] | None = None,
+    target_closed: Sequence[bool] | None = None,
     **geodesic_options: object,
 ) -> MorphResult:
-    """Morph a set of closed curves (islands with holes) into another.
+    """Morph a set of curves (islands with holes, and open strokes) into another.
 
     1. **Structure**: islands and holes by even-odd containment (:func:`find_structure`).
     2. **Pairing**: islands with islands, holes with holes of paired islands, by position
@@ -770,6 +892,10 @@ def morph_parts(
         target_curves: likewise.
         pairing: optional ``(source_index | None, target_index | None)`` per output part,
             over the curves' input indices; ``None`` on one side grows or shrinks the other.
+        source_closed, target_closed: per curve, ``True`` for a closed curve and ``False``
+            for an open stroke; by default every curve is as the ``closed`` option says
+            (closed). An open curve is an island of its own, never filled, solved with
+            ``closed=False``, and pairs only with an open one.
         progress: called as ``progress(Progress(...))`` during each solve: ``fraction``
             over the whole job (each solved part's share by its points), ``iteration`` the
             job's total, ``energy`` the running part's objective, ``stage`` prefixed
@@ -782,16 +908,21 @@ def morph_parts(
         A :class:`MorphResult`.
 
     Raises:
-        InputError: bad curves (fewer than 3 points, non-finite, zero area; named by side
-            and index), curves that cross each other or coincide, a bad ``pairing`` entry,
-            or bad options. Nothing is solved.
+        InputError: bad curves (fewer than 3 points, non-finite, zero area; an open one
+            fewer than 2 distinct points; named by side and index), closed curves that cross
+            each other or coincide, a bad ``pairing`` entry (an open curve with a closed one
+            among them), or bad options. Nothing is solved.
     """
     started = time.perf_counter()
     options = SolverOptions.create(**geodesic_options)
-    source, target, pairs = _plan(source_curves, target_curves, pairing)
+    source_closed = closed_flags(source_closed, _count(source_curves), "source", options.closed)
+    target_closed = closed_flags(target_closed, _count(target_curves), "target", options.closed)
+    source, target, pairs = _plan(
+        source_curves, target_curves, pairing, source_closed, target_closed
+    )
     lengths = [
-        max(_curves.curve_length(source[p.source]) if p.source is not None else 0.0,
-            _curves.curve_length(target[p.target]) if p.target is not None else 0.0)
+        max(_curves.curve_length(source[p.source], p.closed) if p.source is not None else 0.0,
+            _curves.curve_length(target[p.target], p.closed) if p.target is not None else 0.0)
         for p in pairs
     ]  # fmt: skip
     counts = part_points(lengths, options.points)
@@ -827,6 +958,8 @@ def morph_parts(
         settings = dict(geodesic_options)
         if counts[index] != options.points:
             settings["points"] = counts[index]
+        if pair.closed != options.closed:
+            settings["closed"] = pair.closed
         # The validated curves: ``geodesic``'s own checks leave them as they are, so one
         # curve each side gives exactly what ``geodesic`` gives for the caller's arrays.
         result = geodesic(
@@ -846,7 +979,7 @@ def morph_parts(
         if paths[index] is None and pair.how == "geodesic":
             paths[index] = _straight_path(
                 source[pair.source], target[pair.target], counts[index], options.steps,
-                options.corner_angle,
+                options.corner_angle, pair.closed,
             )  # fmt: skip
     # Islands first: a hole that grows or shrinks may follow its island's path.
     anchors: dict[int, np.ndarray] = {}
@@ -856,12 +989,13 @@ def morph_parts(
             continue
         grow = pair.how == "grow"
         end = target[pair.target] if grow else source[pair.source]
-        curve = _curves.resample_closed(end, counts[index], options.corner_angle)
+        curve = _curves.resample(end, counts[index], options.corner_angle, pair.closed)
         island = pairs[pair.island]
         if pair.kind == "island" or island.how != "geodesic":
-            # One similarity for an island and its holes: they stay inside it.
+            # One similarity for an island and its holes: they stay inside it. An open
+            # stroke grows from the centre of its arc length.
             if pair.kind == "island":
-                anchors[index] = interior_point(curve)
+                anchors[index] = interior_point(curve) if pair.closed else centroid(curve, False)
             anchor = anchors[pair.island]
             centres = np.repeat(anchor[None], options.steps, axis=0)
         else:
@@ -871,6 +1005,15 @@ def morph_parts(
 
     finished = tuple(paths)  # type: ignore[arg-type]
     return _summary(finished, pairs, tuple(parts), options, started, cancelled_in, len(solved))
+
+
+def _count(curves: object) -> int:
+    """How many curves a caller's sequence holds (0 where it is no sequence: the checks of
+    :func:`validated_curves` then say what is wrong)."""
+    try:
+        return len(curves)  # type: ignore[arg-type]
+    except TypeError:
+        return 0
 
 
 def _carried_once(point: np.ndarray, start: np.ndarray, end: np.ndarray) -> np.ndarray:
@@ -1066,22 +1209,24 @@ def _summary(
         seconds=time.perf_counter() - started,
         # A solved part's own figures, so one part gives exactly geodesic's.
         crossings=morph_crossings(
-            paths, [None if part is None else part.crossings for part in parts]
+            paths,
+            [None if part is None else part.crossings for part in parts],
+            [pair.closed for pair in pairs],
         ),
         holes_outside=holes_outside(paths, pairs),
         min_edge_ratio=min(
-            min(_curves.min_edge_ratio(curve) for curve in path)
+            min(_curves.min_edge_ratio(curve, pair.closed) for curve in path)
             if part is None
             else part.min_edge_ratio
-            for path, part in zip(paths, parts, strict=True)
+            for path, part, pair in zip(paths, parts, pairs, strict=True)
         ),
         options=options,
         blend_crossings=sum(
             (
-                _embedded.crossing_pairs(path[:-1], path[1:])
+                _embedded.crossing_pairs(path[:-1], path[1:], closed=pair.closed)
                 if part is None
                 else np.asarray(part.blend_crossings)
-                for path, part in zip(paths, parts, strict=True)
+                for path, part, pair in zip(paths, parts, pairs, strict=True)
             ),
             np.zeros(len(paths[0]) - 1, dtype=np.int64),
         ),

@@ -645,3 +645,80 @@ def test_a_hole_growing_or_shrinking_in_a_u_to_o_stays_inside_at_every_step(u_to
     # The tiny end is in the U's base (below its mouth, y < -0.4), not in the mouth.
     tiny = centres[0 if direction == "grow" else -1]
     assert tiny[1] < -0.4
+
+
+# ---------------------------------------------------------------------------------------
+# Open curves (strokes) among the parts
+
+
+def _stroke(start, end, bend=0.0, points=20):
+    t = np.linspace(0.0, 1.0, points)[:, None]
+    chord = np.asarray(end, float) - np.asarray(start, float)
+    normal = np.array([-chord[1], chord[0]])
+    return np.asarray(start, float) + t * chord + bend * np.sin(np.pi * t) * normal
+
+
+def test_open_strokes_are_islands_of_their_own_and_may_cross_others():
+    circle = _shapes.circle(48, 1.0, (0.0, 0.0))
+    # One stroke through the circle, one inside it: neither is a hole, neither is filled.
+    through = _stroke((-2.0, 0.0), (2.0, 0.0))
+    inside = _stroke((-0.3, 0.2), (0.3, 0.2))
+    curves = [circle, through, inside]
+    closed = [True, False, False]
+    found = _parts.find_structure(_parts.validated_curves(curves, "source", closed), "source",
+                                  closed)  # fmt: skip
+    assert found.kinds == ("island", "island", "island")
+    assert found.islands == (0, 1, 2)
+    assert found.closed == (True, False, False)
+
+
+def test_open_curves_pair_with_open_curves_only():
+    circle = _shapes.circle(48, 1.0, (0.0, 0.0))
+    stroke = _stroke((3.0, 0.0), (4.0, 0.0))
+    source, target = [circle, stroke], [moved(stroke, 0.0, 1.0), moved(circle, 0.5, 0.0)]
+    flags = {"source_closed": [True, False], "target_closed": [False, True]}
+    # The automatic pairing keeps strokes with strokes whatever their places.
+    pairs = _parts.pair_parts(source, target, **flags)
+    assert {(p.source, p.target, p.closed) for p in pairs} == {(0, 1, True), (1, 0, False)}
+    with pytest.raises(InputError, match="source curve 0 is closed and target curve 0 is open"):
+        _parts.pair_parts(source, target, pairing=[(0, 0), (1, 1)], **flags)
+    with pytest.raises(InputError, match="source_closed: expected 2 values"):
+        _parts.pair_parts(source, target, source_closed=[True], target_closed=[False, True])
+
+
+def test_a_stroke_and_an_outline_morph_part_by_part():
+    circle = _shapes.circle(48, 1.0, (0.0, 0.0))
+    stroke = _stroke((2.0, -1.0), (3.0, 1.0), bend=0.2)
+    morph = _parts.morph_parts(
+        [circle, stroke],
+        [moved(_shapes.circle(48, 1.3, (0.0, 0.0)), 0.2, 0.0), moved(stroke[::-1], 0.5, 0.0)],
+        source_closed=[True, False],
+        target_closed=[True, False],
+        points=32,
+        **FAST,
+    )
+    by_closed = {pair.closed: index for index, pair in enumerate(morph.pairs)}
+    stroke_path = morph.paths[by_closed[False]]
+    # The stroke is solved open: its ends exact, the reversed target matched end to end.
+    np.testing.assert_allclose(stroke_path[0][[0, -1]], stroke[[0, -1]], atol=1e-12)
+    np.testing.assert_allclose(
+        stroke_path[-1][[0, -1]], moved(stroke, 0.5, 0.0)[[0, -1]], atol=1e-12
+    )
+    assert morph.parts[by_closed[False]].options.closed is False
+    assert morph.parts[by_closed[True]].options.closed is True
+
+
+def test_a_stroke_without_a_partner_grows_from_the_middle_of_its_length():
+    stroke = _stroke((0.0, 0.0), (2.0, 0.0))
+    morph = _parts.morph_parts(
+        [_shapes.circle(48, 1.0, (5.0, 0.0))],
+        [_shapes.circle(48, 1.0, (5.0, 0.5)), stroke],
+        target_closed=[True, False],
+        points=32,
+        **FAST,
+    )
+    grown = next(i for i, pair in enumerate(morph.pairs) if pair.how == "grow")
+    assert morph.pairs[grown].closed is False
+    path = morph.paths[grown]
+    np.testing.assert_allclose(path[-1], _curves.resample_open(stroke, 32), atol=1e-15)
+    np.testing.assert_allclose(path[0].mean(axis=0), [1.0, 0.0], atol=1e-3)
