@@ -1,12 +1,12 @@
 # SPDX-License-Identifier: GPL-3.0-or-later
 """The bake: a solved path becomes a curve object with absolute shape keys.
 
-One cyclic spline per part of the morph (``n_k`` points each; one for a morph of two
-single curves), a basis and one shape key per step holding every spline's points in spline
-order, absolute (``use_relative = False``) so ``eval_time`` walks through them, with
-``eval_time`` keyframes that put the first step (the source) on the first frame and the
-last step (on the target) on the last frame. Every write is a ``foreach_set`` of whole
-arrays.
+One spline per part of the morph (``n_k`` points each; one for a morph of two single
+curves), cyclic for a closed part and open (``use_cyclic_u`` off) for an open stroke, a
+basis and one shape key per step holding every spline's points in spline order, absolute
+(``use_relative = False``) so ``eval_time`` walks through them, with ``eval_time``
+keyframes that put the first step (the source) on the first frame and the last step (on the
+target) on the last frame. Every write is a ``foreach_set`` of whole arrays.
 
 The bake either completes or leaves nothing: what it made is removed again, newest first,
 if any step fails. Only after the new object is complete is the morph it replaces (the one
@@ -83,6 +83,7 @@ def bake_morph(
     output_type: str,
     settings: dict[str, Any],
     result: Any,
+    cyclic: Sequence[bool] | None = None,
 ) -> bpy.types.Object:
     """Make the morph object and replace this pair's previous one.
 
@@ -100,6 +101,7 @@ def bake_morph(
         output_type: ``"poly"`` or ``"bezier"``.
         settings: stored on the object as JSON.
         result: the solver's result (:class:`solver_core.MorphResult`), stored in summary.
+        cyclic: each output spline closed (``use_cyclic_u``) or open; all closed by default.
 
     Returns:
         The new object.
@@ -123,6 +125,7 @@ def bake_morph(
             matrix_world,
             paths_local,
             looks,
+            [True] * len(paths_local) if cyclic is None else list(cyclic),
             frame_start,
             frame_end,
             timing,
@@ -152,6 +155,7 @@ def _build(
     matrix_world: np.ndarray,
     paths_local: list[np.ndarray],
     looks: Sequence[tuple[int, bool]],
+    cyclic: Sequence[bool],
     frame_start: int,
     frame_end: int,
     timing: str,
@@ -163,10 +167,10 @@ def _build(
     undo.append(lambda: bpy.data.curves.remove(curve))
     _copy_look(source.data, curve)
 
-    for path, (material_index, use_smooth) in zip(paths_local, looks, strict=True):
+    for path, (material_index, use_smooth), closed in zip(paths_local, looks, cyclic, strict=True):
         points = path.shape[1]
         spline = curve.splines.new("BEZIER" if output_type == "bezier" else "POLY")
-        spline.use_cyclic_u = True
+        spline.use_cyclic_u = closed
         spline.material_index = material_index
         spline.use_smooth = use_smooth
         if output_type == "bezier":
@@ -174,7 +178,7 @@ def _build(
             # Free handles: Blender must not recompute them, the keys hold the exact ones.
             for handle in ("handle_left_type", "handle_right_type"):
                 spline.bezier_points.foreach_set(handle, np.zeros(points, dtype=np.int32))
-            _write_bezier(spline.bezier_points, [path[0]])
+            _write_bezier(spline.bezier_points, [path[0]], [closed])
         else:
             spline.points.add(points - 1)
             xyzw = np.ones((points, 4), dtype=np.float32)
@@ -200,7 +204,7 @@ def _build(
         block.interpolation = "KEY_LINEAR"
         # A key holds every spline's points, in spline order.
         if output_type == "bezier":
-            _write_bezier(block.data, [path[step] for path in paths_local])
+            _write_bezier(block.data, [path[step] for path in paths_local], cyclic)
         else:
             co = np.concatenate([path[step] for path in paths_local])
             block.data.foreach_set("co", co.astype(np.float32).ravel())
@@ -226,11 +230,12 @@ def _build(
     return ob
 
 
-def _write_bezier(points: Any, splines: list[np.ndarray]) -> None:
-    """Write closed splines' points (``shape=[n_k, 3]`` each, in order) with their smooth
-    handles into one collection (a spline's points, or a shape key's for all splines)."""
-    # Each spline closes on itself: its handles come from its own neighbours only.
-    handles = [smooth_handles(co) for co in splines]
+def _write_bezier(points: Any, splines: list[np.ndarray], cyclic: Sequence[bool]) -> None:
+    """Write splines' points (``shape=[n_k, 3]`` each, in order; closed or open as
+    ``cyclic`` says) with their smooth handles into one collection (a spline's points, or a
+    shape key's for all splines)."""
+    # Each spline's handles come from its own neighbours only (a closed one's wrap around).
+    handles = [smooth_handles(co, closed) for co, closed in zip(splines, cyclic, strict=True)]
     for attribute, values in (
         ("co", splines),
         ("handle_left", [left for left, _ in handles]),

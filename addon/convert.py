@@ -67,10 +67,12 @@ def read_shape(ob: bpy.types.Object, role: str, depsgraph: bpy.types.Depsgraph) 
     the solver. Poly splines are their points; NURBS are tessellated by Blender. A text
     object is read through the curve Blender makes of it at ``depsgraph`` (its letters'
     outlines and holes, in the text's order), which is freed again: the text is not changed.
+    Open splines (``use_cyclic_u`` off: strokes) are read from their first point to their
+    last, and :attr:`~.geometry.Shape.cyclic` says which splines are open.
 
     Raises:
-        MorphError: the curve or text is empty, or a spline is open, has too few points or
-            non-finite coordinates.
+        MorphError: the curve or text is empty, or a spline has too few points (3 for a
+            closed one, 2 for an open one) or non-finite coordinates.
     """
     check_is_curve(ob, role)
     if ob.type == "FONT":
@@ -97,8 +99,8 @@ def _read_splines(
     curve: bpy.types.Curve,
     labels: tuple[str, ...] | None = None,
 ) -> Shape:
-    """The closed splines of ``curve`` (``ob``'s data, or the curve of its text) in world
-    space, checked; ``labels`` name them (default: their numbers)."""
+    """The splines of ``curve`` (``ob``'s data, or the curve of its text) in world space,
+    checked; ``labels`` name them (default: their numbers)."""
     splines = curve.splines
     several = len(splines) > 1
 
@@ -108,20 +110,14 @@ def _read_splines(
 
     for index, spline in enumerate(splines):
         count = len(spline.bezier_points) if spline.type == "BEZIER" else len(spline.points)
-        if count < 3:
+        if spline.use_cyclic_u and count < 3:
             raise MorphError(
                 f"{which(index)} has {count} point(s); a closed curve needs at least 3"
             )
-    for index, spline in enumerate(splines):
-        if not spline.use_cyclic_u:
-            what = (
-                f"the {role} '{ob.name}' has an open spline (spline {index} of {len(splines)})"
-                if several
-                else f"the {role} '{ob.name}' is an open spline"
-            )
+        if not spline.use_cyclic_u and count < 2:
             raise MorphError(
-                f"{what}; open curves are not supported yet: close it "
-                "(Edit Mode ▸ Curve ▸ Toggle Cyclic, Alt+C)"
+                f"{which(index)} is an open spline of {count} point(s); an open curve needs "
+                "at least 2"
             )
     matrix_world = np.array(ob.matrix_world, dtype=np.float64)
     outlines = []
@@ -139,6 +135,11 @@ def _read_splines(
     for index, world in enumerate(outlines):
         if not np.all(np.isfinite(world)):
             raise MorphError(f"{which(index)} has points with NaN or infinite coordinates")
+        if not splines[index].use_cyclic_u and np.all(np.ptp(world, axis=0) == 0.0):
+            raise MorphError(
+                f"{which(index)} is an open spline whose points all coincide; an open curve "
+                "needs at least 2 distinct points"
+            )
     return Shape(
         name=ob.name,
         splines=tuple(outlines),
@@ -147,6 +148,7 @@ def _read_splines(
         material_indices=tuple(int(spline.material_index) for spline in splines),
         smooth=tuple(bool(spline.use_smooth) for spline in splines),
         labels=labels or tuple(str(index) for index in range(len(splines))),
+        cyclic=tuple(bool(spline.use_cyclic_u) for spline in splines),
     )
 
 
@@ -180,7 +182,8 @@ def _letter_labels(
 
 
 def _bezier_points(spline: bpy.types.Spline) -> np.ndarray:
-    """Evaluated points of a cyclic Bezier spline (local space), closing point not repeated."""
+    """Evaluated points of a Bezier spline (local space): a cyclic one's closing point not
+    repeated, an open one's segments from its first anchor to its last, both included."""
     count = len(spline.bezier_points)
     arrays = {}
     for name in ("co", "handle_left", "handle_right"):
@@ -189,7 +192,9 @@ def _bezier_points(spline: bpy.types.Spline) -> np.ndarray:
         arrays[name] = [Vector(p) for p in flat.reshape(count, 3)]
     resolution = max(int(spline.resolution_u), 1)
     points: list[Vector] = []
-    for i in range(count):
+    cyclic = spline.use_cyclic_u
+    # An open spline has no segment from its last anchor back to its first.
+    for i in range(count if cyclic else count - 1):
         j = (i + 1) % count
         segment = interpolate_bezier(
             arrays["co"][i],
@@ -200,6 +205,8 @@ def _bezier_points(spline: bpy.types.Spline) -> np.ndarray:
         )
         # The segment's last point is the next segment's first.
         points.extend(segment[:-1])
+    if not cyclic:
+        points.append(arrays["co"][-1])
     return np.array(points, dtype=np.float64)
 
 
@@ -219,7 +226,8 @@ def mesh_vertices(ob: bpy.types.Object) -> np.ndarray:
 
 
 def _nurbs_points(spline: bpy.types.Spline) -> np.ndarray:
-    """Blender's tessellation of a NURBS spline (local space), closing point not repeated.
+    """Blender's tessellation of a NURBS spline (local space): a cyclic one's closing point
+    not repeated, an open one's every point.
 
     The spline is copied into a bare curve (no bevel, extrude or fill, so the mesh holds
     only the outline) on an object linked to no scene; both are removed before returning.
@@ -242,6 +250,6 @@ def _nurbs_points(spline: bpy.types.Spline) -> np.ndarray:
         if ob is not None:
             bpy.data.objects.remove(ob)
         bpy.data.curves.remove(curve)
-    if len(points) > 1 and np.allclose(points[0], points[-1]):
+    if spline.use_cyclic_u and len(points) > 1 and np.allclose(points[0], points[-1]):
         points = points[:-1]
     return points

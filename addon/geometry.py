@@ -26,17 +26,20 @@ ZERO_SIZE_ATOL = 1e-9
 
 @dataclass(frozen=True)
 class Shape:
-    """The closed splines of one curve or text object, read from Blender, in world space.
+    """The splines of one curve or text object, read from Blender, in world space.
 
     Attributes:
         name: the object's name, for messages.
         splines: one ``shape=[m_i, 3]`` float64 array of world coordinates per spline, in
-            the object's order, each closed (last point not repeated).
+            the object's order: a closed one's last point not repeated, an open one from its
+            first point to its last.
         is_2d: the curve data is 2D (``dimensions == '2D'``): its points lie in its local XY.
         matrix_world: ``shape=[4, 4]`` float64, the object's world matrix.
         material_indices: each spline's material slot index, for the bake.
         smooth: each spline's smooth shading flag, for the bake.
         labels: what reports call each spline: a text's letter, else the spline's number.
+        cyclic: each spline's ``use_cyclic_u``: closed (``True``) or open; empty means every
+            spline is closed.
     """
 
     name: str
@@ -46,6 +49,16 @@ class Shape:
     material_indices: tuple[int, ...] = ()
     smooth: tuple[bool, ...] = ()
     labels: tuple[str, ...] = ()
+    cyclic: tuple[bool, ...] = ()
+
+    def is_closed(self, index: int) -> bool:
+        """Whether spline ``index`` is closed (cyclic)."""
+        return not self.cyclic or self.cyclic[index]
+
+    @property
+    def closed_flags(self) -> tuple[bool, ...]:
+        """Every spline's :meth:`is_closed`, in order."""
+        return tuple(self.is_closed(index) for index in range(len(self.splines)))
 
     @property
     def points(self) -> np.ndarray:
@@ -214,6 +227,14 @@ def shared_plane(source: Shape, target: Shape) -> Plane:
 
     for shape in (source, target):
         for index, spline in enumerate(shape.splines):
+            if not shape.is_closed(index):
+                # An open stroke bounds no area; it needs only a length.
+                if diameter(spline) <= max(ZERO_SIZE_RTOL * size, ZERO_SIZE_ATOL):
+                    raise MorphError(
+                        f"{shape.spline_label(index)} is an open spline whose points all "
+                        "coincide; an open curve needs at least 2 distinct points"
+                    )
+                continue
             area = abs(signed_area(plane.to_plane(spline)))
             if area <= (ZERO_SIZE_RTOL * size) ** 2:
                 raise MorphError(
@@ -223,11 +244,19 @@ def shared_plane(source: Shape, target: Shape) -> Plane:
     return plane
 
 
-def smooth_handles(points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Catmull-Rom handles of a closed polygon ``shape=[n, 3]``: ``(left, right)``.
+def smooth_handles(points: np.ndarray, closed: bool = True) -> tuple[np.ndarray, np.ndarray]:
+    """Catmull-Rom handles of a polygon ``shape=[n, 3]``: ``(left, right)``.
 
     The Bezier curve through the points with these handles is C¹ and passes through every
-    point, so the baked shape keys stay exactly on the geodesic's vertices.
+    point, so the baked shape keys stay exactly on the geodesic's vertices. An open polygon
+    (``closed=False``) takes the one-sided difference at its two ends, where it has only one
+    neighbour.
     """
+    if not closed:
+        padded = np.concatenate([points[:1], points, points[-1:]])
+        tangent = (padded[2:] - padded[:-2]) / 6.0
+        # At an end the difference spans one edge, not two: the same handle length.
+        tangent[[0, -1]] *= 2.0
+        return points - tangent, points + tangent
     tangent = (np.roll(points, -1, axis=0) - np.roll(points, 1, axis=0)) / 6.0
     return points - tangent, points + tangent

@@ -53,6 +53,8 @@ class SolveRequest:
         pairing: ``(source index | None, target index | None)`` pairs that override how
             :func:`solver_core.morph_parts` pairs the parts; ``None`` lets it pair them.
         cache_directory: where JAX keeps compiled code between sessions; ``None`` for none.
+        source_closed, target_closed: per spline, closed (cyclic) or open; ``None`` when
+            every spline is closed.
     """
 
     source: tuple[np.ndarray, ...]
@@ -60,6 +62,16 @@ class SolveRequest:
     options: dict[str, Any]
     pairing: tuple[tuple[int | None, int | None], ...] | None = None
     cache_directory: str | None = None
+    source_closed: tuple[bool, ...] | None = None
+    target_closed: tuple[bool, ...] | None = None
+
+    def closed_flags(self) -> dict[str, tuple[bool, ...]]:
+        """The solver's keywords for the splines' closedness: none when every spline is
+        closed (the solver's default), so a request of closed curves solves as before."""
+        flags = {"source_closed": self.source_closed, "target_closed": self.target_closed}
+        if all(values is None or all(values) for values in flags.values()):
+            return {}
+        return {name: values for name, values in flags.items() if values is not None}
 
 
 def _request_key(request: SolveRequest) -> str:
@@ -72,6 +84,8 @@ def _request_key(request: SolveRequest) -> str:
             digest.update(repr(array.shape).encode())
             digest.update(array.tobytes())
     digest.update(repr(request.pairing).encode())
+    if request.closed_flags():  # closed curves only: the key as without the flags
+        digest.update(repr(sorted(request.closed_flags().items())).encode())
     # The cache folder changes where compiled code lives, not what a solve returns.
     digest.update(repr(sorted(request.options.items())).encode())
     return digest.hexdigest()
@@ -217,6 +231,7 @@ class SolveJob:
                 self.request.target,
                 progress=self._report,
                 **pairing,
+                **self.request.closed_flags(),
                 **self.request.options,
             )
         except BaseException as error:  # the owner must always hear back

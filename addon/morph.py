@@ -66,6 +66,8 @@ class MorphPlan:
             options=self.settings.solver_options(),
             pairing=self.settings.pairs(),
             cache_directory=cache_directory,
+            source_closed=self.source.closed_flags,
+            target_closed=self.target.closed_flags,
         )
 
     def describe(self) -> str:
@@ -143,7 +145,14 @@ def plan_morph(
     name = settings.name.strip() or f"{source.name} → {target.name}"
     source_xy = tuple(plane.to_plane(spline) for spline in source.splines)
     target_xy = tuple(plane.to_plane(spline) for spline in target.splines)
-    check_parts(source_xy, target_xy, settings.pairs(), f"'{source.name}' → '{target.name}'")
+    check_parts(
+        source_xy,
+        target_xy,
+        settings.pairs(),
+        f"'{source.name}' → '{target.name}'",
+        source.closed_flags,
+        target.closed_flags,
+    )
     return MorphPlan(
         source=source,
         target=target,
@@ -175,10 +184,12 @@ def check_parts(
     target_xy: tuple[np.ndarray, ...],
     pairing: tuple[tuple[int | None, int | None], ...] | None,
     what: str,
+    source_closed: tuple[bool, ...] | None = None,
+    target_closed: tuple[bool, ...] | None = None,
 ) -> None:
-    """Check, before any solve, that the splines can be paired (they do not cross each
-    other, and a pairing given by hand fits them): a refusal then comes at once, from the
-    main thread, like every other bad input.
+    """Check, before any solve, that the splines can be paired (closed ones do not cross
+    each other, and a pairing given by hand fits them: no open spline with a closed one): a
+    refusal then comes at once, from the main thread, like every other bad input.
 
     NumPy and SciPy only (:func:`solver_core.pair_parts` solves nothing, loads no JAX).
     One curve each side with no pairing has nothing to check.
@@ -191,7 +202,13 @@ def check_parts(
     from ..solver_core import InputError, pair_parts
 
     try:
-        pair_parts(source_xy, target_xy, pairing=pairing)
+        pair_parts(
+            source_xy,
+            target_xy,
+            pairing=pairing,
+            source_closed=source_closed,
+            target_closed=target_closed,
+        )
     except InputError as error:
         raise _rejected(error, what) from None
 
@@ -319,6 +336,7 @@ def bake_plan(plan: MorphPlan, result: Any) -> bpy.types.Object:
         matrix_world=plan.source.matrix_world,
         paths_world=paths_world,
         looks=spline_looks(plan.source, result.pairs),
+        cyclic=[getattr(pair, "closed", True) for pair in result.pairs],
         pairing=pairing_summary(result.pairs, plan.source, plan.target),
         flat=plan.source.is_2d,
         frame_start=plan.frame_start,

@@ -77,20 +77,27 @@ def _two_points():
     return {"source": "Two", "target": "B"}
 
 
-def _open_spline():
+def _open_spline_of_one_point():
     _pair()
-    make_poly("Open", square(), cyclic=False)
-    return {"source": "Open", "target": "B"}
+    make_poly("Dot", np.array([[0.0, 0.0]]), cyclic=False)
+    return {"source": "Dot", "target": "B"}
 
 
-def _open_among_several():
+def _open_spline_on_one_point():
     _pair()
-    ob = make_poly("Two Loops", square())
+    ob = make_poly("Loop And Dot", square())
     spline = ob.data.splines.new("POLY")
-    spline.points.add(3)
-    spline.points.foreach_set("co", np.c_[square() + 3, np.zeros(4), np.ones(4)].ravel())
+    spline.points.add(2)
+    spline.points.foreach_set("co", np.tile([5.0, 5.0, 0.0, 1.0], 3))
     spline.use_cyclic_u = False
-    return {"source": "Two Loops", "target": "B"}
+    return {"source": "Loop And Dot", "target": "B"}
+
+
+def _open_paired_with_closed():
+    _pair()
+    make_poly("Stroke", np.array([[0.0, 0.0], [1.0, 0.5], [2.0, 0.0]]), cyclic=False)
+    # Islands pair with islands, but a stroke only with a stroke.
+    return {"source": "Stroke", "target": "B", "pairing": "0:0"}
 
 
 def _crossing_splines():
@@ -169,10 +176,18 @@ CASES = {
     "the same object twice": (_same_object, "the same object 'A'"),
     "an empty curve": (_empty_curve, "'Empty' is an empty curve"),
     "fewer than 3 points": (_two_points, "'Two' has 2 point"),
-    "an open spline": (_open_spline, "'Open' is an open spline; open curves are not supported"),
-    "an open spline among several": (
-        _open_among_several,
-        r"'Two Loops' has an open spline \(spline 1 of 2\)",
+    "an open spline of one point": (
+        _open_spline_of_one_point,
+        "'Dot' is an open spline of 1 point.*an open curve needs at least 2",
+    ),
+    "an open spline whose points coincide": (
+        _open_spline_on_one_point,
+        r"'Loop And Dot' \(spline 1 of 2\) is an open spline whose points all coincide",
+    ),
+    "an open spline paired with a closed one": (
+        _open_paired_with_closed,
+        "the pairing does not fit these curves: pairing entry 0 .*source curve 0 is open and "
+        "target curve 0 is closed",
     ),
     "splines that cross each other": (_crossing_splines, "source curves 0 and 1 cross"),
     "a pairing that is not pairs": (_pairing_not_pairs, "pairing: '0-0' is not a source:target"),

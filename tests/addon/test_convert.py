@@ -13,6 +13,7 @@ from curve_helpers import (
     distance_to_segments,
     evaluated_edges,
     evaluated_points,
+    fingerprint,
     make_bezier_circle,
     make_curve,
     make_poly,
@@ -196,9 +197,52 @@ def test_empty_text_and_open_spline_among_several(extension) -> None:
         with pytest.raises(MorphError, match="the source 'Nothing' is an empty text"):
             convert.read_shape(ob, "source", _depsgraph())
         bpy.data.objects.remove(ob)
+    # An open spline among closed ones is read as it is, from its first point to its last.
     loops = make_curve("Loops", [square(), square() + 3, star() - 3], cyclic=[True, True, False])
-    with pytest.raises(
-        MorphError,
-        match=r"the target 'Loops' has an open spline \(spline 2 of 3\); open curves are not",
-    ):
-        convert.read_shape(loops, "target", _depsgraph())
+    shape = convert.read_shape(loops, "target", _depsgraph())
+    assert shape.cyclic == (True, True, False)
+    np.testing.assert_allclose(shape.splines[2][:, :2], star() - 3, atol=FLOAT32_ATOL)
+
+
+def _open_bezier(name: str) -> bpy.types.Object:
+    """A 2D open Bezier stroke of three anchors with automatic handles."""
+    curve = bpy.data.curves.new(name, "CURVE")
+    curve.dimensions = "2D"
+    spline = curve.splines.new("BEZIER")
+    spline.bezier_points.add(2)
+    for point, co in zip(spline.bezier_points, [(0, 0, 0), (1, 1, 0), (2, 0, 0)], strict=True):
+        point.co = co
+        point.handle_left_type = point.handle_right_type = "AUTO"
+    spline.use_cyclic_u = False
+    ob = bpy.data.objects.new(name, curve)
+    bpy.context.scene.collection.objects.link(ob)
+    bpy.context.view_layer.update()
+    return ob
+
+
+@pytest.mark.parametrize("kind", ["bezier", "poly", "nurbs"])
+def test_open_splines_are_read_as_blender_draws_them(extension, kind) -> None:
+    """Open Bezier, poly and NURBS splines are read from end to end, matching Blender's own
+    evaluation of the stroke (its mesh vertices), both endpoints included."""
+    convert = extension.addon.convert
+    stroke = np.array([[0.0, 0.0], [1.0, 1.0], [2.0, 0.0], [3.0, 1.0]])
+    if kind == "bezier":
+        ob = _open_bezier("Stroke")
+    else:
+        ob = make_poly("Stroke", stroke, cyclic=False, spline_type=kind.upper())
+        if kind == "nurbs":
+            ob.data.splines[0].use_endpoint_u = True
+            bpy.context.view_layer.update()
+    before = fingerprint(ob)
+    shape = convert.read_shape(ob, "source", _depsgraph())
+    assert shape.cyclic == (False,)
+    np.testing.assert_allclose(
+        shape.points, evaluated_points(ob, bpy.context.scene.frame_current), atol=FLOAT32_ATOL
+    )
+    first, last = shape.points[0], shape.points[-1]
+    if kind == "bezier":
+        anchors = [tuple(p.co) for p in ob.data.splines[0].bezier_points]
+        np.testing.assert_allclose([first, last], [anchors[0], anchors[-1]], atol=FLOAT32_ATOL)
+    elif kind == "poly":
+        np.testing.assert_allclose(shape.points[:, :2], stroke, atol=FLOAT32_ATOL)
+    assert fingerprint(ob) == before
