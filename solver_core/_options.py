@@ -40,11 +40,6 @@ class SolverOptions:
     """Options of :func:`solver_core.geodesic`; every field has a documented default.
 
     Attributes:
-        closed: ``True`` (default) for closed curves; ``False`` morphs two open polylines
-            (strokes): the open forms of the metrics and the end fidelity, both endpoints
-            kept by resampling, the direction matched end to end instead of a start point,
-            and the first and last points ending exactly on the target's (docs/method.md,
-            "Open curves").
         metric: ``"bv2"`` (Finsler, keeps corners) or ``"h2"`` (Sobolev, smooths).
         steps: ``N``, curves in the path, both ends included.
         points: ``n``, vertices of every curve.
@@ -116,6 +111,11 @@ class SolverOptions:
             lengths (of the two ends) that are not neighbours along it.
         barrier_weight: the barrier's weight, relative to the energy of the path it starts
             from.
+        closed: ``True`` (default) for closed curves; ``False`` morphs two open polylines
+            (strokes): the open forms of the metrics and the end fidelity, both endpoints
+            kept by resampling, the direction matched end to end instead of a start point,
+            and the first and last points ending exactly on the target's (docs/method.md,
+            "Open curves").
         relax_to_final_eps: with ``exact_ends`` and ``slide_end``, run the relaxed BV²
             continuation down to ``eps`` before the exact ends; ``False`` reaches the last ε
             in the exact-ends stages, whose iterations skip the kernel (docs/method.md;
