@@ -465,6 +465,7 @@ def test_message_status_and_summary(grown):
         "kind": "hole",
         "island": 0,
         "how": "grow",
+        "closed": True,
     }
     assert summary["parts"][1] is None and summary["parts"][0]["status"] == str(
         result.parts[0].status
