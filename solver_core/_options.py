@@ -111,6 +111,11 @@ class SolverOptions:
             lengths (of the two ends) that are not neighbours along it.
         barrier_weight: the barrier's weight, relative to the energy of the path it starts
             from.
+        closed: ``True`` (default) for closed curves; ``False`` morphs two open polylines
+            (strokes): the open forms of the metrics and the end fidelity, both endpoints
+            kept by resampling, the direction matched end to end instead of a start point,
+            and the first and last points ending exactly on the target's (docs/method.md,
+            "Open curves").
         relax_to_final_eps: with ``exact_ends`` and ``slide_end``, run the relaxed BV²
             continuation down to ``eps`` before the exact ends; ``False`` reaches the last ε
             in the exact-ends stages, whose iterations skip the kernel (docs/method.md;
@@ -153,6 +158,7 @@ class SolverOptions:
     self_avoid: bool = True
     clearance: float = 1.0
     barrier_weight: float = 1e-3
+    closed: bool = True
     compile_ahead: bool = True
 
     @classmethod
@@ -253,6 +259,7 @@ class SolverOptions:
         if not 0 < float(self.corner_angle) < 180:
             raise InputError(f"corner_angle must be in (0, 180) degrees, got {self.corner_angle}")
         for name in (
+            "closed",
             "align_translation",
             "align_rotation",
             "exact_ends",

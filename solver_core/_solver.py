@@ -41,7 +41,7 @@ from ._objective import (
     distance,
     evaluator,
     forget_value,
-    free_and_path,
+    free_and_path_of,
     path_energy_jit,
     runners,
     self_inner,
@@ -57,7 +57,7 @@ from ._precondition import (
 )
 from ._problem import Fidelity, Problem
 from ._result import GeodesicResult, Progress, Status
-from ._start import initial_path, match_ends
+from ._start import initial_path, match_direction, match_ends
 
 ProgressCallback = Callable[[Progress], object]
 
@@ -152,6 +152,9 @@ class SolverState:
     # Which end curves cross themselves ("the source", "the target", "both ends"), "" when
     # neither does: then no path avoids crossings, and the self-avoiding branch is skipped.
     crossing_ends: str = ""
+    # Open curves whose linear start crosses: no crossing-free start is known for them (the
+    # embedded start flows closed curves), so the self-avoiding branch is skipped.
+    no_crossing_free_start: bool = False
     # Whether the self-avoiding loop was sent to compile ahead (GeodesicSolver._compile_ahead).
     avoid_ahead: bool = False
 
@@ -180,42 +183,48 @@ class GeodesicSolver:
             self.options.lbfgs_memory,
             self.options.chunk,
         )
-        self._init, self._run_chunk = runners(*config)
+        closed = self.options.closed
+        self._init, self._run_chunk = runners(*config, False, closed)
         # The self-avoiding stages' loop (compiled only when a solve needs it).
-        self._init_avoiding, self._run_avoiding = runners(*config, True)
+        self._init_avoiding, self._run_avoiding = runners(*config, True, closed)
+        self._free_and_path = free_and_path_of(closed)
 
     def init(self, source: object, target: object) -> SolverState:
         """Validate and normalise the inputs, build the initial path and the first stage."""
         enable_x64()
         started = time.perf_counter()
         opts = self.options
-        source_polygon = _curves.orient_counter_clockwise(_curves.as_curve(source, "source"))
-        target_polygon = _curves.orient_counter_clockwise(_curves.as_curve(target, "target"))
+        closed = opts.closed
+        source_polygon = _curves.as_curve(source, "source", closed)
+        target_polygon = _curves.as_curve(target, "target", closed)
+        if closed:
+            # An open stroke keeps its direction: match_ends may reverse the target instead.
+            source_polygon = _curves.orient_counter_clockwise(source_polygon)
+            target_polygon = _curves.orient_counter_clockwise(target_polygon)
         # With align_translation the target is solved on the source's centre and the centre's
         # straight travel is added back in postprocess.
         shift = np.zeros(2)
         if opts.align_translation:
-            shift = _curves.centroid(target_polygon) - _curves.centroid(source_polygon)
+            shift = _curves.centroid(target_polygon, closed) - _curves.centroid(
+                source_polygon, closed
+            )
             target_polygon = target_polygon - shift
         offset, scale = _curves.normalising_similarity(source_polygon, target_polygon)
         source_polygon = (source_polygon - offset) * scale
         target_polygon = (target_polygon - offset) * scale
-        start = _curves.resample_closed(source_polygon, opts.points, opts.corner_angle)
-        target = _curves.resample_closed(target_polygon, opts.points, opts.corner_angle)
-        # The target with a vertex count from a few fixed sizes, so a new target does not
-        # compile again; geometrically the same polygon.
-        bucket = max(4 * opts.points, 1 << (len(target_polygon) - 1).bit_length())
-        target_polygon = _curves.subdivide_to(target_polygon, bucket)
-        closed = np.concatenate([target_polygon, target_polygon[:1]])
-        knots = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(closed, axis=0), axis=1))])
+        start = _curves.resample(source_polygon, opts.points, opts.corner_angle, closed)
+        target = _curves.resample(target_polygon, opts.points, opts.corner_angle, closed)
         stages = plan_stages(opts)
         sigma, delta = opts.kernel_sigma, opts.kernel_delta
         weights = f64(opts.weights)
         first_eps = f64(stages[0].eps)
-        # The iteration loop compiles on a background thread from here, while the rest of
-        # the set-up runs (its own small programs included): the sizes are known, and
-        # placeholders of those sizes stand in for values still to be computed.
+        # The target polygon gets a vertex count from a few fixed sizes, so a new target does
+        # not compile again (geometrically the same polygon): the sizes are known from here.
+        bucket = max(4 * opts.points, 1 << (len(target_polygon) - 1).bit_length())
         size = (opts.steps, opts.points, bucket)
+        # The iteration loop compiles on a background thread from here, while the rest of
+        # the set-up runs (its own small programs included); placeholders of the right sizes
+        # stand in for values still to be computed.
         self._compile_ahead(
             self._init,
             self._run_chunk,
@@ -223,8 +232,7 @@ class GeodesicSolver:
             lambda: _first_problem(
                 start,
                 target,
-                closed,
-                knots,
+                _end_polygon(_curves.subdivide_to(target_polygon, bucket, closed), closed),
                 initial_path(start, target, opts.steps, "linear", 0.0),
                 weights,
                 first_eps,
@@ -234,17 +242,29 @@ class GeodesicSolver:
                 opts,
             ),
         )
-
-        target, angle = match_ends(start, target, opts)
+        if closed:
+            target, angle = match_ends(start, target, opts)
+        else:
+            target, angle, reversed_target = match_direction(start, target, opts)
+            if reversed_target:
+                # The end lands on the polygon reversed: its arc length runs with the target.
+                target_polygon = target_polygon[::-1].copy()
         initial = initial_path(start, target, opts.steps, opts.init, angle)
-        crossing_ends = _crossing_ends(initial[0], initial[-1])
+        crossing_ends = _crossing_ends(initial[0], initial[-1], closed)
+        no_crossing_free_start = (
+            not closed
+            and opts.self_avoid
+            and not crossing_ends
+            and bool(np.any(_contact.blend_crossings(initial, closed)))
+        )
 
         terms = Fidelity(
             target=f64(target),
-            target_self=self_inner(opts.fidelity)(f64(target), f64(sigma), f64(delta)),
+            target_self=self_inner(opts.fidelity, closed)(f64(target), f64(sigma), f64(delta)),
             sigma=f64(sigma),
             delta=f64(delta),
         )
+        target_polygon = _curves.subdivide_to(target_polygon, bucket, closed)
         # Figures of the initial path at the final ε, reported as `initial_energy`. The
         # end-fidelity weight is relative to the linear path's energy over the kernel
         # distance of the two curves, so it means the same for any pair of shapes: with
@@ -258,7 +278,7 @@ class GeodesicSolver:
         else:
             linear = initial_path(start, target, opts.steps, "linear", angle)
             linear_energy = _energy(linear, weights, final_eps, terms, opts)
-        start_distance = float(distance(opts.fidelity)(f64(start), terms))
+        start_distance = float(distance(opts.fidelity, closed)(f64(start), terms))
         fidelity_weight = f64(opts.fidelity_weight * linear_energy / max(start_distance, 1e-300))
         stiffening = self._end_stiffening(
             stages[0], initial, weights, first_eps, fidelity_weight, terms
@@ -266,8 +286,7 @@ class GeodesicSolver:
         data = _first_problem(
             start,
             target,
-            closed,
-            knots,
+            _end_polygon(target_polygon, closed),
             initial,
             weights,
             first_eps,
@@ -278,8 +297,10 @@ class GeodesicSolver:
         )
         # A path that crosses now will likely still cross after the first branch: the
         # self-avoiding loop is then compiled ahead too.
-        avoid_ahead = self._compile_avoiding_ahead(initial, data, crossing_ends, size)
-        variables = f64(precondition_inverse(initial[1:], data))
+        avoid_ahead = not no_crossing_free_start and self._compile_avoiding_ahead(
+            initial, data, crossing_ends, size
+        )
+        variables = f64(precondition_inverse(initial[1:], data, closed))
         return SolverState(
             options=opts,
             stages=stages,
@@ -295,6 +316,7 @@ class GeodesicSolver:
             initial_path=initial,
             initial_data=data,
             crossing_ends=crossing_ends,
+            no_crossing_free_start=no_crossing_free_start,
             avoid_ahead=avoid_ahead,
         )
 
@@ -329,7 +351,7 @@ class GeodesicSolver:
             or (id(self._run_avoiding), size) in _AHEAD_SIZES
         ):
             return False
-        if not path_crosses(path):
+        if not path_crosses(path, opts.closed):
             return False
         # Placeholder contact data, of the shapes the stages' own have (every candidate list
         # is padded to its capacity): built at the source held still, with a clearance so
@@ -340,7 +362,7 @@ class GeodesicSolver:
             self._init_avoiding,
             self._run_avoiding,
             size,
-            lambda: _contact_problem(still, data._replace(contact=contact)),
+            lambda: _contact_problem(still, data._replace(contact=contact), opts.closed),
         )
         return True
 
@@ -419,13 +441,12 @@ class GeodesicSolver:
 
     def _with_contact(self, state: SolverState) -> Problem:
         """The problem with the self-avoidance data rebuilt at the current path."""
-        return _contact_problem(
-            np.asarray(free_and_path(state.variables, state.data)[1]), state.data
-        )
+        path = np.asarray(self._free_and_path(state.variables, state.data)[1])
+        return _contact_problem(path, state.data, self.options.closed)
 
-    @staticmethod
-    def _crosses(variables, data: Problem) -> bool:
-        return path_crosses(np.asarray(free_and_path(variables, data)[1]))
+    def _crosses(self, variables, data: Problem) -> bool:
+        path = np.asarray(self._free_and_path(variables, data)[1])
+        return path_crosses(path, self.options.closed)
 
     def _stage_limit(self, state: SolverState) -> int:
         # Relaxed stages before a branch's last are warm starts: a short budget is enough.
@@ -445,15 +466,21 @@ class GeodesicSolver:
             # The geodesic found crosses nowhere: it is the answer. With an end that crosses
             # itself every path crosses: there is nothing to avoid, and no embedded start.
             if stage.avoid and (
-                state.crossing_ends or not self._crosses(state.variables, state.data)
+                state.crossing_ends
+                or state.no_crossing_free_start
+                or not self._crosses(state.variables, state.data)
             ):
                 return dataclasses.replace(state, stage_index=len(state.stages))
             return self._start_branch(state, stage)
-        if not state.avoid_ahead and self._compile_avoiding_ahead(
-            np.asarray(free_and_path(state.variables, state.data)[1]),
-            state.data,
-            state.crossing_ends,
-            (self.options.steps, self.options.points, len(state.target_polygon)),
+        if (
+            not state.avoid_ahead
+            and not state.no_crossing_free_start
+            and self._compile_avoiding_ahead(
+                np.asarray(self._free_and_path(state.variables, state.data)[1]),
+                state.data,
+                state.crossing_ends,
+                (self.options.steps, self.options.points, len(state.target_polygon)),
+            )
         ):
             state = dataclasses.replace(state, avoid_ahead=True)
         return self._enter_stage(state, stage)
@@ -461,15 +488,16 @@ class GeodesicSolver:
     def _enter_stage(self, state: SolverState, stage: Stage) -> SolverState:
         """The state set up for ``stage``: its ε and end mode, and fresh variables."""
         data = state.data._replace(eps=f64(stage.eps))
-        free, path = (np.array(x) for x in free_and_path(state.variables, state.data))
+        free, path = (np.array(x) for x in self._free_and_path(state.variables, state.data))
         curves = path[1:]  # what each slot stands for (the end slot may hold positions)
+        closed = self.options.closed
         if stage.end == "fixed":
             # Land the relaxed end on the target polygon itself, keeping its order, so the
-            # morph ends exactly on the target; then the end is fixed.
-            positions, at_corner = _curves.arclength_in_order(
-                free[-1], state.target_polygon, self.options.corner_angle
-            )
-            end = _curves.evaluate_at_arclength(state.target_polygon, positions)
+            # morph ends exactly on the target; then the end is fixed. An open end's two
+            # endpoints land on the target's.
+            land = _curves.arclength_in_order if closed else _curves.arclength_in_order_open
+            positions, at_corner = land(free[-1], state.target_polygon, self.options.corner_angle)
+            end = _curves.evaluate_at_arclength(state.target_polygon, positions, closed)
             data = data._replace(
                 fixed_end=f64(end),
                 end_free=f64(0.0),
@@ -514,9 +542,11 @@ class GeodesicSolver:
         initial = state.initial_path
         # The guard refuses any path with a crossing blend, so the start must have none at
         # any s (the embedded start's promise), not only at the keys and mid-blends.
-        if np.any(_contact.blend_crossings(initial)):
+        closed = self.options.closed
+        # (Open curves reach here only with a linear start that crosses at no s.)
+        if closed and np.any(_contact.blend_crossings(initial)):
             initial = embedded_path(initial[0], initial[-1], self.options.steps)
-        spacing = 0.5 * (mean_edges(initial[[0, -1]]).sum())
+        spacing = 0.5 * (mean_edges(initial[[0, -1]], closed).sum())
         data = state.data
         energy = _energy(initial, data.weights, data.eps, data.fidelity, self.options)
         contact = _contact.no_contact()._replace(
@@ -528,7 +558,7 @@ class GeodesicSolver:
         state = dataclasses.replace(
             state,
             data=data._replace(contact=contact),
-            variables=f64(precondition_inverse(initial[1:], data)),
+            variables=f64(precondition_inverse(initial[1:], data, closed)),
         )
         return self._enter_stage(state, stage)
 
@@ -569,7 +599,7 @@ class GeodesicSolver:
                 stage, path, data.weights, data.eps, data.fidelity_weight, data.fidelity
             )
         data = data._replace(scales=preconditioner(curves, self.options, not relaxed, stiffening))
-        variables = f64(precondition_inverse(free, data))
+        variables = f64(precondition_inverse(free, data, self.options.closed))
         init = self._init_avoiding if stage.avoid else self._init
         return dataclasses.replace(
             state,
@@ -587,11 +617,10 @@ class GeodesicSolver:
         soft by the fourth power of the ratio. Changing variables drops L-BFGS's memory, so
         it is done only past a 25% drift.
         """
-        free, path = (np.array(x) for x in free_and_path(state.variables, state.data))
+        free, path = (np.array(x) for x in self._free_and_path(state.variables, state.data))
         curves = path[1:]
-        drift = np.max(
-            np.abs(np.log(mean_edges(curves) / np.asarray(state.data.scales.edge_scale)))
-        )
+        edges = mean_edges(curves, self.options.closed)
+        drift = np.max(np.abs(np.log(edges / np.asarray(state.data.scales.edge_scale))))
         if drift > math.log(1.25):
             return self._reset_variables(state, free, curves)
         return state
@@ -685,6 +714,11 @@ class GeodesicSolver:
         if state.crossing_ends and avoiding:
             verb = "cross themselves" if state.crossing_ends == "both ends" else "crosses itself"
             message += f"; {state.crossing_ends} {verb}, so crossings were not avoided"
+        elif avoiding and state.no_crossing_free_start:
+            message += (
+                "; the linear start of these open curves crosses itself and no crossing-free "
+                "start is known for open curves, so crossings were not avoided"
+            )
         elif avoiding and ranks[best][1] and not (state.cancelled or stopped_early):
             message += "; the path kept crosses itself at some frame (see blend_crossings)"
         cancelled = state.cancelled or stopped_early
@@ -706,7 +740,7 @@ class GeodesicSolver:
             history=history,
             crossings=chosen["crossings"],
             blend_crossings=chosen["blend_crossings"],
-            min_edge_ratio=min(_curves.min_edge_ratio(curve) for curve in path),
+            min_edge_ratio=min(_curves.min_edge_ratio(curve, opts.closed) for curve in path),
             options=opts,
         )
 
@@ -725,8 +759,8 @@ class GeodesicSolver:
     def _figures(self, state: SolverState, variables, data: Problem) -> dict:
         """A branch's path (normalised) and its figures, at the final ε."""
         opts = self.options
-        path = np.asarray(free_and_path(variables, data)[1])
-        evaluate = evaluator(opts.metric, opts.rule, opts.fidelity)
+        path = np.asarray(self._free_and_path(variables, data)[1])
+        evaluate = evaluator(opts.metric, opts.rule, opts.fidelity, opts.closed)
         figures = evaluate(f64(path), data.weights, f64(state.stages[-1].eps), data.fidelity)
         speeds, fidelity = (np.asarray(x) for x in figures)
         return {
@@ -734,22 +768,31 @@ class GeodesicSolver:
             "speeds": speeds,
             "fidelity": float(fidelity),
             "energy": float(np.sum(speeds**2) / (opts.steps - 1)),
-            "crossings": np.array([_curves.segment_crossings(curve) for curve in path]),
-            "blend_crossings": _contact.blend_crossings(path),
+            "crossings": np.array(
+                [_curves.segment_crossings(curve, opts.closed) for curve in path]
+            ),
+            "blend_crossings": _contact.blend_crossings(path, opts.closed),
             "finite": bool(np.all(np.isfinite(path)) and np.all(np.isfinite(speeds))),
         }
 
 
+def _end_polygon(target_polygon: np.ndarray, closed: bool) -> np.ndarray:
+    """The polygon the sliding end moves along, its first point repeated at the end when it
+    is closed (the positions wrap around it)."""
+    return np.concatenate([target_polygon, target_polygon[:1]]) if closed else target_polygon
+
+
 def _first_problem(
-    start, target, closed, knots, initial, weights, eps, fidelity_weight, terms, stiffening, opts
+    start, target, end_polygon, initial, weights, eps, fidelity_weight, terms, stiffening, opts
 ) -> Problem:
-    """The problem a solve starts with (the first stage's, relaxed end, no contact)."""
+    """The problem a solve starts with (the first stage's: relaxed end, no contact)."""
+    knots = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(end_polygon, axis=0), axis=1))])
     return Problem(
         start=f64(start),
         fixed_end=f64(target),
         end_free=f64(1.0),
         end_slide=f64(0.0),
-        end_polygon=f64(closed),
+        end_polygon=f64(end_polygon),
         end_knots=f64(knots),
         corner_mask=jnp.zeros(opts.points),
         corner_positions=jnp.zeros(opts.points),
@@ -777,7 +820,7 @@ def _chunk_arguments(variables, optimiser_state, data, budget, opts, window=(mat
     )
 
 
-def _contact_problem(path: np.ndarray, data: Problem) -> Problem:
+def _contact_problem(path: np.ndarray, data: Problem, closed: bool) -> Problem:
     """``data`` with the self-avoidance data built at ``path`` (``[N, n, 2]``), keeping its
     clearance and weight."""
     margin = math.sqrt(float(data.contact.margin_sq))
@@ -791,20 +834,24 @@ def _contact_problem(path: np.ndarray, data: Problem) -> Problem:
             capacity=_PAIRS_PER_POINT * points,
             barrier_capacity=_BARRIER_PAIRS_PER_POINT * points,
             weight=data.contact.weight,
+            closed=closed,
         )
     )
 
 
-def path_crosses(path: np.ndarray) -> bool:
+def path_crosses(path: np.ndarray, closed: bool = True) -> bool:
     """Whether some frame Blender can play of ``path`` (``[N, n, 2]``) crosses itself: a
     key, or a blend ``(1 − s) Γ_k + s Γ_{k+1}`` for any ``s`` in ``[0, 1]``. This decides
     whether the self-avoiding branch runs, so a geodesic whose keys are clean but whose
     blends between them cross is untangled too (the contact curves' count is asked as
     well, should rounding ever tell the two tests apart)."""
-    return bool(np.any(_contact.blend_crossings(path)) or np.any(_contact.contact_crossings(path)))
+    return bool(
+        np.any(_contact.blend_crossings(path, closed))
+        or np.any(_contact.contact_crossings(path, closed))
+    )
 
 
-def _crossing_ends(source: np.ndarray, target: np.ndarray) -> str:
+def _crossing_ends(source: np.ndarray, target: np.ndarray, closed: bool = True) -> str:
     """Which of the resampled ends crosses itself (or has no positive area, so it cannot
     be a simple counter-clockwise curve): ``"the source"``, ``"the target"``, ``"both
     ends"``, or ``""``.
@@ -813,7 +860,8 @@ def _crossing_ends(source: np.ndarray, target: np.ndarray) -> str:
     crossing term off, and the result's message says so (docs/method.md, "Self-avoidance").
     """
     crossing = [
-        _curves.segment_crossings(curve) > 0 or _curves.signed_area(curve) <= 0
+        _curves.segment_crossings(curve, closed) > 0
+        or (closed and _curves.signed_area(curve) <= 0)  # an open stroke bounds no area
         for curve in (source, target)
     ]
     return {
@@ -890,7 +938,8 @@ def _branch(opts: SolverOptions, relaxed_eps, paper: bool, branch: int) -> tuple
 
 def _energy(path: np.ndarray, weights, eps, terms: Fidelity, opts: SolverOptions) -> float:
     """Discrete energy ``Δt Σ ‖v_i‖²`` of a normalised path."""
-    speeds, _ = evaluator(opts.metric, opts.rule, opts.fidelity)(f64(path), weights, eps, terms)
+    evaluate = evaluator(opts.metric, opts.rule, opts.fidelity, opts.closed)
+    speeds, _ = evaluate(f64(path), weights, eps, terms)
     return float(jnp.sum(speeds**2)) / (opts.steps - 1)
 
 
@@ -907,12 +956,16 @@ def geodesic(
     progress: ProgressCallback | None = None,
     **options: object,
 ) -> GeodesicResult:
-    """Geodesic between two closed planar curves under the BV² or H² metric.
+    """Geodesic between two planar curves under the BV² or H² metric: closed curves, or with
+    ``closed=False`` two open polylines (strokes).
 
     Args:
         source: ``shape=[m, 2]``, any ``m >= 3``, closed (last point not repeated), either
-            orientation, any start point.
-        target: ``shape=[k, 2]``, likewise; ``k`` need not equal ``m``.
+            orientation, any start point; with ``closed=False`` an open polyline of ``m >= 2``
+            distinct points, from its first point to its last.
+        target: ``shape=[k, 2]``, likewise; ``k`` need not equal ``m``. An open target may
+            be morphed to end to end reversed, whichever matches the source best; either way
+            the path ends exactly on it, endpoints on endpoints.
         metric: ``"bv2"`` (Finsler; keeps corners sharp) or ``"h2"`` (Sobolev; smooths).
         steps: ``N``, curves in the path, both ends included.
         points: ``n``, vertices of each curve.
@@ -924,7 +977,7 @@ def geodesic(
         exact_ends: land the end exactly on the target (docs/method.md, "Optimisation").
         progress: called between chunks as ``progress(Progress(...))``; a true return value
             stops the solve (the result then has ``cancelled=True``).
-        **options: any other field of :class:`SolverOptions`.
+        **options: any other field of :class:`SolverOptions`, such as ``closed``.
 
     Returns:
         A :class:`GeodesicResult`.
@@ -958,6 +1011,7 @@ def path_energy(
     eps: float | None = None,
     rule: str = "midpoint",
     normalise: bool = True,
+    closed: bool = True,
 ) -> float:
     """Discrete geodesic energy ``Δt Σ ‖v_i‖²`` of any path (docs/method.md, "Energies").
 
@@ -971,9 +1025,12 @@ def path_energy(
         normalise: first map the path by the similarity that normalises its two end curves
             (docs/method.md, "Objects and normalisation"), so the value is in the units
             :func:`geodesic` reports.
+        closed: ``False``: the curves are open polylines (the open forms of the metrics).
     """
     enable_x64()
-    settings = SolverOptions.create(metric=metric, weights=weights, eps=eps, rule=rule)
+    settings = SolverOptions.create(
+        metric=metric, weights=weights, eps=eps, rule=rule, closed=closed
+    )
     try:
         array = np.array(path, dtype=np.float64)
     except (TypeError, ValueError) as error:
@@ -989,7 +1046,7 @@ def path_energy(
         array = (array - offset) * scale
     eps_value = settings.eps if settings.metric == "bv2" else 0.0
     return float(
-        path_energy_jit(settings.metric, settings.rule)(
+        path_energy_jit(settings.metric, settings.rule, settings.closed)(
             jnp.asarray(array), jnp.asarray(settings.weights), eps_value
         )
     )
