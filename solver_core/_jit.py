@@ -99,6 +99,7 @@ class PersistentJit:
         return jax.jit(function, compiler_options=self._options)
 
     def __call__(self, *args):
+        await_ahead(self, args)
         directory = jax.config.jax_compilation_cache_dir
         if not directory or self._config is None or _source_digest() is None:
             return self._jitted(*args)
@@ -258,8 +259,10 @@ def host_jit(function):
 # keeps the other. Its thread is not a daemon, so a process that ends while it compiles
 # waits for it instead of tearing XLA down under it.
 _AHEAD = concurrent.futures.ThreadPoolExecutor(max_workers=1, thread_name_prefix="curve-morph-jit")
+# The programs on their way, by signature; a finished one leaves at the next look.
 _ahead: dict[tuple, concurrent.futures.Future] = {}
 _ahead_lock = threading.Lock()
+_on_worker = threading.local()
 
 
 def _signature(function, args) -> tuple:
@@ -275,9 +278,10 @@ def compile_ahead(function, args) -> None:
     returns is dropped, so it should do next to no work (an iteration budget of 0).
 
     Nothing changes in what the solve computes: the solve's own call finds the same
-    program in JAX's cache that it would have compiled itself. A program already compiled
-    ahead, or on its way, is not compiled again; one whose compilation fails is compiled by
-    the solve's own call as before.
+    program in JAX's cache that it would have compiled itself. A :class:`PersistentJit`
+    called while its program is on its way waits for it (:func:`await_ahead`) rather than
+    compile it a second time beside it; one whose compilation fails is compiled by the
+    solve's own call as before.
     """
     key = _signature(function, args)
     with _ahead_lock:
@@ -287,19 +291,19 @@ def compile_ahead(function, args) -> None:
 
 
 def _call_and_drop(function, args) -> None:
+    _on_worker.active = True
     jax.block_until_ready(function(*args))
 
 
 def await_ahead(function, args) -> None:
     """Wait until a program :func:`compile_ahead` is compiling for these arguments' shapes
-    is ready (at once when there is none), so the caller's call does not compile it a
-    second time beside it."""
-    if not _ahead:
+    is ready (at once when there is none on its way)."""
+    if not _ahead or getattr(_on_worker, "active", False):
         return
-    key = _signature(function, args)
-    future = _ahead.get(key)
+    with _ahead_lock:
+        for key in [key for key, future in _ahead.items() if future.done()]:
+            del _ahead[key]
+        future = _ahead.get(_signature(function, args)) if _ahead else None
     if future is not None:
-        # Its failure is the solve's own call's to meet: that call compiles it again.
+        # Its failure is the caller's call's to meet: that call compiles it again.
         concurrent.futures.wait([future])
-        with _ahead_lock:
-            _ahead.pop(key, None)

@@ -36,7 +36,7 @@ import numpy as np
 from . import _contact, _curves
 from ._embedded import embedded_path
 from ._errors import InputError
-from ._jit import await_ahead, compile_ahead, enable_compilation_cache, enable_x64, f64
+from ._jit import compile_ahead, enable_compilation_cache, enable_x64, f64
 from ._objective import (
     distance,
     evaluator,
@@ -51,6 +51,7 @@ from ._precondition import (
     end_identity,
     end_stiffening,
     mean_edges,
+    position_curvature,
     precondition_inverse,
     preconditioner,
     slide_scale,
@@ -333,10 +334,16 @@ class GeodesicSolver:
                 return
             _AHEAD_SIZES.add((id(run), size))
         data = placeholder()
-        variables = f64(np.zeros((self.options.steps - 1, self.options.points, 2)))
-        compile_ahead(
-            run, _chunk_arguments(variables, init(variables, data), data, 0, self.options)
-        )
+        opts = self.options
+        variables = f64(np.zeros((opts.steps - 1, opts.points, 2)))
+        compile_ahead(run, _chunk_arguments(variables, init(variables, data), data, 0, opts))
+        # Then what the first stage changes run: the path of an iterate and, for a sliding
+        # end, the band of its preconditioner.
+        compile_ahead(self._free_and_path, (variables, data))
+        if opts.precondition and any(stage.end == "slide" for stage in plan_stages(opts)):
+            path = f64(np.zeros((opts.steps, opts.points, 2)))
+            curvature = position_curvature(opts.metric, opts.rule, opts.closed)
+            compile_ahead(curvature, (path, path[0], data.weights, data.eps))
 
     def _compile_avoiding_ahead(
         self, path: np.ndarray, data: Problem, crossing_ends: str, size: tuple
@@ -396,7 +403,6 @@ class GeodesicSolver:
         arguments = _chunk_arguments(
             state.variables, state.optimiser_state, state.data, budget, opts, state.window
         )
-        await_ahead(run, arguments)
         variables, optimiser_state, value, history, done, window, met = run(*arguments)
         done = int(done)
         value = float(value)
