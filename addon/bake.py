@@ -309,6 +309,10 @@ def _record(
     record.message = str(result.message)
     record.self_intersections = ", ".join(str(i) for i in result.self_intersections)
     record.min_edge_ratio = float(result.min_edge_ratio)
+    if record.steps > 2:  # the ratios compare in-betweens with the ends
+        area, diameter = result.size_ratios
+        record.area_ratio = 0.0 if area is None else float(area)
+        record.diameter_ratio = float(diameter)
     record.settings_json = json.dumps(settings)
     record.result_json = json.dumps(result.to_dict())
 

@@ -225,6 +225,14 @@ class CURVE_MORPH_PG_record(bpy.types.PropertyGroup):
         name="Self-Intersections", description="Steps whose curve crosses itself"
     )
     min_edge_ratio: FloatProperty(name="Min Edge Ratio")
+    area_ratio: FloatProperty(
+        name="Area Ratio",
+        description="Largest filled area of an in-between over the larger end's (0: no area)",
+    )
+    diameter_ratio: FloatProperty(
+        name="Diameter Ratio",
+        description="Largest diameter of an in-between over the larger end's",
+    )
     settings_json: StringProperty(name="Settings", description="The settings, as JSON")
     result_json: StringProperty(name="Result", description="The solver's summary, as JSON")
 

@@ -172,6 +172,20 @@ class MorphResult:
         """Indices of the steps where some part crosses itself or another part."""
         return tuple(int(i) for i in np.flatnonzero(self.crossings))
 
+    @property
+    def size_ratios(self) -> tuple[float | None, float]:
+        """How much the whole shape's in-betweens swell: ``(area_ratio, diameter_ratio)``,
+        the largest filled area (islands less their holes) and the largest diameter of all
+        parts together, each over the larger of the two ends' (:func:`._quality.shape_size_ratios`;
+        ``None`` for the area when every part is an open stroke)."""
+        from ._quality import shape_size_ratios  # JAX-free import of this module kept
+
+        return shape_size_ratios(
+            self.paths,
+            [pair.kind == "hole" for pair in self.pairs],
+            [pair.closed for pair in self.pairs],
+        )
+
     def to_dict(self, include_path: bool = False) -> dict:
         """A JSON-ready summary, with the pairs and each solved part's summary (the paths
         themselves only if asked)."""
@@ -189,6 +203,7 @@ class MorphResult:
             "holes_outside": self.holes_outside.tolist(),
             "blend_crossings": np.asarray(self.blend_crossings).tolist(),
             "min_edge_ratio": self.min_edge_ratio,
+            "size_ratios": list(self.size_ratios) if len(self.paths[0]) > 2 else None,
             "options": dataclasses.asdict(self.options),
             "pairs": [dataclasses.asdict(pair) for pair in self.pairs],
             "parts": [

@@ -14,6 +14,7 @@ Plain numpy, like ``_curves``: these are run on finished paths, once each, never
 from __future__ import annotations
 
 import itertools
+from collections.abc import Sequence
 
 import numpy as np
 
@@ -93,6 +94,35 @@ def diameter_ratio(path: object) -> float:
 
 def _diameter_ratio(diameters: np.ndarray) -> float:
     return float(np.max(diameters[1:-1]) / max(diameters[0], diameters[-1]))
+
+
+def shape_size_ratios(
+    paths: Sequence[object], holes: Sequence[bool], closed: Sequence[bool]
+) -> tuple[float | None, float]:
+    """:func:`size_ratios` of a shape of several parts, as Blender fills it.
+
+    ``paths[k]`` is part ``k``'s path (``[N, n_k, 2]``, closed curves counter-clockwise),
+    ``holes[k]`` whether it is a hole and ``closed[k]`` whether it is closed. A key's area is
+    its islands' less their holes' (the even-odd fill of islands with holes; an open part
+    encloses none), its diameter that of all its parts' points together. ``None`` for the
+    area ratio when no part is closed.
+    """
+    arrays = [_as_path(path) for path in paths]
+    if not arrays or len({len(array) for array in arrays}) != 1:
+        raise ValueError("the parts' paths must be given, each with the same number of curves")
+    _require_inbetweens(len(arrays[0]))
+    diameters = np.array(
+        [_curves.diameter(np.concatenate(key)) for key in zip(*arrays, strict=True)]
+    )
+    if not any(closed):
+        return None, _diameter_ratio(diameters)
+    areas = sum(
+        (-1.0 if hole else 1.0) * np.abs(_areas(array))
+        for array, hole, is_closed in zip(arrays, holes, closed, strict=True)
+        if is_closed
+    )
+    area_ratio = np.max(areas[1:-1]) / max(areas[0], areas[-1])
+    return float(area_ratio), _diameter_ratio(diameters)
 
 
 def inside_out(path: object) -> int:

@@ -121,9 +121,26 @@ class VIEW3D_PT_curve_morph(bpy.types.Panel):
             label, icon = "No", "ERROR"
         _value_row(col, "Converged", label, icon)
         _value_row(col, "Crossings", record.self_intersections or "none")
+        if record.diameter_ratio > 0.0:
+            _draw_size(col, record)
         if record.message:
             body.label(text=record.message)
 
+
+def _draw_size(col: bpy.types.UILayout, record) -> None:
+    """The largest in-between's size over the larger end's ("area 1.12×, width 1.02×"),
+    flagged past what a morph that keeps its size reaches (docs/method.md, "Quality figures
+    of a result")."""
+    parts = [f"width {record.diameter_ratio:.2f}×"]
+    if record.area_ratio > 0.0:
+        parts.insert(0, f"area {record.area_ratio:.2f}×")
+    swollen = record.area_ratio > _AREA_SWELL or record.diameter_ratio > _DIAMETER_SWELL
+    _value_row(col, "Size", ", ".join(parts), "ERROR" if swollen else "CHECKMARK")
+
+
+# Past these the in-betweens visibly outgrow both ends.
+_AREA_SWELL = 1.5
+_DIAMETER_SWELL = 1.15
 
 _ICONS = {"CURVE": "CURVE_DATA", "FONT": "FONT_DATA"}
 

@@ -103,6 +103,11 @@ def test_bake_keys_ends_and_look(extension) -> None:
     assert summary["length"] == pytest.approx(record.distance, rel=1e-6)  # float32 storage
     # FAST stops at 15 iterations: a usable morph at its iteration limit, and said so.
     assert record.status == summary["status"] == "iteration_limit" and not record.converged
+    # The largest in-between's size, as the solver measured the baked path.
+    area_ratio, diameter_ratio = summary["size_ratios"]
+    assert record.area_ratio == pytest.approx(area_ratio, rel=1e-6)  # float32 storage
+    assert record.diameter_ratio == pytest.approx(diameter_ratio, rel=1e-6)
+    assert 0.5 < record.area_ratio < 2.0 and 0.5 < record.diameter_ratio < 2.0
 
 
 def test_source_and_target_are_unchanged(extension) -> None:

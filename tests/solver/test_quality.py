@@ -48,6 +48,30 @@ def test_size_ratios_take_the_larger_end_and_ignore_the_ends_themselves():
     assert diameter_ratio == pytest.approx(2.0 / 3.0, rel=1e-12)
 
 
+def test_a_shape_with_a_hole_is_measured_as_blender_fills_it():
+    # An island (radius 2, fixed) whose hole grows from radius 1 to 1.5 and back: the filled
+    # area is the island's less the hole's, so it shrinks on the way, by
+    # (4 − 2.25) / (4 − 1); counting the hole as area would read (4 + 2.25) / (4 + 1) > 1.
+    island, hole = circles(2.0, 2.0, 2.0), circles(1.0, 1.5, 1.0)
+    area_ratio, diameter_ratio = _quality.shape_size_ratios(
+        [island, hole], holes=[False, True], closed=[True, True]
+    )
+    assert area_ratio == pytest.approx(1.75 / 3.0, rel=1e-12)
+    # The diameter is the whole shape's: the island's, which does not change.
+    assert diameter_ratio == pytest.approx(1.0, rel=1e-12)
+    # An open stroke adds no area but counts in the diameter: one that sweeps out to x = 6
+    # halfway widens the middle key from 4 (the island) to 8 (from x = −2).
+    stroke = np.zeros((3, 64, 2))
+    stroke[:, :, 0] = np.linspace(0.0, 1.0, 64) * np.array([2.0, 6.0, 2.0])[:, None]
+    area_with, diameter_with = _quality.shape_size_ratios(
+        [island, hole, stroke], holes=[False, True, False], closed=[True, True, False]
+    )
+    assert area_with == pytest.approx(area_ratio, rel=1e-12)
+    assert diameter_with == pytest.approx(8.0 / 4.0, rel=1e-12)
+    # Strokes alone enclose nothing: no area figure, a diameter one.
+    assert _quality.shape_size_ratios([stroke], holes=[False], closed=[False])[0] is None
+
+
 def test_a_blend_of_a_shape_and_its_half_turn_crosses_in_the_middle_third():
     # lobe(−3) is lobe(3) turned by 180° (traversed the other way round in this
     # correspondence): the blend at s is lobe(3 (1 − 2s)), which crosses for s in (1/3, 2/3).
