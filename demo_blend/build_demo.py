@@ -7,8 +7,10 @@ Run from the repository root with the project's venv (the ``bpy`` module)::
     .venv/bin/python demo_blend/build_demo.py [--out FILE] [--render DIR] [--no-movie]
 
 Rows, top to bottom: circle → star; the articulated L (an arm bending at the elbow) with
-BV² and, beside it, with H²; square → circle; the letters U → V and L → T (in place), outlines of
-Blender's built-in font. The input curves sit in a collection that is hidden in renders, so
+BV² and, beside it, with H²; square → circle; the letters U → V and L → T, then S → Z and
+M → W (in place), outlines of Blender's built-in font; the word "CURVE" → "MORPH", two text
+objects morphed whole (every letter and hole a part of one morph); a logo with two holes →
+a ring with one. The input curves sit in a collection that is hidden in renders, so
 a render shows only the morphs. ``--render DIR`` also renders every morph with
 ``curve_morph.render_morph`` (frames, a contact sheet, the path figure and an MP4).
 
@@ -51,6 +53,8 @@ RENDER = {"width": 256, "height": 256, "sheet_tiles": 8}
 # Capitals of Blender's built-in font are 0.7 units tall at size 1: at 3.1 they stand about
 # 2.2 units, as tall as the other shapes.
 GLYPH_SIZE = 3.1
+# The word's letters are smaller, so the five of them fit the width of two letter pairs.
+WORD_SIZE = 2.0
 
 
 def _poly(name, points, location, collection):
@@ -115,7 +119,7 @@ def _glyph(letter, name, location, collection):
 
     The letter is converted to a curve and only its outer contour is kept (the one with the
     largest extent: holes, as in O or A, lie inside it): these pairs show a single outline's
-    morph, as the committed scene was built before texts and holes could be morphed whole.
+    morph (the word's row morphs texts whole, holes included: :func:`_text`).
     """
     text = bpy.data.curves.new(name, "FONT")
     text.body = letter
@@ -159,6 +163,64 @@ def _glyph(letter, name, location, collection):
     return ob
 
 
+def _text(body, name, location, collection):
+    """A text object in Blender's built-in font, centred on its origin, morphed whole: every
+    letter's outline and hole is a part of the morph (``convert.read_shape``)."""
+    text = bpy.data.curves.new(name, "FONT")
+    text.body = body
+    text.size = WORD_SIZE
+    text.align_x = "CENTER"
+    text.align_y = "CENTER"
+    ob = bpy.data.objects.new(name, text)
+    ob.location = location
+    collection.objects.link(ob)
+    return ob
+
+
+def _rounded_square(half, radius, centre=(0.0, 0.0), corner_points=8):
+    """A square of half-side ``half`` with corners rounded by ``radius``, counter-clockwise."""
+    points = []
+    for k, (sx, sy) in enumerate(((1, -1), (1, 1), (-1, 1), (-1, -1))):
+        corner = np.array([sx * (half - radius), sy * (half - radius)]) + centre
+        angles = -np.pi / 2 + k * np.pi / 2 + np.linspace(0, np.pi / 2, corner_points)
+        points.extend(corner + radius * np.stack([np.cos(angles), np.sin(angles)], 1))
+    return np.array(points)
+
+
+def _disc(radius, centre=(0.0, 0.0), count=48):
+    angles = 2 * np.pi * np.arange(count) / count
+    return np.asarray(centre) + radius * np.stack([np.cos(angles), np.sin(angles)], 1)
+
+
+def _curves(name, outlines, location, collection):
+    """A filled 2D poly curve of several closed splines (an island and its holes)."""
+    ob = _poly(name, outlines[0], location, collection)
+    for outline in outlines[1:]:
+        xyzw = np.zeros((len(outline), 4))
+        xyzw[:, :2] = outline
+        xyzw[:, 3] = 1.0
+        spline = ob.data.splines.new("POLY")
+        spline.points.add(len(outline) - 1)
+        spline.points.foreach_set("co", xyzw.astype(np.float32).ravel())
+        spline.use_cyclic_u = True
+    return ob
+
+
+def _logo(name, location, collection):
+    """A logo-like badge: a rounded square with a large round hole and a small one."""
+    outlines = [
+        _rounded_square(1.1, 0.35),
+        _disc(0.42, (-0.3, 0.3)),
+        _disc(0.22, (0.5, -0.5), count=32),
+    ]
+    return _curves(name, outlines, location, collection)
+
+
+def _ring(name, location, collection):
+    """A ring: a disc with one round hole, off centre."""
+    return _curves(name, [_disc(1.1, count=64), _disc(0.5, (0.15, 0.1))], location, collection)
+
+
 @dataclass(frozen=True)
 class Shape:
     """An input curve: its object name, how it is made, where it stands."""
@@ -177,6 +239,18 @@ class DemoPair:
     target: Shape
     points: int = 96
     align_translation: bool = True
+    # A morph of several parts (texts, curves with holes): the points of each of its
+    # splines, in order (the longest outline gets ``points``, shorter ones half or a
+    # quarter), and how the add-on pairs them. A single curve's morph is one spline of
+    # ``points``, paired 0→0.
+    spline_points: tuple[int, ...] = ()
+    pairing: str = "0→0"
+    # The size of its rendered frames (``--render``), if not :data:`RENDER`'s square.
+    render_size: tuple[int, int] | None = None
+
+    @property
+    def splines(self) -> tuple[int, ...]:
+        return self.spline_points or (self.points,)
 
     @property
     def morph_name(self) -> str:
@@ -235,6 +309,26 @@ PAIRS: tuple[DemoPair, ...] = (
         Shape("Letter W", functools.partial(_glyph, "W"), _row(4, 5.0)),
         points=256,
     ),
+    # A word and a logo with holes, each morphed whole, in place: one morph object with a
+    # spline per part. "CURVE" → "MORPH" pairs letter by letter, R's hole with R's, and
+    # the holes of O and P grow from points; the logo's large hole becomes the ring's hole
+    # and its small one shrinks into a point (docs/gallery.md).
+    DemoPair(
+        "bv2",
+        Shape("CURVE", functools.partial(_text, "CURVE"), _row(5, 1.5)),
+        Shape("MORPH", functools.partial(_text, "MORPH"), _row(5, 1.5)),
+        points=256,
+        spline_points=(256, 256, 128, 256, 64, 256, 64, 256),
+        pairing="C→M, U→O, R→R, R hole→R hole, V→P, E→H, +2 grown",
+        render_size=(384, 128),  # a word is wide: frames of its shape
+    ),
+    DemoPair(
+        "bv2",
+        Shape("Logo", _logo, _row(5, 9.0)),
+        Shape("Ring", _ring, _row(5, 9.0)),
+        spline_points=(96, 48, 48),
+        pairing="0→0, 1 hole→1 hole, −1 shrunk",
+    ),
 )
 # The morph whose MP4 ``--render`` writes (every morph gets frames, a sheet and a figure).
 MOVIE_PAIRS = ("Circle → Star", "Letter L → Letter T")
@@ -248,9 +342,14 @@ def expected_scene() -> dict:
             "target": pair.target.name,
             "metric": pair.metric,
             "steps": STEPS,
-            "points": pair.points,
+            # The morph's record counts every spline's points together.
+            "points": sum(pair.splines),
+            "parts": len(pair.splines),
+            "pairing": pair.pairing,
+            "spline_points": list(pair.splines),
             "shape_keys": STEPS + 1,  # the Basis, then one key per step
-            "key_points": pair.points,
+            # A key holds every spline's points, in spline order.
+            "key_points": sum(pair.splines),
             "frames": FRAMES,
             # Absolute keys sit at eval times 10, 20, …: the first step at the first frame,
             # the last step at the last one.
@@ -287,6 +386,9 @@ def describe_scene(scene: bpy.types.Scene) -> dict:
             "metric": record.metric,
             "steps": record.steps,
             "points": record.points,
+            "parts": record.parts,
+            "pairing": record.pairing,
+            "spline_points": [len(spline.points) for spline in ob.data.splines],
             "shape_keys": len(blocks),
             "key_points": _one_or_all(len(block.data) for block in blocks),
             "frames": (record.frame_start, record.frame_end),
@@ -350,6 +452,31 @@ def new_demo_scene() -> tuple[bpy.types.Scene, bpy.types.Collection, bpy.types.C
     return scene, inputs, morphs
 
 
+def scene_bounds(collection: bpy.types.Collection) -> tuple[np.ndarray, np.ndarray]:
+    """The world-space x, y box around every object of ``collection`` (the inputs: every
+    morph stays between its two, in place or travelling from one to the other)."""
+    bpy.context.view_layer.update()
+    corners = [
+        np.array(ob.matrix_world) @ np.array([*corner, 1.0])
+        for ob in collection.objects
+        for corner in ob.bound_box
+    ]
+    xy = np.array(corners)[:, :2]
+    return xy.min(axis=0), xy.max(axis=0)
+
+
+def frame_bounds(
+    low: np.ndarray, high: np.ndarray, aspect: float, margin: float = 0.06
+) -> tuple[float, tuple[float, float]]:
+    """The orthographic scale (the wider side's extent) and the centre of a camera that
+    frames the box ``low``–``high`` at ``aspect`` (width / height), with ``margin`` of the
+    frame free on each side."""
+    width, height = high - low
+    scale = max(width, height * aspect) / (1.0 - 2.0 * margin)
+    centre = (low + high) / 2
+    return float(scale), (float(centre[0]), float(centre[1]))
+
+
 def _step(message: str, started: float | None = None) -> None:
     # Every line of this script's own starts with "demo: ", so ``make demo`` can pick them
     # out of Blender's render log.
@@ -367,14 +494,16 @@ def build(out: Path, render_dir: Path | None, movie: bool = True) -> None:
         _step(f"baked {pair.morph_name} ({pair.metric}, {STEPS} × {pair.points})", t)
 
     # A top-down orthographic camera over all rows, and a flat Workbench look.
-    camera = bpy.data.objects.new(CAMERA, bpy.data.cameras.new(CAMERA))
-    camera.data.type = "ORTHO"
-    camera.data.ortho_scale = 32.0  # 32 × 18 units at 16:9: all five rows
-    camera.location = (5.75, -2.0 * ROW, 20.0)
-    scene.collection.objects.link(camera)
-    scene.camera = camera
     scene.render.engine = "BLENDER_WORKBENCH"
     scene.render.resolution_x, scene.render.resolution_y = 1280, 720
+    camera = bpy.data.objects.new(CAMERA, bpy.data.cameras.new(CAMERA))
+    camera.data.type = "ORTHO"
+    low, high = scene_bounds(inputs)
+    aspect = scene.render.resolution_x / scene.render.resolution_y
+    camera.data.ortho_scale, centre = frame_bounds(low, high, aspect)
+    camera.location = (*centre, 20.0)
+    scene.collection.objects.link(camera)
+    scene.camera = camera
     scene.display.shading.light = "FLAT"
     scene.display.shading.color_type = "SINGLE"
     scene.display.shading.single_color = (0.05, 0.05, 0.05)
@@ -393,12 +522,15 @@ def build(out: Path, render_dir: Path | None, movie: bool = True) -> None:
         render_started = time.monotonic()
         slug = sys.modules[addon_env.MODULE].addon.render.slug
         written: dict[str, list[Path]] = {"contact sheets": [], "path figures": [], "movies": []}
-        for morph in morphs:
+        for pair, morph in zip(PAIRS, morphs, strict=True):
             t = time.monotonic()
             with_movie = movie and morph.name in MOVIE_PAIRS
+            options = dict(RENDER)
+            if pair.render_size is not None:
+                options["width"], options["height"] = pair.render_size
             result = bpy.ops.curve_morph.render_morph(
                 object=morph.name, directory=str(render_dir), overwrite=True,
-                movie=with_movie, **RENDER,
+                movie=with_movie, **options,
             )  # fmt: skip
             if result != {"FINISHED"}:
                 raise SystemExit(f"render of {morph.name} failed: {result}")

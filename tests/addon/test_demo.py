@@ -3,19 +3,20 @@
 ``demo_blend/build_demo.py`` declares and makes, on the real ``bpy`` module.
 
 A failure here after a change to the solver or the bake usually means the demo is stale:
-rebuild it with ``.venv/bin/python demo_blend/build_demo.py`` (about a minute).
+rebuild it with ``.venv/bin/python demo_blend/build_demo.py`` (a few minutes).
 """
 
 from __future__ import annotations
 
 import importlib.util
+import json
 import sys
 from pathlib import Path
 
 import bpy
 import numpy as np
 import pytest
-from curve_helpers import distance_to_polygon, world
+from curve_helpers import distance_to_polygon, point_in_polygon, world
 
 BUILD_DEMO = Path(__file__).resolve().parents[2] / "demo_blend" / "build_demo.py"
 
@@ -55,7 +56,10 @@ def test_the_committed_demo_is_what_build_demo_declares(extension, build_demo) -
     assert {
         "Letter U → Letter V", "Letter L → Letter T", "Letter S → Letter Z", "Letter M → Letter W"
     } <= set(expected["morphs"])  # fmt: skip
-    assert len(expected["morphs"]) == len(build_demo.PAIRS) == 8
+    # So are a word morphed whole and a logo with holes: one object, a spline per part.
+    assert expected["morphs"]["CURVE → MORPH"]["parts"] == 8
+    assert expected["morphs"]["Logo → Ring"]["parts"] == 3
+    assert len(expected["morphs"]) == len(build_demo.PAIRS) == 10
     # Renders show the morphs, not their inputs; the camera is the scene's.
     assert bpy.data.collections[build_demo.INPUTS].hide_render
     assert not bpy.data.collections[build_demo.MORPHS].hide_render
@@ -98,3 +102,48 @@ def test_one_pair_rebuilds_as_committed(extension, build_demo) -> None:
     size = np.ptp(np.concatenate([rebuilt[0], rebuilt[-1]]), axis=0).max()
     apart = np.linalg.norm(rebuilt - committed_keys, axis=-1).max() / size
     assert apart < 0.01
+
+
+def _key_splines(ob: bpy.types.Object, keys: np.ndarray) -> list[np.ndarray]:
+    """``keys`` (``(steps, points, 3)``, local) split into the morph's splines."""
+    counts = [len(spline.points) for spline in ob.data.splines]
+    return np.split(keys, np.cumsum(counts)[:-1], axis=1)
+
+
+def test_the_word_and_the_logo_keep_their_holes_and_end_on_their_inputs(
+    extension, build_demo
+) -> None:
+    """The committed morphs of several parts (the word, the logo): at every step each hole
+    lies inside its island; the first step is the source's splines and the last the
+    target's, each part on the spline it is paired with, and a part that grows (or shrinks)
+    starts (or ends) as a point."""
+    bpy.ops.wm.open_mainfile(filepath=str(build_demo.DEMO_BLEND))
+    read_shape = extension.addon.convert.read_shape
+    depsgraph = bpy.context.evaluated_depsgraph_get()
+    several = [pair for pair in build_demo.PAIRS if len(pair.splines) > 1]
+    assert [pair.morph_name for pair in several] == ["CURVE → MORPH", "Logo → Ring"]
+    for pair in several:
+        ob = bpy.data.objects[pair.morph_name]
+        pairs = json.loads(ob.curve_morph.result_json)["pairs"]
+        parts = _key_splines(ob, _keys(ob))
+        assert [part.shape[1] for part in parts] == list(pair.splines)
+        ends = [
+            read_shape(bpy.data.objects[shape.name], role, depsgraph).splines
+            for shape, role in ((pair.source, "source"), (pair.target, "target"))
+        ]
+        size = np.ptp(np.concatenate([*ends[0], *ends[1]]), axis=0).max()
+        # Blender keeps keys in float32.
+        tolerance = 1e-5 * size
+        for k, (record, path) in enumerate(zip(pairs, parts, strict=True)):
+            for end, index, splines in ((path[0], record["source"], ends[0]),
+                                        (path[-1], record["target"], ends[1])):  # fmt: skip
+                end = world(ob, end)
+                if index is None:  # grows from, or shrinks into, a point
+                    assert np.ptp(end, axis=0).max() < 1e-2 * size, (pair.morph_name, k)
+                else:
+                    assert distance_to_polygon(end, splines[index]).max() < tolerance
+            if record["kind"] == "hole":
+                island = parts[record["island"]]
+                for step in range(len(path)):
+                    inside = point_in_polygon(path[step, :, :2], island[step, :, :2])
+                    assert inside.all(), f"{pair.morph_name}: hole {k} at step {step}"
