@@ -942,10 +942,19 @@ def morph_parts(
     ]  # fmt: skip
     counts = part_points(lengths, options.points)
 
-    from ._solver import geodesic
+    from ._solver import GeodesicSolver, geodesic
 
     solved = [index for index, pair in enumerate(pairs) if pair.how == "geodesic"]
     total_points = sum(counts[index] for index in solved)
+
+    def settings_of(index: int) -> dict:
+        settings = dict(geodesic_options)
+        if counts[index] != options.points:
+            settings["points"] = counts[index]
+        if pairs[index].closed != options.closed:
+            settings["closed"] = pairs[index].closed
+        return settings
+
     paths: list[np.ndarray | None] = [None] * len(pairs)
     parts: list[GeodesicResult | None] = [None] * len(pairs)
     done_share, done_iterations, reported = 0.0, 0, 0.0
@@ -953,11 +962,28 @@ def morph_parts(
     for number, index in enumerate(solved, start=1):
         pair, share = pairs[index], counts[index] / total_points
         label = f"part {number}/{len(solved)}"
+        following = solved[number] if number < len(solved) else None
+        sent = [following is None]
 
         def forward(
-            report: Progress, share=share, label=label, base=done_share, done=done_iterations
+            report: Progress,
+            share=share,
+            label=label,
+            base=done_share,
+            done=done_iterations,
+            following=following,
+            sent=sent,
         ) -> bool:
             nonlocal reported
+            if not sent[0]:
+                # This part's own programs are on their way (its set-up sent them): the
+                # next part's loop compiles behind them while this part solves.
+                sent[0] = True
+                GeodesicSolver(SolverOptions.create(**settings_of(following))).compile_ahead(
+                    target[pairs[following].target]
+                )
+            if progress is None:
+                return False
             # Clamped: a part's own fraction may jump, the job's never goes back.
             reported = min(max(reported, base + share * report.fraction), 1.0)
             stop = progress(
@@ -970,18 +996,10 @@ def morph_parts(
             )
             return bool(stop)
 
-        settings = dict(geodesic_options)
-        if counts[index] != options.points:
-            settings["points"] = counts[index]
-        if pair.closed != options.closed:
-            settings["closed"] = pair.closed
         # The validated curves: ``geodesic``'s own checks leave them as they are, so one
         # curve each side gives exactly what ``geodesic`` gives for the caller's arrays.
         result = geodesic(
-            source[pair.source],
-            target[pair.target],
-            progress=None if progress is None else forward,
-            **settings,
+            source[pair.source], target[pair.target], progress=forward, **settings_of(index)
         )
         parts[index], paths[index] = result, result.path
         done_share += share

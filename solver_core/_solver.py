@@ -219,30 +219,10 @@ class GeodesicSolver:
         sigma, delta = opts.kernel_sigma, opts.kernel_delta
         weights = f64(opts.weights)
         first_eps = f64(stages[0].eps)
-        # The target polygon gets a vertex count from a few fixed sizes, so a new target does
-        # not compile again (geometrically the same polygon): the sizes are known from here.
-        bucket = max(4 * opts.points, 1 << (len(target_polygon) - 1).bit_length())
-        size = (opts.steps, opts.points, bucket)
         # The iteration loop compiles on a background thread from here, while the rest of
-        # the set-up runs (its own small programs included); placeholders of the right sizes
-        # stand in for values still to be computed.
-        self._compile_ahead(
-            self._init,
-            self._run_chunk,
-            size,
-            lambda: _first_problem(
-                start,
-                target,
-                _end_polygon(_curves.subdivide_to(target_polygon, bucket, closed), closed),
-                initial_path(start, target, opts.steps, "linear", 0.0),
-                weights,
-                first_eps,
-                f64(1.0),
-                Fidelity(f64(target), f64(0.0), f64(sigma), f64(delta)),
-                None,
-                opts,
-            ),
-        )
+        # the set-up runs (its own small programs included).
+        size = self._send_ahead(start, target, target_polygon)
+        bucket = size[2]
         if closed:
             target, angle = match_ends(start, target, opts)
         else:
@@ -320,6 +300,51 @@ class GeodesicSolver:
             no_crossing_free_start=no_crossing_free_start,
             avoid_ahead=avoid_ahead,
         )
+
+    def compile_ahead(self, target: object) -> None:
+        """Start compiling this solver's iteration loop on a background thread for a solve
+        whose target is ``target`` (its vertex count picks the program), so that a later
+        :meth:`init` of that size finds it compiled; :func:`solver_core.morph_parts` does
+        this for each part's size while the parts before it solve. Nothing is computed for
+        ``target`` itself; a bad curve raises :class:`InputError` as :meth:`init` would."""
+        enable_x64()
+        opts = self.options
+        target_polygon = _curves.as_curve(target, "target", opts.closed)
+        angles = 2.0 * np.pi * np.arange(opts.points) / opts.points
+        # Any curves of the solve's sizes stand in for the ends: only the sizes matter.
+        curve = np.stack([np.cos(angles), np.sin(angles)], axis=-1)
+        self._send_ahead(curve, 0.5 * curve, target_polygon)
+
+    def _send_ahead(self, start, target, target_polygon) -> tuple:
+        """Compile the iteration loop ahead (:meth:`_compile_ahead`) for resampled ends
+        ``start`` and ``target`` and the target's polygon, with placeholders for the values
+        a solve computes later; the size that picks the program."""
+        opts = self.options
+        stages = plan_stages(opts)
+        # The target polygon gets a vertex count from a few fixed sizes, so a new target
+        # does not compile again (geometrically the same polygon).
+        bucket = max(4 * opts.points, 1 << (len(target_polygon) - 1).bit_length())
+        size = (opts.steps, opts.points, bucket)
+        self._compile_ahead(
+            self._init,
+            self._run_chunk,
+            size,
+            lambda: _first_problem(
+                start,
+                target,
+                _end_polygon(
+                    _curves.subdivide_to(target_polygon, bucket, opts.closed), opts.closed
+                ),
+                initial_path(start, target, opts.steps, "linear", 0.0),
+                f64(opts.weights),
+                f64(stages[0].eps),
+                f64(1.0),
+                Fidelity(f64(target), f64(0.0), f64(opts.kernel_sigma), f64(opts.kernel_delta)),
+                None,
+                opts,
+            ),
+        )
+        return size
 
     def _compile_ahead(self, init, run, size: tuple, placeholder: Callable[[], Problem]) -> None:
         """Compile ``run`` (a runner's chunk of iterations) on a background thread
