@@ -17,7 +17,9 @@ morphing them as one word.
 Timing: each measurement runs in a fresh child process (``--child``), so that its peak
 memory (the kernel's high-water mark of that process, as ``solver_bench`` reads it) is its
 own and its first morph compiles the solver from nothing. A child morphs once (cold:
-compilation included) and again (warm); compile time is cold minus warm. The letters'
+compilation included) and again (warm); compile time is cold minus warm, beside that of
+the same word in a child whose loops are not compiled ahead (``compile_ahead=False``: each
+where its solve first needs it, the baseline). The letters'
 child does the same for all its letters in one process, cold pass then warm pass, and
 their times are summed: the cold sum compiles each array size once, as the word's morph
 does. The ratio word / letters (at the word's points) is of the cold times and of the warm
@@ -129,7 +131,7 @@ def _run_child(config: dict) -> dict:
     from solver_core import morph_parts
 
     source, target = text_contours(config["source"]), text_contours(config["target"])
-    options = {"steps": config["steps"], "points": config["points"]}
+    options = {"steps": config["steps"], "points": config["points"], **config.get("options", {})}
     if config["what"] == "word":
         jobs = [(source, target, options["points"])]
     else:
@@ -157,8 +159,10 @@ def _run_child(config: dict) -> dict:
     return record
 
 
-def _child(what: str, source: str, target: str, args: argparse.Namespace) -> dict:
-    config = {"what": what, "source": source, "target": target}
+def _child(
+    what: str, source: str, target: str, args: argparse.Namespace, options: dict | None = None
+) -> dict:
+    config = {"what": what, "source": source, "target": target, "options": options or {}}
     config |= {"steps": args.steps, "points": args.points}
     output = subprocess.run(
         [sys.executable, str(Path(__file__).resolve()), "--child", json.dumps(config)],
@@ -200,6 +204,9 @@ def step_quality(paths: list[np.ndarray], pairs: list[dict]) -> dict:
 def measure(words: str, args: argparse.Namespace) -> tuple[dict, list[np.ndarray]]:
     source, target = words.split(":")
     word = _child("word", source, target, args)
+    # The baseline of the compilation figure: the same word with every loop compiled where
+    # the solve first needs it.
+    not_ahead = _child("word", source, target, args, {"compile_ahead": False})
     letters = _child("letters", source, target, args)
     matched = _child("letters at the word's points", source, target, args)
     result = word.pop("result")
@@ -215,6 +222,8 @@ def measure(words: str, args: argparse.Namespace) -> tuple[dict, list[np.ndarray
         "cold_s": cold,
         "warm_s": warm,
         "compile_s": cold - warm,
+        "not_ahead_cold_s": not_ahead["cold"][0],
+        "not_ahead_compile_s": not_ahead["cold"][0] - not_ahead["warm"][0],
         "peak_mib": word["peak_mib"],
         "letters": letters["jobs"],
         "letters_cold_s": letters_cold,
@@ -242,15 +251,17 @@ def _per_step(values: list[int]) -> str:
 def markdown(records: list[dict]) -> str:
     """Two tables: time and memory, then the quality per step."""
     lines = [
-        "| words | parts (solved) | word: total s | compile s | warm s | peak MiB | "
-        "letters alone, own points: total s | warm s | at the word's points: total s | "
-        "warm s | peak MiB | word / letters at its points: total | warm |",
-        "|" + "---|" * 13,
+        "| words | parts (solved) | word: total s | compile s | not ahead: total s | "
+        "compile s | warm s | peak MiB | letters alone, own points: total s | warm s | "
+        "at the word's points: total s | warm s | peak MiB | word / letters at its points: "
+        "total | warm |",
+        "|" + "---|" * 15,
     ]
     for r in records:
         lines.append(
             f"| {r['words'].replace(':', ' → ')} | {r['parts']} ({r['solved_parts']}) | "
-            f"{r['cold_s']:.1f} | {r['compile_s']:.1f} | {r['warm_s']:.1f} | "
+            f"{r['cold_s']:.1f} | {r['compile_s']:.1f} | {r['not_ahead_cold_s']:.1f} | "
+            f"{r['not_ahead_compile_s']:.1f} | {r['warm_s']:.1f} | "
             f"{r['peak_mib']:.0f} | {r['letters_cold_s']:.1f} ({r['letters']}) | "
             f"{r['letters_warm_s']:.1f} | {r['matched_cold_s']:.1f} | "
             f"{r['matched_warm_s']:.1f} | {r['matched_peak_mib']:.0f} | "
