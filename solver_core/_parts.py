@@ -27,7 +27,10 @@ other holes.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
+import os
+import threading
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
@@ -873,6 +876,7 @@ def morph_parts(
     progress: ProgressCallback | None = None,
     source_closed: Sequence[bool] | None = None,
     target_closed: Sequence[bool] | None = None,
+    workers: int | None = None,
     **geodesic_options: object,
 ) -> MorphResult:
     """Morph a set of curves (islands with holes, and open strokes) into another.
@@ -885,8 +889,11 @@ def morph_parts(
        (the longer of its two ends); every other part by its length, rounded up to
        ``points``, ``points/2`` or ``points/4`` (whole, and at least 32), so that a word
        compiles the solver for a few sizes only (:func:`part_points`).
-    4. **Solve**: one :func:`solver_core.geodesic` per pair with both ends, one after the
-       other, all with the same options but ``points``, so every path has ``steps`` curves.
+    4. **Solve**: one :func:`solver_core.geodesic` per pair with both ends, all with the
+       same options but ``points``, so every path has ``steps`` curves; ``workers`` of them
+       at a time (by default as many as the machine has cores), in input order. Each
+       part's solve is the same whatever runs beside it, so the result does not depend on
+       ``workers``.
     5. **Grow and shrink**: a part with one end only is scaled about a point by
        :func:`scale_schedule` (``1e-3`` to 1, smoothstep-eased; never 0, and the end that
        exists exactly). An island, and the holes of an island that grows or shrinks,
@@ -915,7 +922,10 @@ def morph_parts(
             over the whole job (each solved part's share by its points), ``iteration`` the
             job's total, ``energy`` the running part's objective, ``stage`` prefixed
             ``"part k/K: "`` (``K`` the number of solved parts). A true return value stops
-            the job at once; the result then has ``cancelled=True``.
+            the job at once; the result then has ``cancelled=True``. With several workers
+            it is called from their threads, one call at a time.
+        workers: how many parts solve at once (threads; the calling thread is one of
+            them); ``None`` for the machine's cores, 1 for one after the other.
         **geodesic_options: options of :func:`solver_core.geodesic` (any
             :class:`SolverOptions` field).
 
@@ -957,56 +967,89 @@ def morph_parts(
 
     paths: list[np.ndarray | None] = [None] * len(pairs)
     parts: list[GeodesicResult | None] = [None] * len(pairs)
-    done_share, done_iterations, reported = 0.0, 0, 0.0
-    cancelled_in: int | None = None
-    for number, index in enumerate(solved, start=1):
-        pair, share = pairs[index], counts[index] / total_points
-        label = f"part {number}/{len(solved)}"
-        following = solved[number] if number < len(solved) else None
-        sent = [following is None]
+    threads = _thread_count(workers, len(solved))
+    # The job's progress: each solved part's share of the points times its own fraction.
+    fractions = dict.fromkeys(solved, 0.0)
+    iterations = dict.fromkeys(solved, 0)
+    reported = 0.0
+    lock = threading.Lock()
+    stop = threading.Event()
+    sent: set[int] = set()
+    queue = list(enumerate(solved, start=1))
+    errors: list[BaseException] = []
 
-        def forward(
-            report: Progress,
-            share=share,
-            label=label,
-            base=done_share,
-            done=done_iterations,
-            following=following,
-            sent=sent,
-        ) -> bool:
-            nonlocal reported
-            if not sent[0]:
+    def forward(report: Progress, number: int, index: int) -> bool:
+        nonlocal reported
+        following = number - 1 + threads  # the part that starts when this one ends
+        with lock:
+            if following < len(solved) and following not in sent:
                 # This part's own programs are on their way (its set-up sent them): the
-                # next part's loop compiles behind them while this part solves.
-                sent[0] = True
-                GeodesicSolver(SolverOptions.create(**settings_of(following))).compile_ahead(
-                    target[pairs[following].target]
+                # loop of the part that follows compiles behind them while it solves.
+                sent.add(following)
+                after = solved[following]
+                GeodesicSolver(SolverOptions.create(**settings_of(after))).compile_ahead(
+                    target[pairs[after].target]
                 )
-            if progress is None:
-                return False
+            if progress is None or stop.is_set():
+                return stop.is_set()
+            fractions[index], iterations[index] = report.fraction, report.iteration
+            share = sum(counts[i] * fractions[i] for i in solved) / total_points
             # Clamped: a part's own fraction may jump, the job's never goes back.
-            reported = min(max(reported, base + share * report.fraction), 1.0)
-            stop = progress(
-                Progress(
-                    done + report.iteration,
-                    report.energy,
-                    reported,
-                    f"{label}: {report.stage}",
-                )
+            reported = min(max(reported, share), 1.0)
+            update = Progress(
+                sum(iterations.values()),
+                report.energy,
+                reported,
+                f"part {number}/{len(solved)}: {report.stage}",
             )
-            return bool(stop)
+            if progress(update):
+                stop.set()
+            return stop.is_set()
 
-        # The validated curves: ``geodesic``'s own checks leave them as they are, so one
-        # curve each side gives exactly what ``geodesic`` gives for the caller's arrays.
-        result = geodesic(
-            source[pair.source], target[pair.target], progress=forward, **settings_of(index)
-        )
-        parts[index], paths[index] = result, result.path
-        done_share += share
-        done_iterations += result.iterations
-        if result.cancelled:
-            cancelled_in = number
-            break
+    def work() -> None:
+        while True:
+            with lock:
+                if not queue or stop.is_set() or errors:
+                    return
+                number, index = queue.pop(0)
+            pair = pairs[index]
+            try:
+                # The validated curves: ``geodesic``'s own checks leave them as they are, so
+                # one curve each side gives exactly what ``geodesic`` gives for the caller's.
+                result = geodesic(
+                    source[pair.source],
+                    target[pair.target],
+                    progress=functools.partial(forward, number=number, index=index),
+                    **settings_of(index),
+                )
+            except BaseException as error:  # the caller hears of it once all have stopped
+                with lock:
+                    errors.append(error)
+                stop.set()
+                return
+            parts[index], paths[index] = result, result.path
+            if result.cancelled:
+                stop.set()
+
+    # Daemon threads, as the add-on's own solve thread: quitting a host mid-solve is never
+    # held up by them. The calling thread works too.
+    helpers = [
+        threading.Thread(target=work, name=f"curve-morph-part-{k}", daemon=True)
+        for k in range(1, threads)
+    ]
+    for helper in helpers:
+        helper.start()
+    work()
+    for helper in helpers:
+        helper.join()
+    if errors:
+        raise errors[0]
+    unsolved = [n for n, index in enumerate(solved, start=1) if parts[index] is None]
+    cancelled = [
+        n for n, index in enumerate(solved, start=1)
+        if parts[index] is not None and parts[index].cancelled
+    ]  # fmt: skip
+    cancelled_in = _cancelled_phrase(cancelled, unsolved, len(solved)) if stop.is_set() else None
 
     for index, pair in enumerate(pairs):
         if paths[index] is None and pair.how == "geodesic":
@@ -1038,6 +1081,27 @@ def morph_parts(
 
     finished = tuple(paths)  # type: ignore[arg-type]
     return _summary(finished, pairs, tuple(parts), options, started, cancelled_in, len(solved))
+
+
+def _thread_count(workers: int | None, solved: int) -> int:
+    """How many parts solve at once: ``workers`` (by default the machine's cores), at most
+    one per part to solve, at least 1."""
+    if workers is None:
+        workers = os.cpu_count() or 1
+    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
+        raise InputError(f"workers must be a whole number >= 1, got {workers!r}")
+    return max(1, min(workers, solved))
+
+
+def _cancelled_phrase(cancelled: list[int], unsolved: list[int], count: int) -> str:
+    """Where a cancelled job stopped: "part 1/2, the parts after it not solved"."""
+    if len(cancelled) == 1:
+        phrase = f"part {cancelled[0]}/{count}"
+    else:
+        phrase = f"parts {', '.join(map(str, cancelled)) or 'none'} (of {count})"
+    if unsolved:
+        phrase += ", the parts after " + ("them" if len(cancelled) > 1 else "it") + " not solved"
+    return phrase
 
 
 def _count(curves: object) -> int:
@@ -1196,7 +1260,7 @@ def _summary(
     parts: tuple[GeodesicResult | None, ...],
     options: SolverOptions,
     started: float,
-    cancelled_in: int | None,
+    cancelled_in: str | None,
     solved_count: int,
 ) -> MorphResult:
     solved = [(i, part) for i, part in enumerate(parts) if part is not None]
@@ -1216,9 +1280,7 @@ def _summary(
     if not solved_count:
         message += "; nothing to solve"
     elif cancelled:
-        message += (
-            f"; cancelled in part {cancelled_in}/{solved_count}, the parts after it not solved"
-        )
+        message += f"; cancelled in {cancelled_in}"
     elif worst is Status.CONVERGED:
         message += "; all converged"
     else:

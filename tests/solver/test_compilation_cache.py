@@ -175,3 +175,46 @@ def test_both_iteration_loops_compile_ahead_on_a_worker_and_only_once():
     # solve compile it a second time, on the main thread.
     assert len(report["threads"]) == 2
     assert all(name.startswith("curve-morph-jit") for name in report["threads"])
+
+
+_TARGET_ONLY_CHILD = textwrap.dedent(
+    """
+    import json, logging
+    import jax
+    from solver_core import GeodesicSolver, SolverOptions, _jit, _shapes, geodesic
+
+    threads = []
+
+    class Compilations(logging.Handler):
+        def emit(self, record):
+            if record.getMessage().startswith("Finished XLA compilation of jit(run_chunk)"):
+                threads.append(record.threadName)
+
+    logging.getLogger("jax").addHandler(Compilations())
+    jax.config.update("jax_log_compiles", True)
+    small = {"steps": 5, "points": 48, "max_iterations": 40, "relax_iterations": 10}
+    source, target = _shapes.circle(40), _shapes.square()
+    GeodesicSolver(SolverOptions.create(**small)).compile_ahead(target)
+    _jit._AHEAD.submit(lambda: None).result()  # the worker's queue has run
+    before = list(threads)
+    geodesic(source, target, **small)
+    print(json.dumps({"before": before, "during": threads[len(before):]}))
+    """
+)
+
+
+def test_a_loop_compiled_ahead_from_the_target_alone_is_the_one_the_solve_runs():
+    # What morph_parts does for the next part while one solves: the sizes come from the
+    # target alone. The solve after it (circle → square crosses nowhere: the plain loop only)
+    # then compiles no loop of its own, so the placeholders had the solve's shapes and types.
+    completed = subprocess.run(
+        [sys.executable, "-c", _TARGET_ONLY_CHILD],
+        capture_output=True,
+        text=True,
+        cwd=REPO,
+        timeout=300,
+        check=True,
+    )
+    report = json.loads(completed.stdout.strip().splitlines()[-1])
+    assert len(report["before"]) == 1 and report["before"][0].startswith("curve-morph-jit")
+    assert report["during"] == []

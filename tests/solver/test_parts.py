@@ -435,16 +435,28 @@ def test_a_hole_grows_inside_its_paired_island(grown):
 
 
 def test_progress_spans_the_job_with_part_prefixes(grown):
+    # The parts solve side by side (as many at once as the machine has cores).
     result, reports = grown
     fractions = [report.fraction for report in reports]
     assert all(0.0 <= f <= 1.0 for f in fractions)
     assert fractions == sorted(fractions)
     assert fractions[-1] == 1.0
     stages = [report.stage for report in reports]
-    assert stages[0].startswith("part 1/2: ") and stages[-1].startswith("part 2/2: ")
     assert all(stage.startswith(("part 1/2: ", "part 2/2: ")) for stage in stages)
     # The iteration count runs over the whole job.
     assert reports[-1].iteration == result.iterations
+
+
+def test_progress_of_parts_one_after_the_other():
+    from solver_core import morph_parts
+
+    reports = []
+    result = morph_parts(
+        GROW_SOURCE, GROW_TARGET, progress=reports.append, workers=1, **GROW_OPTIONS
+    )
+    stages = [report.stage for report in reports]
+    assert stages[0].startswith("part 1/2: ") and stages[-1].startswith("part 2/2: ")
+    assert reports[-1].iteration == result.iterations and reports[-1].fraction == 1.0
     # Two solved parts of 64 points each: part 1 ends at half the job.
     first_end = max(r.fraction for r in reports if r.stage.startswith("part 1/2"))
     assert first_end == 0.5
@@ -541,14 +553,53 @@ def test_cancelling_stops_at_once():
         calls.append(report)
         return True
 
-    result = morph_parts(GROW_SOURCE, GROW_TARGET, progress=cancel, **GROW_OPTIONS)
+    # One part at a time: the first is stopped, the second never starts.
+    result = morph_parts(GROW_SOURCE, GROW_TARGET, progress=cancel, workers=1, **GROW_OPTIONS)
     assert isinstance(result, MorphResult)
     assert result.cancelled and result.status == "cancelled" and not result.converged
     assert len(calls) == 1
     # The first part was stopped, the second never solved; every part still has a path.
     assert result.parts[0].cancelled and result.parts[2] is None
     assert [path.shape[0] for path in result.paths] == [4] * 5
-    assert "cancelled in part 1/2" in result.message
+    assert "cancelled in part 1/2, the parts after it not solved" in result.message
+
+
+def test_cancelling_stops_every_part_solving_at_once():
+    from solver_core import morph_parts
+
+    calls = []
+
+    def cancel(report):
+        calls.append(report)
+        return True
+
+    result = morph_parts(GROW_SOURCE, GROW_TARGET, progress=cancel, workers=2, **GROW_OPTIONS)
+    assert result.cancelled and result.status == "cancelled"
+    # Heard once: the other part, running beside it, stops at its next report unasked.
+    assert len(calls) == 1
+    solved = [part for part in result.parts if part is not None]
+    assert solved and all(part.cancelled for part in solved)
+    assert [path.shape[0] for path in result.paths] == [4] * 5
+
+
+def test_parts_solved_side_by_side_give_the_same_morph_as_one_after_the_other():
+    from solver_core import morph_parts
+
+    # Each part's solve is its own program on its own data: what runs beside it changes
+    # nothing, to the last bit.
+    apart = morph_parts(GROW_SOURCE, GROW_TARGET, workers=1, **GROW_OPTIONS)
+    together = morph_parts(GROW_SOURCE, GROW_TARGET, workers=2, **GROW_OPTIONS)
+    for one, other in zip(apart.paths, together.paths, strict=True):
+        np.testing.assert_array_equal(one, other)
+    assert apart.iterations == together.iterations and apart.energy == together.energy
+
+
+@pytest.mark.parametrize("workers", [0, -1, 1.5, True, "2"])
+def test_a_bad_worker_count_is_refused(workers):
+    from solver_core import InputError, morph_parts
+
+    with pytest.raises(InputError, match="workers must be a whole number >= 1"):
+        morph_parts(GROW_SOURCE, GROW_TARGET, workers=workers, **GROW_OPTIONS)
 
 
 def test_importing_the_result_types_loads_no_jax():
