@@ -670,7 +670,9 @@ class GeodesicSolver:
             else 1.0
         )
         fraction = 1.0 if self.terminate(state) else (state.stage_index + within) / stages
-        return Progress(state.iterations, state.last_value, fraction, state.stages[index].name)
+        # Past the last stage (or the self-avoiding ones skipped): no stage is running.
+        name = state.stages[index].name if state.stage_index < stages else "finished"
+        return Progress(state.iterations, state.last_value, fraction, name)
 
     def postprocess(self, state: SolverState) -> GeodesicResult:
         """The result: the path in the caller's coordinates and its quality figures.

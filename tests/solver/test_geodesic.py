@@ -221,6 +221,16 @@ def test_progress_reports_and_cancel_stops_early():
     assert result.iterations == 10
 
 
+def test_the_last_report_of_a_finished_solve_names_no_stage():
+    # Circle → square crosses nowhere, so the self-avoiding stages, last in the plan, are
+    # skipped: the final report must not name one of them as if it ran.
+    seen = []
+    result = _small(_shapes.circle(100), _shapes.square(), progress=seen.append)
+    assert result.status == "converged" and seen[-1].fraction == 1.0
+    assert seen[-1].stage == "finished"
+    assert all("untangle" not in report.stage for report in seen)
+
+
 def test_a_solve_stopped_by_the_iteration_limit_says_so_and_stays_usable():
     source, target = _shapes.circle(100), _shapes.square()
     result = _small(source, target, max_iterations=3, relax_iterations=3)
