@@ -297,6 +297,15 @@ def resample(
     return resample_open(curve, points, corner_angle_degrees)
 
 
+def _hull_vertices(points: np.ndarray) -> np.ndarray:
+    from scipy.spatial import ConvexHull, QhullError  # lazily: importing the package stays light
+
+    try:
+        return points[ConvexHull(points).vertices]
+    except (QhullError, ValueError):
+        return _convex_hull(points)
+
+
 def _convex_hull(points: np.ndarray) -> np.ndarray:
     """Vertices of the convex hull (Andrew's monotone chain)."""
     order = np.lexsort((points[:, 1], points[:, 0]))
@@ -318,8 +327,15 @@ def _convex_hull(points: np.ndarray) -> np.ndarray:
 
 
 def diameter(points: np.ndarray) -> float:
-    """Largest distance between two of the points (rotation invariant, unlike a box)."""
-    hull = _convex_hull(points) if len(points) > 3 else points
+    """Largest distance between two of the points (rotation invariant, unlike a box).
+
+    The farthest pair are vertices of the convex hull, found by SciPy's Qhull (a few
+    hundred times faster than a hull walked point by point in Python, which the result
+    figures of a word's every key would wait for); points Qhull cannot take (all on one
+    line, or repeated) go through the monotone chain. Either way the same pair of points,
+    so the same number to the last bit.
+    """
+    hull = _hull_vertices(points) if len(points) > 3 else points
     differences = hull[:, None, :] - hull[None, :, :]
     return float(np.sqrt(np.max(np.sum(differences**2, axis=-1))))
 

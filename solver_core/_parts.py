@@ -175,7 +175,7 @@ class MorphResult:
         """Indices of the steps where some part crosses itself or another part."""
         return tuple(int(i) for i in np.flatnonzero(self.crossings))
 
-    @property
+    @functools.cached_property
     def size_ratios(self) -> tuple[float | None, float]:
         """How much the whole shape's in-betweens swell: ``(area_ratio, diameter_ratio)``,
         the largest filled area (islands less their holes) and the largest diameter of all

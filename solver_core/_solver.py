@@ -156,8 +156,6 @@ class SolverState:
     # Open curves whose linear start crosses: no crossing-free start is known for them (the
     # embedded start flows closed curves), so the self-avoiding branch is skipped.
     no_crossing_free_start: bool = False
-    # Whether the self-avoiding loop was sent to compile ahead (GeodesicSolver._compile_ahead).
-    avoid_ahead: bool = False
 
 
 class GeodesicSolver:
@@ -278,9 +276,8 @@ class GeodesicSolver:
         )
         # A path that crosses now will likely still cross after the first branch: the
         # self-avoiding loop is then compiled ahead too.
-        avoid_ahead = not no_crossing_free_start and self._compile_avoiding_ahead(
-            initial, data, crossing_ends, size
-        )
+        if not no_crossing_free_start:
+            self._compile_avoiding_ahead(lambda: initial, data, crossing_ends, size)
         variables = f64(precondition_inverse(initial[1:], data, closed))
         return SolverState(
             options=opts,
@@ -298,7 +295,6 @@ class GeodesicSolver:
             initial_data=data,
             crossing_ends=crossing_ends,
             no_crossing_free_start=no_crossing_free_start,
-            avoid_ahead=avoid_ahead,
         )
 
     def compile_ahead(self, target: object) -> None:
@@ -371,10 +367,11 @@ class GeodesicSolver:
             compile_ahead(curvature, (path, path[0], data.weights, data.eps))
 
     def _compile_avoiding_ahead(
-        self, path: np.ndarray, data: Problem, crossing_ends: str, size: tuple
-    ) -> bool:
-        """Compile the self-avoiding stages' loop ahead when ``path`` crosses (and the
-        solve has such stages that can run); whether it was."""
+        self, path_of: Callable[[], np.ndarray], data: Problem, crossing_ends: str, size: tuple
+    ) -> None:
+        """Compile the self-avoiding stages' loop ahead, once per size, when the path
+        ``path_of()`` gives crosses (and the solve has such stages that can run); the path
+        is not asked for once the loop of that size is on its way."""
         opts = self.options
         if (
             not opts.compile_ahead
@@ -382,9 +379,10 @@ class GeodesicSolver:
             or crossing_ends
             or (id(self._run_avoiding), size) in _AHEAD_SIZES
         ):
-            return False
+            return
+        path = path_of()
         if not path_crosses(path, opts.closed):
-            return False
+            return
         # Placeholder contact data, of the shapes the stages' own have (every candidate list
         # is padded to its capacity): built at the source held still, with a clearance so
         # small that next to no pair is a candidate, it costs nothing to find.
@@ -396,7 +394,6 @@ class GeodesicSolver:
             size,
             lambda: _contact_problem(still, data._replace(contact=contact), opts.closed),
         )
-        return True
 
     def terminate(self, state: SolverState) -> bool:
         """True once every stage has run, or the solve failed or was cancelled."""
@@ -503,17 +500,13 @@ class GeodesicSolver:
             ):
                 return dataclasses.replace(state, stage_index=len(state.stages))
             return self._start_branch(state, stage)
-        if (
-            not state.avoid_ahead
-            and not state.no_crossing_free_start
-            and self._compile_avoiding_ahead(
-                np.asarray(self._free_and_path(state.variables, state.data)[1]),
+        if not state.no_crossing_free_start:
+            self._compile_avoiding_ahead(
+                lambda: np.asarray(self._free_and_path(state.variables, state.data)[1]),
                 state.data,
                 state.crossing_ends,
                 (self.options.steps, self.options.points, len(state.target_polygon)),
             )
-        ):
-            state = dataclasses.replace(state, avoid_ahead=True)
         return self._enter_stage(state, stage)
 
     def _enter_stage(self, state: SolverState, stage: Stage) -> SolverState:

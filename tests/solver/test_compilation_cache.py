@@ -132,12 +132,11 @@ def test_only_functions_of_plain_settings_are_kept_on_disk(tmp_path):
 # A BV² morph of S into Z, small: its first branch's geodesic crosses, so the solve also runs
 # the self-avoiding stages (tests/solver/test_self_avoid.py). Prints, per compilation of an
 # iteration loop, the thread that compiled it.
-_AHEAD_CHILD = textwrap.dedent(
+# Both children record, per compilation of an iteration loop, the thread that compiled it.
+_RECORD_LOOP_COMPILATIONS = textwrap.dedent(
     """
     import json, logging
     import jax
-    from solver_core import GeodesicSolver, SolverOptions
-    from tests.solver.test_self_avoid import SMALL, _letter_s, _letter_z
 
     threads = []
 
@@ -148,6 +147,13 @@ _AHEAD_CHILD = textwrap.dedent(
 
     logging.getLogger("jax").addHandler(Compilations())
     jax.config.update("jax_log_compiles", True)
+    """
+)
+
+_AHEAD_CHILD = _RECORD_LOOP_COMPILATIONS + textwrap.dedent(
+    """
+    from solver_core import GeodesicSolver, SolverOptions
+    from tests.solver.test_self_avoid import SMALL, _letter_s, _letter_z
     solver = GeodesicSolver(SolverOptions.create(**SMALL))
     state = solver.init(_letter_s(), _letter_z())
     stages = set()
@@ -177,21 +183,9 @@ def test_both_iteration_loops_compile_ahead_on_a_worker_and_only_once():
     assert all(name.startswith("curve-morph-jit") for name in report["threads"])
 
 
-_TARGET_ONLY_CHILD = textwrap.dedent(
+_TARGET_ONLY_CHILD = _RECORD_LOOP_COMPILATIONS + textwrap.dedent(
     """
-    import json, logging
-    import jax
     from solver_core import GeodesicSolver, SolverOptions, _jit, _shapes, geodesic
-
-    threads = []
-
-    class Compilations(logging.Handler):
-        def emit(self, record):
-            if record.getMessage().startswith("Finished XLA compilation of jit(run_chunk)"):
-                threads.append(record.threadName)
-
-    logging.getLogger("jax").addHandler(Compilations())
-    jax.config.update("jax_log_compiles", True)
     small = {"steps": 5, "points": 48, "max_iterations": 40, "relax_iterations": 10}
     source, target = _shapes.circle(40), _shapes.square()
     GeodesicSolver(SolverOptions.create(**small)).compile_ahead(target)

@@ -106,3 +106,14 @@ def test_normalisation_does_not_depend_on_rotation():
     _, turned = _curves.normalising_similarity(_curves.rotate(a, 0.7), _curves.rotate(b, 0.7))
     assert scale == pytest.approx(turned, rel=1e-12)
     assert scale == pytest.approx(1 / 4.0, rel=1e-12)  # the ellipse's long axis is 4
+
+
+def test_the_diameter_is_the_farthest_pair_of_points():
+    # Against every pair: exactly the same number (the same two points), for a cloud, a
+    # curve, and points all on one line (which Qhull refuses).
+    rng = np.random.default_rng(7)
+    line = np.outer(rng.uniform(-3.0, 2.0, 50), [0.6, -0.8]) + np.array([1.0, 2.0])
+    for points in (rng.normal(size=(300, 2)), _shapes.star(), line):
+        pairs = points[:, None, :] - points[None, :, :]
+        brute = float(np.sqrt(np.max(np.sum(pairs**2, axis=-1))))
+        assert _curves.diameter(points) == brute
