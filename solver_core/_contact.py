@@ -234,6 +234,7 @@ def build_path_contact(
     weight,
     pieces: int = 8,
     closed: bool = True,
+    pool_capacity: int | None = None,
 ) -> Contact:
     """The self-avoidance data at ``path`` (``[N, n, 2]``, NumPy) for :func:`blends_cross`,
     valid while no point of the path moves more than ``trust`` from where it is now.
@@ -245,8 +246,10 @@ def build_path_contact(
     every point moved at most ``trust`` were within ``2 · trust`` at that ``s`` before.
     ``reference`` is the path's points, and ``first`` … ``second_end`` index them at the
     step's first key (the same edge of the next key is ``n`` points on). ``trust`` is halved
-    until the candidates fit in ``capacity``, as in :func:`build_contact`. ``closed=False``:
-    open curves (see :func:`build_contact`).
+    until the candidates fit in ``capacity``, as in :func:`build_contact`, whose own
+    candidates (on the host only: the barrier keeps its ``barrier_capacity`` nearest) have
+    room for ``pool_capacity`` (default ``capacity``). ``closed=False``: open curves (see
+    :func:`build_contact`).
     """
     path = np.asarray(path, dtype=np.float64)
     n = path.shape[1]
@@ -255,8 +258,9 @@ def build_path_contact(
         if len(first) <= capacity or trust < 1e-3 * margin:
             break
         trust /= 2
+    pool = capacity if pool_capacity is None else pool_capacity
     contact = build_contact(
-        contact_curves(path), margin, trust, exclude, capacity, barrier_capacity, weight, closed
+        contact_curves(path), margin, trust, exclude, pool, barrier_capacity, weight, closed
     )
     first, second = first[:capacity], second[:capacity]
 

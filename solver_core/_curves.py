@@ -568,9 +568,16 @@ def overlapping_edge_pairs(low: np.ndarray, high: np.ndarray, n: int, closed: bo
     back to its first) is no edge and pairs nothing, and its first and last edges are not
     neighbours.
 
-    Sweep and prune on x: only edges whose x-ranges overlap are paired, ``O(n)`` pairs for a
-    curve rather than ``n²``; the curves are moved apart along x so one sweep does them all.
+    Sweep and prune along one axis: only edges whose ranges on it overlap are paired, ``O(n)``
+    pairs for a curve rather than ``n²``; the curves are moved apart along it so one sweep
+    does them all. The axis is the one on which the boxes are smallest against the curves'
+    extent (a tall letter's is y: swept on x, its vertical strokes pair with every edge above
+    and below them), which gives the same pairs for a fraction of the candidates.
     """
+    sizes = (high - low).mean(axis=0)
+    spans = np.maximum(high.max(axis=0) - low.min(axis=0), 1e-300)
+    if sizes[1] * spans[0] < sizes[0] * spans[1]:
+        low, high = low[:, ::-1], high[:, ::-1]
     count = len(low) // n
     spacing = 2.0 * (high[:, 0].max() - low[:, 0].min() + 1.0)
     shift = np.repeat(np.arange(count) * spacing, n)

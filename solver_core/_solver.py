@@ -63,14 +63,15 @@ from ._start import initial_path, match_direction, match_ends
 ProgressCallback = Callable[[Progress], object]
 
 # Self-avoidance (docs/method.md, "Self-avoidance"): the trust radius in clearances, points
-# this many steps apart along a curve or fewer are neighbours (no barrier between them), room
-# for this many candidate edge pairs per point of the contact curves, and the most
-# iterations between two rebuilds of the candidates.
+# this many steps apart along a curve or fewer are neighbours (no barrier between them), and
+# room per point of the contact curves for the crossing test's candidate edge pairs (on the
+# device: every iteration's line search tests them all), for the host's pool the barrier
+# picks from, and for the barrier's own.
 _TRUST = 1.0
 _NEIGHBOURS = 4
-_PAIRS_PER_POINT = 6
+_SWEPT_PAIRS_PER_POINT = 3
+_POOL_PAIRS_PER_POINT = 12
 _BARRIER_PAIRS_PER_POINT = 1
-_AVOID_CHUNK = 10
 
 # The runners and sizes compiled ahead in this process (GeodesicSolver._compile_ahead).
 _AHEAD_SIZES: set[tuple] = set()
@@ -156,6 +157,8 @@ class SolverState:
     # Open curves whose linear start crosses: no crossing-free start is known for them (the
     # embedded start flows closed curves), so the self-avoiding branch is skipped.
     no_crossing_free_start: bool = False
+    # Branches left once their path crossed with the ends fixed: their ends never slid.
+    unslid: tuple[int, ...] = ()
 
 
 class GeodesicSolver:
@@ -409,18 +412,20 @@ class GeodesicSolver:
         opts = self.options
         limit = self._stage_limit(state)
         stage = state.stages[state.stage_index]
-        # A self-avoiding stage rebuilds the barrier's candidates every few iterations.
-        chunk = min(opts.chunk, _AVOID_CHUNK) if stage.avoid else opts.chunk
-        budget = min(chunk, limit - state.stage_iterations)
+        budget = min(opts.chunk, limit - state.stage_iterations)
         run = self._run_chunk
         if stage.avoid:
-            # The objective changed with the candidates: a fresh value, and a fresh window.
-            state = dataclasses.replace(
-                state,
-                data=self._with_contact(state),
-                optimiser_state=forget_value(state.optimiser_state),
-                window=(math.inf, 0),
-            )
+            # A chunk ends early once a point has moved half the trust radius; the candidates
+            # are rebuilt then (or when the stage has none yet), and are kept otherwise: the
+            # objective, and L-BFGS's memory of it, stay as they are.
+            if self._contact_stale(state):
+                # The objective changed with the candidates: a fresh value, and a fresh window.
+                state = dataclasses.replace(
+                    state,
+                    data=self._with_contact(state),
+                    optimiser_state=forget_value(state.optimiser_state),
+                    window=(math.inf, 0),
+                )
             run = self._run_avoiding
         arguments = _chunk_arguments(
             state.variables, state.optimiser_state, state.data, budget, opts, state.window
@@ -467,6 +472,16 @@ class GeodesicSolver:
             return self._rescale_if_needed(state)
         return state
 
+    def _contact_stale(self, state: SolverState) -> bool:
+        """Whether the self-avoidance data must be rebuilt before the next chunk: none built
+        for this path yet (a branch's placeholder), or a point of the path has moved half the
+        trust radius from where they were built (the loop's own test for ending a chunk)."""
+        contact = state.data.contact
+        path = self._free_and_path(state.variables, state.data)[1]
+        if contact.reference.shape != (path.shape[0] * path.shape[1], 2):
+            return True
+        return bool(_contact.displacement_sq(path, contact) > 0.25 * contact.trust_sq)
+
     def _with_contact(self, state: SolverState) -> Problem:
         """The problem with the self-avoidance data rebuilt at the current path."""
         path = np.asarray(self._free_and_path(state.variables, state.data)[1])
@@ -490,6 +505,16 @@ class GeodesicSolver:
         if state.stage_index >= len(state.stages):
             return state
         stage = state.stages[state.stage_index]
+        if stage.branch == branch and stage.end == "slide" and self._slide_would_cross(state):
+            # A geodesic that crosses with its ends fixed crossed after the slide too, on every
+            # pair of the quality suite, both metrics (docs/method.md, "Self-avoidance"): its
+            # slide would be thrown away. The next branch starts at once.
+            state = dataclasses.replace(
+                state,
+                stage_index=next(i for i, s in enumerate(state.stages) if s.branch > branch),
+                unslid=(*state.unslid, branch),
+            )
+            stage = state.stages[state.stage_index]
         if stage.branch != branch:
             # The geodesic found crosses nowhere: it is the answer. With an end that crosses
             # itself every path crosses: there is nothing to avoid, and no embedded start.
@@ -508,6 +533,19 @@ class GeodesicSolver:
                 (self.options.steps, self.options.points, len(state.target_polygon)),
             )
         return self._enter_stage(state, stage)
+
+    def _slide_would_cross(self, state: SolverState) -> bool:
+        """Whether the branch about to slide its end holds a path that crosses, with a
+        self-avoiding branch after it that can run (the ends simple, a crossing-free start
+        known)."""
+        stage = state.stages[state.stage_index]
+        return (
+            not stage.avoid
+            and any(later.avoid for later in state.stages[state.stage_index :])
+            and not state.crossing_ends
+            and not state.no_crossing_free_start
+            and self._crosses(state.variables, state.data)
+        )
 
     def _enter_stage(self, state: SolverState, stage: Stage) -> SolverState:
         """The state set up for ``stage``: its ε and end mode, and fresh variables."""
@@ -724,7 +762,9 @@ class GeodesicSolver:
         if len(candidates) > 1 or (opts.second_start and opts.exact_ends):
             energies = ", ".join(
                 f"{self._start_name(candidate.branch)} {figure['energy']:.6g}"
-                + (" (crosses)" if rank[1] else "")
+                + (" (crosses" if rank[1] else "")
+                + (", its end not slid" if candidate.branch in state.unslid else "")
+                + (")" if rank[1] else "")
                 for candidate, figure, rank in zip(candidates, figures, ranks, strict=True)
             )
             message += (
@@ -857,10 +897,11 @@ def _contact_problem(path: np.ndarray, data: Problem, closed: bool) -> Problem:
             margin=margin,
             trust=_TRUST * margin,
             exclude=_NEIGHBOURS,
-            capacity=_PAIRS_PER_POINT * points,
+            capacity=_SWEPT_PAIRS_PER_POINT * points,
             barrier_capacity=_BARRIER_PAIRS_PER_POINT * points,
             weight=data.contact.weight,
             closed=closed,
+            pool_capacity=_POOL_PAIRS_PER_POINT * points,
         )
     )
 

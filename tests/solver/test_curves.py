@@ -78,6 +78,34 @@ def test_crossing_count_of_simple_and_figure_eight_curves():
     assert _curves.segment_crossings(pentagram) == 5
 
 
+@pytest.mark.parametrize("stretch", [(1.0, 8.0), (8.0, 1.0)], ids=["tall", "wide"])
+@pytest.mark.parametrize("closed", [True, False], ids=["closed", "open"])
+def test_overlapping_edge_pairs_are_every_overlapping_pair_whichever_axis_is_swept(stretch, closed):
+    """The sweep runs along the axis where boxes overlap least (y for the tall curves, x for
+    the wide): either way the pairs are exactly those a brute-force test of every box pair
+    finds, within each curve, neighbours and an open curve's missing edge left out."""
+    rng = np.random.default_rng(3)
+    n, count = 30, 3
+    curves = rng.normal(size=(count, n, 2)) * np.asarray(stretch)
+    ends = np.roll(curves, -1, axis=1)
+    low = np.minimum(curves, ends).reshape(-1, 2)
+    high = np.maximum(curves, ends).reshape(-1, 2)
+    i, j = _curves.overlapping_edge_pairs(low, high, n, closed)
+    found = [tuple(sorted(pair)) for pair in zip(i.tolist(), j.tolist(), strict=True)]
+    expected = set()
+    for i in range(count * n):
+        for j in range(i + 1, count * n):
+            same_curve, gap = i // n == j // n, j - i
+            neighbours = gap == 1 or (closed and gap == n - 1)
+            missing = not closed and (i % n == n - 1 or j % n == n - 1)
+            overlap = np.all(low[i] <= high[j]) and np.all(low[j] <= high[i])
+            if same_curve and not neighbours and not missing and overlap:
+                expected.add((i, j))
+    assert len(expected) > 50
+    assert set(found) == expected
+    assert len(found) == len(expected)  # each pair once
+
+
 def test_crossing_count_agrees_with_a_brute_force_count():
     rng = np.random.default_rng(0)
     curve = rng.normal(size=(40, 2))

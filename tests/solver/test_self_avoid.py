@@ -4,6 +4,8 @@ with exact ends, and the paper's problem stays one option away."""
 
 from __future__ import annotations
 
+import re
+
 import numpy as np
 import pytest
 
@@ -75,7 +77,14 @@ def test_the_price_of_not_crossing_is_stated_and_bounded(s_to_z):
     # purpose (measured +8% at this size), a tangle undone at any price would fail it.
     assert avoiding.energy >= 0.95 * crossing.energy
     assert avoiding.energy < 1.5 * crossing.energy
-    assert f"{crossing.energy:.6g} (crosses)" in avoiding.message
+    # The crossing start is left once it crosses with its ends fixed (its slide would only
+    # lower it, and it is thrown away): the message gives the energy it had then, which the
+    # slide of the crossing geodesic above only lowered.
+    stated = re.search(
+        r"the default start ([0-9.e+]+) \(crosses, its end not slid\)", avoiding.message
+    )
+    assert stated, avoiding.message
+    assert float(stated.group(1)) >= crossing.energy * (1 - 1e-6)
 
 
 def test_a_pair_that_does_not_cross_is_solved_as_before():
