@@ -126,8 +126,13 @@ def forget_value(optimiser_state):
     return otu.tree_set(optimiser_state, value=jnp.full_like(value, jnp.inf))
 
 
-# Convergence is judged over windows of this many iterations.
+# Convergence is judged over windows of this many iterations. A self-avoiding stage's
+# longer window: where the guard keeps refusing the long steps near a contact the objective
+# can creep along for a few hundred iterations, then fall again once the path has found its
+# way round (C → G at the defaults: 0.1% in iterations 400 to 800 of its slide, then 5% more),
+# and ten quiet iterations there are no sign of a minimum.
 WINDOW = 10
+AVOID_WINDOW = 100
 
 
 @functools.cache
@@ -151,6 +156,7 @@ def runners(
     stage_objective = functools.partial(
         objective, metric=metric, rule=rule, kind=kind, avoid=avoid, closed=closed
     )
+    window_length = AVOID_WINDOW if avoid else WINDOW
 
     if method == "lbfgs":
         # Backtracking where a trial path may cross: such a path is infinite, and halving the
@@ -220,12 +226,12 @@ def runners(
             k, variables, state, _, history, (reference, counted), _ = carry
             variables, state, value = iterate(on_flat, variables, state, data)
             counted = counted + 1
-            # Converged once the last WINDOW iterations together lowered the objective by
+            # Converged once the last `window` iterations together lowered the objective by
             # less than `tolerance` each on average: one short step (a cautious line search,
             # a fresh L-BFGS memory) does not stop a stage, a long slow creep does.
-            full = counted >= WINDOW
+            full = counted >= window_length
             decrease = (reference - value) / jnp.maximum(jnp.abs(value), 1e-300)
-            converged = full & (decrease < WINDOW * tolerance)
+            converged = full & (decrease < window_length * tolerance)
             reference = jnp.where(full, value, reference)
             counted = jnp.where(full, 0, counted)
             stop = converged | ~jnp.isfinite(value)

@@ -85,7 +85,8 @@ class SolverOptions:
             ``converged`` reports), and with ``second_start`` of the paper's problem too.
         relax_iterations: iteration limit of each earlier stage (warm starts).
         tolerance: stop a stage once ten iterations together have lowered the objective
-            by less than ten times this, relative to its value.
+            by less than ten times this, relative to its value (a self-avoiding stage: a
+            hundred iterations, by less than a hundred times this).
         rule: ``"midpoint"`` (symmetric) or ``"left"`` (the paper's) base curve of each step.
         kernel_sigma: coarse Gaussian width ``σ`` of the end-fidelity kernel.
         kernel_delta: fine Gaussian width ``δ``.

@@ -419,12 +419,14 @@ class GeodesicSolver:
             # are rebuilt then (or when the stage has none yet), and are kept otherwise: the
             # objective, and L-BFGS's memory of it, stay as they are.
             if self._contact_stale(state):
-                # The objective changed with the candidates: a fresh value, and a fresh window.
+                # The objective is the same function near the path (the barrier's terms are
+                # zero beyond the clearance, and every pair within it is a candidate before
+                # and after), so the convergence window runs on; the stored value is
+                # evaluated afresh all the same, as the candidates themselves changed.
                 state = dataclasses.replace(
                     state,
                     data=self._with_contact(state),
                     optimiser_state=forget_value(state.optimiser_state),
-                    window=(math.inf, 0),
                 )
             run = self._run_avoiding
         arguments = _chunk_arguments(
