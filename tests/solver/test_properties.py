@@ -1,0 +1,62 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
+"""Property tests of the whole solve on random simple polygons, star-shaped and not: at the
+defaults (self-avoidance on) no frame of the morph crosses itself and both ends are exact,
+whatever the pair, converged or not.
+
+The examples are drawn with a fixed seed (``derandomize``), so every run, on every machine,
+tries the same pairs; the properties asserted hold at every iterate of the self-avoiding
+stages, so they do not depend on how far a solve got, nor on a CPU's rounding.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from hypothesis import HealthCheck, assume, event, given, settings
+from hypothesis import strategies as st
+
+from solver_core import _contact, _curves, _quality, geodesic
+from tests.solver.test_embedded import star_shaped, stroke, warped
+
+# Small enough for a test (one compilation of each loop, then about a second a solve); the
+# iteration budget is short because the properties hold at any iterate, converged or not.
+SMALL = {"steps": 8, "points": 48, "max_iterations": 150, "relax_iterations": 50}
+
+shapes = st.one_of(star_shaped(), warped(), stroke())
+
+
+def _simple(polygon) -> np.ndarray:
+    polygon = np.asarray(polygon, dtype=float)
+    assume(abs(_curves.signed_area(polygon)) > 1e-2 * _curves.diameter(polygon) ** 2)
+    assume(_curves.segment_crossings(polygon) == 0)
+    return polygon
+
+
+@settings(
+    max_examples=12,
+    deadline=None,
+    derandomize=True,
+    suppress_health_check=[HealthCheck.too_slow, HealthCheck.filter_too_much],
+)
+@given(source=shapes, target=shapes, rotation=st.floats(0.0, 2 * np.pi))
+def test_no_frame_of_a_random_morph_crosses_itself_and_its_ends_are_exact(
+    source, target, rotation
+):
+    source = _simple(source)
+    turn = np.array([[np.cos(rotation), -np.sin(rotation)], [np.sin(rotation), np.cos(rotation)]])
+    # The target somewhere else, turned and of another size: the solver's own normalisation,
+    # alignment and start-point search are part of what is tested.
+    target = _simple(target) @ turn.T * 1.7 + np.array([0.4, -0.9])
+    result = geodesic(source, target, **SMALL)
+    event("crossing geodesic" if "crossing-free start" in result.message else "plain geodesic")
+    assert np.all(np.isfinite(result.path)), result.message
+    # No key and no blend between neighbouring keys crosses itself, at any s (the exact test,
+    # on the host, independent of the solver's guard), as the result itself says.
+    assert _contact.blend_crossings(result.path).tolist() == [0] * (SMALL["steps"] - 1)
+    assert [_curves.segment_crossings(curve) for curve in result.path] == [0] * SMALL["steps"]
+    assert result.crossings.tolist() == [0] * SMALL["steps"]
+    assert result.blend_crossings.tolist() == [0] * (SMALL["steps"] - 1)
+    # Both ends exact: on the given polygons to rounding (the caller's coordinates).
+    assert _curves.distance_to_polygon(result.path[0], source).max() < 1e-9
+    assert _curves.distance_to_polygon(result.path[-1], target).max() < 1e-9
+    # No in-between turned inside out (every key keeps the ends' orientation).
+    assert _quality.path_quality(result.path)["inside_out"] == 0
