@@ -38,9 +38,7 @@ def _simple(polygon) -> np.ndarray:
     suppress_health_check=[HealthCheck.too_slow, HealthCheck.filter_too_much],
 )
 @given(source=shapes, target=shapes, rotation=st.floats(0.0, 2 * np.pi))
-def test_no_frame_of_a_random_morph_crosses_itself_and_its_ends_are_exact(
-    source, target, rotation
-):
+def test_no_frame_of_a_random_morph_crosses_itself_and_its_ends_are_exact(source, target, rotation):
     source = _simple(source)
     turn = np.array([[np.cos(rotation), -np.sin(rotation)], [np.sin(rotation), np.cos(rotation)]])
     # The target somewhere else, turned and of another size: the solver's own normalisation,
