@@ -965,10 +965,14 @@ def plan_stages(opts: SolverOptions) -> tuple[Stage, ...]:
     if opts.self_avoid:
         branch = stages[-1].branch + 1
         final = schedule[-1]
+        # The same end as the first branch's: sliding after a fixed stage, or fixed throughout.
         stages += (
-            Stage("untangle", final, "fixed", avoid=True, branch=branch),
-            Stage("untangle: slide ends", final, "slide", long=True, avoid=True, branch=branch),
+            Stage("untangle", final, "fixed", long=not opts.slide_end, avoid=True, branch=branch),
         )
+        if opts.slide_end:
+            stages += (
+                Stage("untangle: slide ends", final, "slide", long=True, avoid=True, branch=branch),
+            )
     return stages
 
 

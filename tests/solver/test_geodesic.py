@@ -406,6 +406,8 @@ def test_the_stages_of_each_setting():
         ("slide", 1e-3, True, False, 1),
     ]
     assert table(self_avoid=True, exact_ends=False) == table(exact_ends=False)
+    # Without the slide its end stays fixed too, to the iteration limit.
+    assert table(self_avoid=True, slide_end=False)[3:] == [("fixed", 1e-3, True, False, 1)]
 
     # BV² with a sliding end: one relaxed stage, the last ε after the projection.
     assert table(metric="bv2") == [

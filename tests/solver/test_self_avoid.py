@@ -132,3 +132,21 @@ def test_a_source_that_crosses_itself_is_morphed_without_avoiding_crossings():
     # Either way round.
     backwards = geodesic(target, eight, **options)
     assert "the target crosses itself, so crossings were not avoided" in backwards.message
+
+
+def test_without_the_slide_the_crossing_free_branch_keeps_its_end_fixed():
+    # slide_end=False means a fixed end in every branch: the crossing-free one starts from a
+    # path whose end is the resampled target, and keeps that end point for point (a slide
+    # would move the points along the target).
+    from solver_core import GeodesicSolver, SolverOptions
+
+    solver = GeodesicSolver(SolverOptions.create(slide_end=False, **SMALL))
+    state = solver.init(_letter_s(), _letter_z())
+    start_end = solver._caller_path(state.initial_path, state)[-1]
+    while not solver.terminate(state):
+        state = solver.step(state)
+    result = solver.postprocess(state)
+    assert "the crossing-free start gave the path kept" in result.message
+    assert all(stage.end != "slide" for stage in state.stages)
+    np.testing.assert_allclose(result.path[-1], start_end, atol=1e-9)
+    assert result.blend_crossings.tolist() == [0] * (SMALL["steps"] - 1)
