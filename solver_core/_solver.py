@@ -635,15 +635,16 @@ class GeodesicSolver:
         Without it the end fidelity puts the largest eigenvalue of the relaxed problem's
         Hessian, in the preconditioned variables, at ~2e5 times the median (those directions
         translate the end), and it converges slowly. With ``exact_ends=False`` the relaxed
-        stages are the whole solve: for BV² the stiffening gives lower energies in fewer
-        iterations on every pair measured, the articulated arm's at less than half (bench
-        section "The relaxed problem"). For H² it helped on the arm but, from the constant
-        start, ran circle → ellipse into a self-crossing path. In the short relaxed stages
-        that warm-start the exact ends it is left out: a well-relaxed end drifts from the
-        target where the kernel does not look (corners, fine detail), and the projection
-        back lands in other basins, lower on some pairs and higher, or self-crossing, on
-        others (method.md, "Relaxed stages"); ``second_start`` tries the paper's problem as
-        a warm start and keeps the better path.
+        stages are the whole solve, the paper's own problem: with the paper's weights the
+        stiffening gave BV² lower energies on every pair measured, the articulated arm's at
+        less than half, and for H² it helped on the arm but, from the constant start, ran
+        circle → ellipse into a self-crossing path (method.md, "Relaxed stages"); at the
+        default weights it helps neither metric (bench section "The relaxed problem"). In
+        the short relaxed stages that warm-start the exact ends it is left out: a
+        well-relaxed end drifts from the target where the kernel does not look (corners,
+        fine detail), and the projection back lands in other basins, lower on some pairs
+        and higher, or self-crossing, on others (method.md, "Relaxed stages");
+        ``second_start`` tries the paper's problem as a warm start and keeps the better path.
         """
         if not self.options.precondition or not stage.stiffen:
             return None
