@@ -101,8 +101,8 @@ figures: $(STAMP)
 
 bench: $(STAMP)
 	$(PY) -m solver_core bench --out docs/benchmarks.json
-	$(PY) benchmarks/addon_bench.py
-	$(PY) benchmarks/addon_bench.py --render
+	$(PY) tests/addon/bench_addon.py
+	$(PY) tests/addon/bench_addon.py --render
 
 # fdasrsf's path_straightening side by side with solver_core (docs/benchmarks.md, "Peer").
 bench-peer: $(STAMP) $(PEER_STAMP)

@@ -129,8 +129,8 @@ def forget_value(optimiser_state):
 # Convergence is judged over windows of this many iterations. A self-avoiding stage's
 # longer window: where the guard keeps refusing the long steps near a contact the objective
 # can creep along for a few hundred iterations, then fall again once the path has found its
-# way round (C → G at the defaults: 0.1% in iterations 400 to 800 of its slide, then 5% more),
-# and ten quiet iterations there are no sign of a minimum.
+# way round, and ten quiet iterations there are no sign of a minimum (docs/method.md,
+# "Self-avoidance").
 WINDOW = 10
 AVOID_WINDOW = 100
 

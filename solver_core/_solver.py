@@ -157,8 +157,6 @@ class SolverState:
     # Open curves whose linear start crosses: no crossing-free start is known for them (the
     # embedded start flows closed curves), so the self-avoiding branch is skipped.
     no_crossing_free_start: bool = False
-    # Branches left once their path crossed with the ends fixed: their ends never slid.
-    unslid: tuple[int, ...] = ()
 
 
 class GeodesicSolver:
@@ -418,14 +416,15 @@ class GeodesicSolver:
             # A chunk ends early once a point has moved half the trust radius; the candidates
             # are rebuilt then (or when the stage has none yet), and are kept otherwise: the
             # objective, and L-BFGS's memory of it, stay as they are.
-            if self._contact_stale(state):
+            path = self._free_and_path(state.variables, state.data)[1]
+            if _contact_stale(path, state.data.contact):
                 # The objective is the same function near the path (the barrier's terms are
                 # zero beyond the clearance, and every pair within it is a candidate before
                 # and after), so the convergence window runs on; the stored value is
                 # evaluated afresh all the same, as the candidates themselves changed.
                 state = dataclasses.replace(
                     state,
-                    data=self._with_contact(state),
+                    data=_contact_problem(np.asarray(path), state.data, opts.closed),
                     optimiser_state=forget_value(state.optimiser_state),
                 )
             run = self._run_avoiding
@@ -474,21 +473,6 @@ class GeodesicSolver:
             return self._rescale_if_needed(state)
         return state
 
-    def _contact_stale(self, state: SolverState) -> bool:
-        """Whether the self-avoidance data must be rebuilt before the next chunk: none built
-        for this path yet (a branch's placeholder), or a point of the path has moved half the
-        trust radius from where they were built (the loop's own test for ending a chunk)."""
-        contact = state.data.contact
-        path = self._free_and_path(state.variables, state.data)[1]
-        if contact.reference.shape != (path.shape[0] * path.shape[1], 2):
-            return True
-        return bool(_contact.displacement_sq(path, contact) > 0.25 * contact.trust_sq)
-
-    def _with_contact(self, state: SolverState) -> Problem:
-        """The problem with the self-avoidance data rebuilt at the current path."""
-        path = np.asarray(self._free_and_path(state.variables, state.data)[1])
-        return _contact_problem(path, state.data, self.options.closed)
-
     def _crosses(self, variables, data: Problem) -> bool:
         path = np.asarray(self._free_and_path(variables, data)[1])
         return path_crosses(path, self.options.closed)
@@ -511,12 +495,10 @@ class GeodesicSolver:
             # A geodesic that crosses with its ends fixed crossed after the slide too, on every
             # pair of the quality suite, both metrics (docs/method.md, "Self-avoidance"): its
             # slide would be thrown away. The next branch starts at once.
-            state = dataclasses.replace(
-                state,
-                stage_index=next(i for i, s in enumerate(state.stages) if s.branch > branch),
-                unslid=(*state.unslid, branch),
-            )
-            stage = state.stages[state.stage_index]
+            later = next(i for i, s in enumerate(state.stages) if s.branch > branch)
+            state = dataclasses.replace(state, stage_index=later)
+            # Known to cross, with simple ends: the next branch runs, the test not repeated.
+            return self._start_branch(state, state.stages[later])
         if stage.branch != branch:
             # The geodesic found crosses nowhere: it is the answer. With an end that crosses
             # itself every path crosses: there is nothing to avoid, and no embedded start.
@@ -765,9 +747,7 @@ class GeodesicSolver:
         if len(candidates) > 1 or (opts.second_start and opts.exact_ends):
             energies = ", ".join(
                 f"{self._start_name(candidate.branch)} {figure['energy']:.6g}"
-                + (" (crosses" if rank[1] else "")
-                + (", its end not slid" if candidate.branch in state.unslid else "")
-                + (")" if rank[1] else "")
+                + _branch_remark(rank[1], _unslid(candidate, state.stages))
                 for candidate, figure, rank in zip(candidates, figures, ranks, strict=True)
             )
             message += (
@@ -887,6 +867,28 @@ def _chunk_arguments(variables, optimiser_state, data, budget, opts, window=(mat
         np.int32(budget),
         np.float64(opts.tolerance),
     )
+
+
+def _contact_stale(path, contact) -> bool:
+    """Whether the self-avoidance data must be rebuilt before the next chunk at ``path``:
+    none built for this path yet (a branch's placeholder), or a point has moved half the
+    trust radius from where they were built (the loop's own test for ending a chunk)."""
+    if contact.reference.shape != (path.shape[0] * path.shape[1], 2):
+        return True
+    return bool(_contact.displacement_sq(path, contact) > 0.25 * contact.trust_sq)
+
+
+def _unslid(candidate: FinishedBranch, stages: tuple[Stage, ...]) -> bool:
+    """Whether a finished branch was left before its end slid (it crossed with the ends
+    fixed): its plan has a slide, and its last problem never slid."""
+    planned = any(stage.branch == candidate.branch and stage.end == "slide" for stage in stages)
+    return planned and not float(candidate.data.end_slide)
+
+
+def _branch_remark(crosses: bool, unslid: bool) -> str:
+    """What the message says after a warm start's energy."""
+    remarks = [text for text, said in (("crosses", crosses), ("its end not slid", unslid)) if said]
+    return f" ({', '.join(remarks)})" if remarks else ""
 
 
 def _contact_problem(path: np.ndarray, data: Problem, closed: bool) -> Problem:

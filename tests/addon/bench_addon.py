@@ -2,8 +2,11 @@
 """Add-on timings on the real bpy module, for docs/benchmarks.md ("Add-on" and "Rendering"):
 a benchmark, not a test.
 
-    .venv/bin/python benchmarks/addon_bench.py [--steps 10] [--points 256] [--repeat 5]
-    .venv/bin/python benchmarks/addon_bench.py --render [--repeat 3]
+    .venv/bin/python tests/addon/bench_addon.py [--steps 10] [--points 256] [--repeat 5]
+    .venv/bin/python tests/addon/bench_addon.py --render [--repeat 3]
+
+It lives beside the add-on tests' bpy support (``addon_env``, ``curve_helpers``), as the one
+benchmark that drives ``bpy``; pytest does not collect it.
 
 Prints, as JSON: enabling the add-on (median over repeats, in this process after a first
 enable, and in a fresh process), the first solve (JAX import and compilation included), the
@@ -31,8 +34,8 @@ import textwrap
 import time
 from pathlib import Path
 
-# The add-on tests' helpers: the scratch user folder and the test curves.
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests" / "addon"))
+# The add-on tests' helpers, beside this file: the scratch user folder and the test curves.
+sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import addon_env  # sets up the scratch user folder before bpy is imported
 import bpy
@@ -83,7 +86,7 @@ def _later_session_first_call_seconds(options: dict) -> float:
     script = textwrap.dedent(
         f"""
         import sys, time, bpy
-        sys.path.insert(0, {str(Path(__file__).resolve().parents[1] / "tests" / "addon")!r})
+        sys.path.insert(0, {str(Path(__file__).resolve().parent)!r})
         from curve_helpers import make_bezier_circle, make_poly, star
         bpy.ops.wm.read_factory_settings(use_empty=True)
         bpy.ops.preferences.addon_enable(module={addon_env.MODULE!r})
