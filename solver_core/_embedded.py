@@ -365,11 +365,14 @@ class _Composite:
     ``parameters`` gives each node's place in the polar blend, NaN for the other nodes.
     """
 
-    def __init__(self, nodes: list[np.ndarray], parameters: np.ndarray, polar_ends=None):
+    def __init__(
+        self, nodes: list[np.ndarray], parameters: np.ndarray, polar_ends=None, closed=True
+    ):
         self.nodes = np.stack(nodes)
         self._parameters = parameters
         self._polar_ends = polar_ends
-        self.lengths = _bv2_lengths(self.nodes)
+        self.closed = closed
+        self.lengths = _bv2_lengths(self.nodes, closed)
 
     def at(self, positions: np.ndarray) -> np.ndarray:
         """Curves at ``positions`` along the nodes (node ``k`` is at ``k``)."""
@@ -436,8 +439,9 @@ def _polar_blend(ends, parameters: np.ndarray) -> np.ndarray:
     return centres[:, None, :] + radii[..., None] * directions
 
 
-def _bv2_lengths(nodes: np.ndarray) -> np.ndarray:
-    """BV² lengths (weights ``(1, 0, 1)``) of the steps between consecutive nodes.
+def _bv2_lengths(nodes: np.ndarray, closed: bool = True) -> np.ndarray:
+    """BV² lengths (weights ``(1, 0, 1)``) of the steps between consecutive nodes
+    (``closed=False``: of open curves, without the edge from the last point to the first).
 
     Sampling evenly by this length rather than by the L² displacement puts more curves where
     the path changes the curves' turning fastest (the flow's first steps, which round every
@@ -449,14 +453,20 @@ def _bv2_lengths(nodes: np.ndarray) -> np.ndarray:
     NumPy rather than the solver's own :func:`~solver_core._energies.step_speeds`: the number
     of nodes differs from pair to pair, and a jitted function would compile anew for each.
     """
+
+    def along(values):
+        # Differences along each curve: round a closed one, end to end on an open one.
+        return _edges(values) if closed else np.diff(values, axis=-2)
+
     base = 0.5 * (nodes[1:] + nodes[:-1])
     field = np.diff(nodes, axis=0)
-    edge = np.hypot(*np.moveaxis(_edges(base), -1, 0))
+    edge = np.hypot(*np.moveaxis(along(base), -1, 0))
     edge = np.maximum(edge, _EDGE_FLOOR * edge.mean(axis=-1, keepdims=True))
     speed = np.hypot(field[..., 0], field[..., 1])
-    zeroth = 0.5 * np.sum(edge * (speed + np.roll(speed, -1, axis=-1)), axis=-1)
-    derivative = _edges(field) / edge[..., None]
-    turning = _edges(derivative)
+    following = np.roll(speed, -1, axis=-1) if closed else speed[..., 1:]
+    zeroth = 0.5 * np.sum(edge * (speed[..., : edge.shape[-1]] + following), axis=-1)
+    derivative = along(field) / edge[..., None]
+    turning = along(derivative)
     second = np.sum(np.hypot(turning[..., 0], turning[..., 1]), axis=-1)
     return zeroth + second
 
@@ -590,13 +600,20 @@ def crossing_pairs(
     return counts + np.bincount(e[hit] // n, minlength=len(first))
 
 
-def _sample(composite: _Composite, steps: int, floor: float) -> tuple[np.ndarray, int]:
+def _sample(composite: _Composite, steps: int, floor: float | None) -> tuple[np.ndarray, int]:
     """``steps`` curves along the composite path, evenly by length where that is simple.
 
     Gaps whose blends cross get a larger density of samples (their stretch of the path is
     weighted up) and the sampling is redone, for a few rounds; the first crossing-free
-    sampling is kept, or the one with the fewest crossing gaps.
+    sampling is kept, or the one with the fewest crossing gaps. Open curves (the composite's
+    ``closed``) fail only by crossing (``floor`` unused: they have no area).
     """
+
+    def failing(first, second):
+        if composite.closed:
+            return _failing_blends(first, second, floor)
+        return crossing_pairs(first, second, closed=False) > 0
+
     weight = np.ones(len(composite.lengths))
     best_path, best_bad = None, steps
     for _ in range(_RESAMPLING_ROUNDS):
@@ -605,7 +622,7 @@ def _sample(composite: _Composite, steps: int, floor: float) -> tuple[np.ndarray
         positions = np.interp(targets, weighted, np.arange(len(weighted), dtype=np.float64))
         positions[0], positions[-1] = 0.0, len(weighted) - 1.0
         path = composite.at(positions)
-        bad = _failing_blends(path[:-1], path[1:], floor)
+        bad = failing(path[:-1], path[1:])
         if bad.sum() < best_bad:
             best_path, best_bad = path, int(bad.sum())
         if not bad.any():
@@ -615,3 +632,131 @@ def _sample(composite: _Composite, steps: int, floor: float) -> tuple[np.ndarray
             weight[low : max(high, low + 1)] *= 2.0
     assert best_path is not None  # a path has fewer crossing gaps than curves
     return best_path, best_bad
+
+
+# ---------------------------------------------------------------------------------------
+# Open strokes
+
+# A straightened stroke's edge directions span at most a half turn less this (radians): in
+# the frame of their middle direction every edge then points forward, at an angle of at
+# most a quarter turn less half of this, so a linear blend between two such curves, or
+# between two near turns of one, runs forward too.
+_MONOTONE_MARGIN = 0.5
+# Nodes along each end's straightening, and halvings of a gap between two whose blend
+# crosses.
+_STRAIGHTEN_NODES = 9
+_STRAIGHTEN_HALVINGS = 6
+
+
+def embed_open(start: np.ndarray, target: np.ndarray, steps: int) -> Embedding:
+    """:func:`embed` for two simple open strokes (``[n, 2]``, point ``i`` of one matched to
+    point ``i`` of the other, first points together).
+
+    When the linear blend crosses itself for some ``s``, the path is built from three parts,
+    as for closed curves, with *monotone* in place of star-shaped: a stroke whose edges all
+    point forward along one direction (a graph over that line) is simple, and so is every
+    linear blend of two strokes monotone along one direction.
+
+    1. Each end is straightened: its edges keep their lengths while their directions blend
+       linearly towards their length-weighted mean, the centroid staying put, until they
+       span less than a half turn (an end already monotone does not move). Its nodes are
+       refined where the blend between two crosses; an end that cannot be straightened so
+       leaves the linear blend, with its failing gaps counted.
+    2. The two monotone strokes turn into each other: in the frame of each one's middle
+       direction both run forward, and the blend in a frame that turns from one direction
+       to the other, about a centre moving from one centroid to the other, runs forward in
+       it too, so every curve of it is simple.
+    3. B's straightening, backwards.
+
+    The composite is sampled at ``steps`` curves as for closed curves (:func:`_sample`,
+    with the BV² lengths of open curves), every blend between consecutive samples tested
+    for crossings at every ``s``. ``flow_steps`` counts each end's straightening nodes.
+
+    Raises:
+        ValueError: the ends are not ``[n, 2]`` of one shape, cross themselves, or
+            ``steps < 2``.
+    """
+    start = np.asarray(start, dtype=np.float64)
+    target = np.asarray(target, dtype=np.float64)
+    if start.shape != target.shape or start.ndim != 2 or start.shape[1] != 2:
+        raise ValueError(f"the ends must be [n, 2] of one shape, not {start.shape}, {target.shape}")
+    if steps < 2:
+        raise ValueError(f"a path needs at least its two end curves, not {steps}")
+    for name, curve in (("start", start), ("target", target)):
+        if _curves.segment_crossings(curve, closed=False):
+            raise ValueError(f"{name} must be a simple open polyline")
+    times = np.linspace(0.0, 1.0, steps)[:, None, None]
+    linear = (1 - times) * start + times * target
+    linear[0], linear[-1] = start, target
+    failed = int(np.count_nonzero(crossing_pairs(linear[:-1], linear[1:], closed=False)))
+    best = Embedding(linear, failed, (0, 0), 0.0)
+    if not crossing_pairs(start[None], target[None], closed=False)[0] or steps == 2:
+        return best
+    straight_a, straight_b = _straightening(start), _straightening(target)
+    if straight_a is None or straight_b is None:
+        return best
+    (nodes_a, direction_a), (nodes_b, direction_b) = straight_a, straight_b
+    middle = _turning_blend(nodes_a[-1], direction_a, nodes_b[-1], direction_b)
+    nodes = [*nodes_a, *middle[1:-1], *nodes_b[::-1]]
+    composite = _Composite(nodes, np.full(len(nodes), np.nan), closed=False)
+    path, failed_gaps = _sample(composite, steps, None)
+    path[0], path[-1] = start, target
+    if failed_gaps < best.failed_gaps:
+        best = Embedding(path, failed_gaps, (len(nodes_a) - 1, len(nodes_b) - 1), None)
+    return best
+
+
+def _directions(curve: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Edge lengths and unwrapped edge directions of an open polyline."""
+    edges = np.diff(curve, axis=0)
+    return np.hypot(edges[:, 0], edges[:, 1]), np.unwrap(np.arctan2(edges[:, 1], edges[:, 0]))
+
+
+def _straightening(curve: np.ndarray) -> tuple[list[np.ndarray], float] | None:
+    """Nodes from ``curve`` to a monotone stroke of the same edge lengths, and the middle
+    direction of the last; ``None`` when a gap between nodes still crosses after the
+    halvings."""
+    lengths, directions = _directions(curve)
+    low, high = directions.min(), directions.max()
+    span = high - low
+    limit = np.pi - _MONOTONE_MARGIN
+    if span < limit:
+        return [curve], 0.5 * (low + high)
+    mean = np.sum(lengths * directions) / lengths.sum()
+    centroid = curve.mean(axis=0)
+
+    def at(t: float) -> np.ndarray:
+        turned = (1 - t) * directions + t * mean
+        steps = lengths[:, None] * np.stack([np.cos(turned), np.sin(turned)], axis=-1)
+        points = np.concatenate([np.zeros((1, 2)), np.cumsum(steps, axis=0)])
+        return points - points.mean(axis=0) + centroid
+
+    last = 1.0 - limit / span
+    parameters = list(np.linspace(0.0, last, _STRAIGHTEN_NODES))
+    curves = [curve, *(at(t) for t in parameters[1:])]
+    for _ in range(_STRAIGHTEN_HALVINGS):
+        bad = crossing_pairs(np.stack(curves[:-1]), np.stack(curves[1:]), closed=False) > 0
+        if not bad.any():
+            return curves, (1 - last) * 0.5 * (low + high) + last * mean
+        for k in np.flatnonzero(bad)[::-1]:
+            t = 0.5 * (parameters[k] + parameters[k + 1])
+            parameters.insert(k + 1, t)
+            curves.insert(k + 1, at(t))
+    return None
+
+
+def _turning_blend(a: np.ndarray, direction_a: float, b: np.ndarray, direction_b: float):
+    """:data:`_BLEND_NODES` curves from monotone ``a`` to monotone ``b`` (along their
+    middle directions), each running forward in a frame that turns from one direction to
+    the other by less than a half turn; the first and last are ``a`` and ``b``."""
+    direction_b -= 2 * np.pi * np.round((direction_b - direction_a) / (2 * np.pi))
+    centre_a, centre_b = a.mean(axis=0), b.mean(axis=0)
+    local_a = _curves.rotate(a - centre_a, -direction_a)
+    local_b = _curves.rotate(b - centre_b, -direction_b)
+    curves = []
+    for s in np.linspace(0.0, 1.0, _BLEND_NODES):
+        turn = (1 - s) * direction_a + s * direction_b
+        centre = (1 - s) * centre_a + s * centre_b
+        curves.append(centre + _curves.rotate((1 - s) * local_a + s * local_b, turn))
+    curves[0], curves[-1] = a, b
+    return curves

@@ -34,7 +34,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from . import _contact, _curves
-from ._embedded import embedded_path
+from ._embedded import embed_open, embedded_path
 from ._errors import InputError
 from ._jit import compile_ahead, enable_compilation_cache, enable_x64, f64
 from ._objective import (
@@ -154,8 +154,9 @@ class SolverState:
     # Which end curves cross themselves ("the source", "the target", "both ends"), "" when
     # neither does: then no path avoids crossings, and the self-avoiding branch is skipped.
     crossing_ends: str = ""
-    # Open curves whose linear start crosses: no crossing-free start is known for them (the
-    # embedded start flows closed curves), so the self-avoiding branch is skipped.
+    # Open curves whose linear start crosses and whose crossing-free start could not be made
+    # (an end that does not straighten without crossing itself, :func:`._embedded.embed_open`):
+    # the self-avoiding branch is skipped.
     no_crossing_free_start: bool = False
 
 
@@ -236,6 +237,7 @@ class GeodesicSolver:
             and opts.self_avoid
             and not crossing_ends
             and bool(np.any(_contact.blend_crossings(initial, closed)))
+            and embed_open(initial[0], initial[-1], opts.steps).failed_gaps > 0
         )
 
         terms = Fidelity(
@@ -434,6 +436,13 @@ class GeodesicSolver:
         variables, optimiser_state, value, history, done, window, met = run(*arguments)
         done = int(done)
         value = float(value)
+        if stage.avoid and done and not math.isfinite(float(history[0])):
+            # Refused from its first iteration: the guard lets a blend between the keys come
+            # within rounding of touching (no barrier holds it apart), and the path had
+            # stopped there, pressed against it; re-expressing it in this stage's variables
+            # (a new end mode or preconditioner) moved it by rounding across the guard's
+            # line. The path as it was is crossing-free: the stage ends on it.
+            return self._next_stage(state)
         state = dataclasses.replace(
             state,
             history=(*state.history, np.asarray(history)[:done]),
@@ -589,9 +598,10 @@ class GeodesicSolver:
         # The guard refuses any path with a crossing blend, so the start must have none at
         # any s (the embedded start's promise), not only at the keys and mid-blends.
         closed = self.options.closed
-        # (Open curves reach here only with a linear start that crosses at no s.)
-        if closed and np.any(_contact.blend_crossings(initial)):
-            initial = embedded_path(initial[0], initial[-1], self.options.steps)
+        # (Open curves reach here only when their crossing-free start could be made.)
+        if np.any(_contact.blend_crossings(initial, closed)):
+            embed = embedded_path if closed else lambda *ends: embed_open(*ends).path
+            initial = embed(initial[0], initial[-1], self.options.steps)
         spacing = 0.5 * (mean_edges(initial[[0, -1]], closed).sum())
         data = state.data
         energy = _energy(initial, data.weights, data.eps, data.fidelity, self.options)
@@ -765,8 +775,9 @@ class GeodesicSolver:
             message += f"; {state.crossing_ends} {verb}, so crossings were not avoided"
         elif avoiding and state.no_crossing_free_start:
             message += (
-                "; the linear start of these open curves crosses itself and no crossing-free "
-                "start is known for open curves, so crossings were not avoided"
+                "; the linear start of these open curves crosses itself and an end could not "
+                "be straightened without crossing itself (no crossing-free start), so "
+                "crossings were not avoided"
             )
         elif avoiding and ranks[best][1] and not (state.cancelled or stopped_early):
             message += "; the path kept crosses itself at some frame (see blend_crossings)"

@@ -387,3 +387,82 @@ def test_random_star_shaped_pairs_get_embedded_paths(start, target, twist):
 )
 def test_random_pairs_that_are_not_star_shaped_get_embedded_paths(start, target, twist):
     check_embedding(*prepared(start, target, twist), 10)
+
+
+# ---------------------------------------------------------------------------------------
+# Open strokes
+
+
+def spiral(turns: float, points: int = 120, sign: float = 1.0) -> np.ndarray:
+    """An open spiral from radius 0.3 out to 1, turning ``sign`` (+1 counter-clockwise)."""
+    t = np.linspace(0.3, 1.0, points)
+    angle = sign * 2 * np.pi * turns * t
+    return np.stack([t * np.cos(angle), t * np.sin(angle)], axis=-1)
+
+
+def open_crossings(path: np.ndarray) -> np.ndarray:
+    """Crossing edge pairs per step of an open path, for every s (the exact test)."""
+    return _embedded.crossing_pairs(path[:-1], path[1:], closed=False)
+
+
+# Two turns one way into two turns the other, matched outer end to outer end: the linear
+# blend passes the stroke through itself.
+OPEN_PAIRS = {
+    "spiral unwinding the other way": (spiral(2.0), spiral(2.0, sign=-1.0)[::-1]),
+    "spiral into its reverse": (spiral(1.5), spiral(1.5, sign=-1.0)[::-1]),
+}
+
+
+@pytest.mark.parametrize("name", OPEN_PAIRS)
+def test_open_strokes_get_a_path_that_crosses_at_no_s(name):
+    start, target = OPEN_PAIRS[name]
+    times = np.linspace(0.0, 1.0, 10)[:, None, None]
+    assert open_crossings((1 - times) * start + times * target).sum() > 0  # what it fixes
+
+    embedding = _embedded.embed_open(start, target, 10)
+
+    assert embedding.failed_gaps == 0
+    assert embedding.flow_fraction is None  # straightened and turned, not a linear blend
+    path = embedding.path
+    assert path.shape == (10, *start.shape)
+    assert np.array_equal(path[0], start) and np.array_equal(path[-1], target)
+    assert not open_crossings(path).any()
+    assert all(_curves.segment_crossings(curve, closed=False) == 0 for curve in path)
+
+
+def test_straightening_keeps_every_edge_length_and_ends_monotone():
+    start = spiral(2.0)
+    nodes, direction = _embedded._straightening(start)
+    lengths = np.linalg.norm(np.diff(start, axis=0), axis=-1)
+    for node in nodes:
+        # Each node is rebuilt from the edges' lengths and turned directions (rounding).
+        np.testing.assert_allclose(
+            np.linalg.norm(np.diff(node, axis=0), axis=-1), lengths, rtol=1e-9
+        )
+    # The last runs forward along its middle direction: every edge's component along it is
+    # positive, by at least the sine of half the margin (its directions span a half
+    # turn less the margin).
+    edges = np.diff(nodes[-1], axis=0)
+    along = edges @ np.array([np.cos(direction), np.sin(direction)]) / lengths
+    assert along.min() >= np.sin(0.5 * _embedded._MONOTONE_MARGIN) - 1e-9
+
+
+def test_an_open_pair_whose_linear_blend_is_simple_keeps_it():
+    start, target = spiral(1.2), spiral(1.2) * [-1.0, 1.0]  # mirrored: the blend flattens
+    embedding = _embedded.embed_open(start, target, 8)
+    times = np.linspace(0.0, 1.0, 8)[:, None, None]
+    np.testing.assert_array_equal(
+        embedding.path[1:-1], ((1 - times) * start + times * target)[1:-1]
+    )
+    assert embedding.failed_gaps == 0 and embedding.flow_fraction == 0.0
+
+
+def test_bad_open_ends_are_refused():
+    start = spiral(1.0)
+    crossed = np.array([(0.0, 0.0), (2.0, 2.0), (2.0, 0.0), (0.0, 2.0)])  # first edge × last
+    with pytest.raises(ValueError, match="simple open polyline"):
+        _embedded.embed_open(crossed, crossed[::-1], 6)
+    with pytest.raises(ValueError, match="one shape"):
+        _embedded.embed_open(start, start[:-1], 6)
+    with pytest.raises(ValueError, match="at least its two end curves"):
+        _embedded.embed_open(start, start, 1)

@@ -116,6 +116,23 @@ def test_an_arc_straightens_into_a_line_without_crossing():
     assert min(diameters) >= 0.9 * min(diameters[0], diameters[-1])
 
 
+def test_a_spiral_reversing_its_winding_is_morphed_without_crossing():
+    # Two turns one way into two turns the other, outer end to outer end: the linear start
+    # passes the stroke through itself, and so does the geodesic without self-avoidance
+    # (56 crossing edge pairs between two keys at 10 x 256 when it was not avoided).
+    turns = np.linspace(0.3, 1.0, 120)
+    spiral = _stroke(turns * np.cos(4 * np.pi * turns), turns * np.sin(4 * np.pi * turns))
+    reversed_spiral = (spiral * [1.0, -1.0])[::-1]
+    result = geodesic(spiral, reversed_spiral, metric="h2", closed=False, steps=8, points=96)
+    assert "the crossing-free start gave the path kept" in result.message, result.message
+    assert result.crossings.tolist() == [0] * 8
+    assert result.blend_crossings.tolist() == [0] * 7  # exact in s, every pair
+    for end, curve in ((result.path[0], spiral), (result.path[-1], reversed_spiral)):
+        # Exact ends: every point on the given stroke, its two ends on the stroke's own.
+        assert _distance_to_polyline(end, curve).max() < 1e-9
+        np.testing.assert_allclose(end[[0, -1]], curve[[0, -1]], atol=1e-12)
+
+
 def test_translating_both_inputs_translates_the_path():
     shift = np.array([3.0, -2.0])
     moved = geodesic(BENT + shift, BENT_MORE + shift, metric="h2", closed=False, **GRID)

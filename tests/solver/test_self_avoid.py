@@ -4,12 +4,22 @@ with exact ends, and the paper's problem stays one option away."""
 
 from __future__ import annotations
 
+import dataclasses
 import re
 
 import numpy as np
 import pytest
 
-from solver_core import _contact, _curves, _quality, _shapes, geodesic
+from solver_core import (
+    GeodesicSolver,
+    SolverOptions,
+    _contact,
+    _curves,
+    _quality,
+    _shapes,
+    _solver,
+    geodesic,
+)
 from solver_core._solver import path_crosses
 from tests.solver.letters import arc, outline
 
@@ -150,3 +160,28 @@ def test_without_the_slide_the_crossing_free_branch_keeps_its_end_fixed():
     assert all(stage.end != "slide" for stage in state.stages)
     np.testing.assert_allclose(result.path[-1], start_end, atol=1e-9)
     assert result.blend_crossings.tolist() == [0] * (SMALL["steps"] - 1)
+
+
+def test_a_self_avoiding_stage_refused_at_its_first_iteration_ends_on_its_path():
+    # A path pressed against the guard can be refused by it once re-expressed in the next
+    # stage's variables (rounding moves it). Made certain here: candidates built at the path
+    # itself with a trust radius of 1e-150, so the path passes (it moved 0) and every trial
+    # step is refused. The stage must end on the path it was given, not fail the branch.
+    solver = GeodesicSolver(SolverOptions.create(**SMALL))
+    state = solver.init(_letter_s(), _letter_z())
+    while not state.stages[state.stage_index].avoid:
+        state = solver.step(state)
+    assert state.stage_iterations == 0 and not state.branch_failures
+    path = np.asarray(solver._free_and_path(state.variables, state.data)[1])
+    data = _solver._contact_problem(path, state.data, True)
+    data = data._replace(contact=data.contact._replace(trust_sq=np.float64(1e-300)))
+    stage = state.stage_index
+    state = dataclasses.replace(state, data=data)
+
+    after = solver.step(state)
+
+    assert after.failure is None and not after.branch_failures
+    assert after.stage_index == stage + 1  # on to the branch's sliding stage
+    assert after.iterations == state.iterations  # no iterate was taken
+    moved = np.asarray(solver._free_and_path(after.variables, after.data)[1]) - path
+    assert np.abs(moved).max() < 1e-12  # the slide starts where the refused stage was left
