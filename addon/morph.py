@@ -29,7 +29,7 @@ from .errors import MorphCancelled, MorphError
 from .geometry import Plane, Shape, shared_plane
 from .jobs import JobEvent, SolveRequest, recent_result
 from .running import SolveRun
-from .settings import MorphSettings
+from .settings import MorphSettings, format_pairing
 
 SELECTION_HINT = "select the source curve, then Shift-click the target curve so it is active"
 
@@ -284,6 +284,40 @@ def pairing_summary(pairs: Any, source: Shape, target: Shape) -> str:
     if shrunk:
         paired.append(f"−{shrunk} shrunk")
     return ", ".join(paired)
+
+
+def preview_key(source_name: str, target_name: str) -> str:
+    """What a pairing preview was made for: the panel shows it only while that pair is
+    selected."""
+    return f"{source_name}\n{target_name}"
+
+
+def planned_pairing(plan: MorphPlan) -> tuple[str, str]:
+    """How the plan's parts will pair, before any solve: as the morph's record will say it
+    (:func:`pairing_summary`, ``"C→M, U→O, …"``) and in the Pairing field's form
+    (``"0:0,1:1,-:5"``, source spline : target spline, ``-`` for a part that grows from a
+    point or shrinks into one), which can be edited into an override.
+
+    NumPy and SciPy only (:func:`solver_core.pair_parts`): the pairs :func:`solver_core.
+    morph_parts` makes from the same curves and settings.
+
+    Raises:
+        MorphError: the parts cannot be paired (as :func:`check_parts` says).
+    """
+    from ..solver_core import InputError, pair_parts
+
+    try:
+        pairs = pair_parts(
+            plan.source_xy,
+            plan.target_xy,
+            pairing=plan.settings.pairs(),
+            source_closed=plan.source.closed_flags,
+            target_closed=plan.target.closed_flags,
+        )
+    except InputError as error:
+        raise _rejected(error, f"'{plan.source.name}' → '{plan.target.name}'") from None
+    numbers = format_pairing(tuple((pair.source, pair.target) for pair in pairs))
+    return pairing_summary(pairs, plan.source, plan.target), numbers
 
 
 def solve_blocking(

@@ -67,8 +67,9 @@ def baked_paths(ob: bpy.types.Object) -> list[np.ndarray]:
 
 
 def _local_splines(ob: bpy.types.Object, end: bpy.types.Object | None, role: str):
-    """The ``end`` curve's (or text's) splines in ``ob``'s local x, y, or ``None`` if it is
-    gone or can no longer be read (the figure then uses the path's own end)."""
+    """The ``end`` curve's (or text's) splines in ``ob``'s local x, y, each with whether it
+    is closed, or ``None`` if it is gone or can no longer be read (the figure then uses the
+    path's own end)."""
     if end is None:
         return None
     try:
@@ -76,19 +77,19 @@ def _local_splines(ob: bpy.types.Object, end: bpy.types.Object | None, role: str
     except MorphError:
         return None
     inverse = np.linalg.inv(np.array(ob.matrix_world, dtype=np.float64))
-    return [(spline @ inverse[:3, :3].T + inverse[:3, 3])[:, :2] for spline in shape.splines]
+    return [
+        ((spline @ inverse[:3, :3].T + inverse[:3, 3])[:, :2], shape.is_closed(index))
+        for index, spline in enumerate(shape.splines)
+    ]
 
 
-def write_path_figure(ob: bpy.types.Object, out: Path, width: int, height: int) -> None:
-    """Draw the baked path of the morph ``ob`` and write it to ``out`` (PNG).
-
-    Args:
-        ob: a baked morph object.
-        out: the PNG to write (the caller makes it atomic: this writes it directly).
-        width, height: the size of the rendered frames; see :func:`figure_size`.
+def draw_path_figure(ob: bpy.types.Object, width: int, height: int):
+    """The figure of the morph ``ob``'s baked path, for frames of ``width`` × ``height``
+    (a matplotlib ``Figure`` on the Agg canvas; see :func:`figure_size`). An open spline's
+    steps and ends are drawn open, a closed one's closed.
 
     Raises:
-        MorphError: the morph has no steps, or matplotlib is missing or cannot write.
+        MorphError: the morph has no steps, or matplotlib is missing.
     """
     if not matplotlib_available():
         raise MorphError("matplotlib is not installed, so the path figure cannot be drawn")
@@ -98,11 +99,17 @@ def write_path_figure(ob: bpy.types.Object, out: Path, width: int, height: int) 
 
     paths = baked_paths(ob)
     steps = len(paths[0])
+    cyclic = [spline.use_cyclic_u for spline in ob.data.splines]
     record = ob.curve_morph
     source = _local_splines(ob, record.source, "source")
     target = _local_splines(ob, record.target, "target")
-    source = [path[0] for path in paths] if source is None else source
-    target = [path[-1] for path in paths] if target is None else target
+    if source is None:
+        source = [(path[0], closed) for path, closed in zip(paths, cyclic, strict=True)]
+    if target is None:
+        target = [(path[-1], closed) for path, closed in zip(paths, cyclic, strict=True)]
+
+    def drawn(curve: np.ndarray, closed: bool) -> np.ndarray:
+        return np.concatenate([curve, curve[:1]]) if closed else curve
 
     pixels_x, pixels_y = figure_size(width, height)
     figure = Figure(figsize=(pixels_x / _DPI, pixels_y / _DPI), dpi=_DPI, facecolor="white")
@@ -110,20 +117,36 @@ def write_path_figure(ob: bpy.types.Object, out: Path, width: int, height: int) 
     # Fixed axes, not a tight bounding box: the file must be exactly the size promised.
     axes = figure.add_axes((0.03, 0.03, 0.94, 0.88))
     colours = colormaps["coolwarm"](np.linspace(0.0, 1.0, steps))
-    for path in paths:
+    for path, closed in zip(paths, cyclic, strict=True):
         for curve, colour in zip(path, colours, strict=True):
-            closed = np.concatenate([curve, curve[:1]])
-            axes.plot(closed[:, 0], closed[:, 1], color=colour, linewidth=1.0)
+            line = drawn(curve, closed)
+            axes.plot(line[:, 0], line[:, 1], color=colour, linewidth=1.0)
     for splines, style in ((source, {"linewidth": 1.8}), (target, {"linewidth": 1.4, "ls": "--"})):
-        for curve in splines:
-            closed = np.concatenate([curve, curve[:1]])
-            axes.plot(closed[:, 0], closed[:, 1], color="black", **style)
+        for curve, closed in splines:
+            line = drawn(curve, closed)
+            axes.plot(line[:, 0], line[:, 1], color="black", **style)
     axes.set_aspect("equal", adjustable="datalim")
     axes.set_axis_off()
     metric = {"bv2": "BV²", "h2": "H²"}.get(record.metric, record.metric)
     axes.set_title(
         f"{ob.name}: {metric}, {steps} steps, distance {record.distance:.4g}", fontsize=10
     )
+    return figure
+
+
+def write_path_figure(ob: bpy.types.Object, out: Path, width: int, height: int) -> None:
+    """Draw the baked path of the morph ``ob`` (:func:`draw_path_figure`) and write it to
+    ``out`` (PNG).
+
+    Args:
+        ob: a baked morph object.
+        out: the PNG to write (the caller makes it atomic: this writes it directly).
+        width, height: the size of the rendered frames; see :func:`figure_size`.
+
+    Raises:
+        MorphError: the morph has no steps, or matplotlib is missing or cannot write.
+    """
+    figure = draw_path_figure(ob, width, height)
     try:
         figure.savefig(str(out), dpi=_DPI, format="png", facecolor="white")
     except (OSError, ValueError) as error:

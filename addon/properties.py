@@ -188,6 +188,16 @@ class CURVE_MORPH_PG_settings(bpy.types.PropertyGroup):
             name="Swap",
             description="Morph from the active curve to the other selected one instead",
         ),
+        # The last Preview Pairing, and the pair it was made for (the panel shows it only
+        # while that pair is selected).
+        "pairing_preview": StringProperty(
+            name="Pairing Preview", description="Which source part becomes which target part"
+        ),
+        "pairing_preview_numbers": StringProperty(
+            name="Pairing Preview Numbers",
+            description="The previewed pairing as source:target spline numbers",
+        ),
+        "pairing_preview_of": StringProperty(name="Pairing Preview Of"),
     }
 
 

@@ -33,10 +33,8 @@ from ._problem import Contact
 
 # Relative size of a side value that is rounding, not a side (f64 rounding is 1e-16).
 _ROUNDING = 1e-12
-# Side values below this share of the coordinates' size times the edges' reach are touching,
-# not crossing, for the host's count of crossing blends (a crossing that deep is about 1e-8
-# of the curves' size at 256 points: invisible, and far above the guard's rounding).
-_TOUCHING = 1e-9
+# The host's count of crossing blends takes a crossing shallower than this for touching.
+_TOUCHING = _embedded.TOUCHING
 # The share of the swept test's candidates whose roots are sought when that many or fewer
 # are open (not settled by one edge staying on one side): 4% to 10% of the pairs built at
 # the letter pairs' starting paths (10 curves, 256 points) were.

@@ -559,6 +559,24 @@ def _subdivide_open(polygon: np.ndarray, size: int) -> np.ndarray:
     return np.concatenate([*parts, polygon[-1:]])
 
 
+def overlapping_boxes(low: np.ndarray, high: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Every pair ``(i, j)`` of boxes that overlap (touching counts), each pair once
+    (``low``, ``high``: ``[m, 2]``, the boxes' corners).
+
+    Sweep and prune on x: only boxes whose x ranges overlap are compared on y, far fewer than
+    the ``m²`` pairs for edges spread along a word or a shape.
+    """
+    order = np.argsort(low[:, 0], kind="stable")
+    upper = np.searchsorted(low[order, 0], high[order, 0], side="right")
+    counts = np.maximum(upper - np.arange(len(low)) - 1, 0)
+    earlier = np.repeat(np.arange(len(low)), counts)
+    before = np.repeat(np.cumsum(counts) - counts, counts)
+    later = earlier + 1 + np.arange(int(counts.sum())) - before
+    i, j = order[earlier], order[later]
+    keep = (low[i, 1] <= high[j, 1]) & (low[j, 1] <= high[i, 1])
+    return i[keep], j[keep]
+
+
 def overlapping_edge_pairs(low: np.ndarray, high: np.ndarray, n: int, closed: bool = True):
     """Pairs ``(i, j)`` of edges whose boxes overlap, of ``m`` closed curves of ``n`` edges
     each (``low``, ``high``: ``[m·n, 2]``, the boxes' corners, curve by curve), within one

@@ -101,6 +101,11 @@ _MIN_AREA_SHARE = 0.5
 # Orientation values below this many units of rounding count as zero (collinear edges, as on
 # a straight stroke, give values of pure rounding noise).
 _ROUNDING = 1e-13
+# Side values below this share of the coordinates' size times the edges' reach are touching,
+# not crossing, in the counts of a result's crossing blends (a crossing that deep is about
+# 1e-8 of the curves' size at 256 points: invisible, and far above the solver's guard's
+# rounding, which may leave a blend between keys that close to touching).
+TOUCHING = 1e-9
 
 
 @dataclass(frozen=True)
@@ -556,10 +561,71 @@ def crossing_pairs(
         return counts
     at_0, at_1 = starts[0].reshape(-1, 2), starts[1].reshape(-1, 2)
     end_0, end_1 = ends[0].reshape(-1, 2), ends[1].reshape(-1, 2)
-    a, da = at_0[e], at_1[e] - at_0[e]
-    b, db = end_0[e], end_1[e] - end_0[e]
-    c, dc = at_0[f], at_1[f] - at_0[f]
-    d, dd = end_0[f], end_1[f] - end_0[f]
+    # Rounding in an orientation is about the machine epsilon times the coordinates' size
+    # times the edges' lengths (plus how far they move).
+    motion = np.abs(starts[1] - starts[0]).max()
+    scale = rounding * np.abs(starts).max() * (np.abs(ends - starts).max() + motion)
+    hit = _cross_for_some_s(
+        (at_0[e], at_1[e] - at_0[e]),
+        (end_0[e], end_1[e] - end_0[e]),
+        (at_0[f], at_1[f] - at_0[f]),
+        (end_0[f], end_1[f] - end_0[f]),
+        scale,
+    )
+    return counts + np.bincount(e[hit] // n, minlength=len(first))
+
+
+def crossings_between(
+    paths: list[np.ndarray], closed: list[bool], rounding: float = _ROUNDING
+) -> np.ndarray:
+    """Edge pairs of two *different* curves that cross in a step's blend for some ``s`` in
+    ``[0, 1]``, per step, ``shape=[N − 1]`` int: every part's blend
+    ``(1 − s) Γ_k + s Γ_{k+1}`` against every other's at the same ``s`` (``paths``: one
+    ``[N, n_p, 2]`` per part, ``closed`` whether each part's curves are). Exact in ``s`` as
+    :func:`crossing_pairs` (whose rounding ``rounding`` is), on the edge pairs whose boxes
+    over the step overlap (:func:`~solver_core._curves.overlapping_boxes`).
+    """
+    steps = len(paths[0]) - 1
+    counts = np.zeros(steps, dtype=np.int64)
+    if len(paths) < 2:
+        return counts
+    paths = [np.asarray(path, dtype=np.float64) for path in paths]
+    # Each edge by its first point: an open curve's last point starts none.
+    starts = [path if shut else path[:, :-1] for path, shut in zip(paths, closed, strict=True)]
+    ends = [
+        np.roll(path, -1, axis=1) if shut else path[:, 1:]
+        for path, shut in zip(paths, closed, strict=True)
+    ]
+    owner = np.repeat(np.arange(len(paths)), [start.shape[1] for start in starts])
+    first, last = np.concatenate(starts, axis=1), np.concatenate(ends, axis=1)  # [N, E, 2]
+    every = np.concatenate(paths, axis=1)
+    scale = (
+        rounding
+        * np.abs(every).max()
+        * (np.abs(last - first).max() + np.abs(np.diff(every, axis=0)).max())
+    )
+    for k in range(steps):
+        corners = np.stack([first[k], first[k + 1], last[k], last[k + 1]])
+        i, j = _curves.overlapping_boxes(corners.min(axis=0), corners.max(axis=0))
+        i, j = i[owner[i] != owner[j]], j[owner[i] != owner[j]]
+        if len(i) == 0:
+            continue
+
+        def moving(points, index, k=k):
+            return points[k, index], points[k + 1, index] - points[k, index]
+
+        hit = _cross_for_some_s(
+            moving(first, i), moving(last, i), moving(first, j), moving(last, j), scale
+        )
+        counts[k] = int(hit.sum())
+    return counts
+
+
+def _cross_for_some_s(a, b, c, d, scale: float) -> np.ndarray:
+    """Whether edge ``ab`` crosses edge ``cd`` for some ``s`` in ``[0, 1]``, pair by pair:
+    each point a ``(position at s = 0, motion to s = 1)`` pair of ``[m, 2]`` arrays. Side
+    values below ``scale`` count as zero (touching is not crossing)."""
+    (a, da), (b, db), (c, dc), (d, dd) = a, b, c, d
     tests = np.stack(
         [
             _orientation_quadratics(a, da, b, db, c, dc),
@@ -574,11 +640,11 @@ def crossing_pairs(
     low_value, high_value = _range_on_unit_interval(*np.moveaxis(tests, -1, 0))
     positive, negative = low_value > 0, high_value < 0
     one_side = (positive[:, 0::2] & positive[:, 1::2]) | (negative[:, 0::2] & negative[:, 1::2])
-    open_pairs = ~one_side.any(axis=1)
-    e, tests = e[open_pairs], tests[open_pairs]
-    if len(e) == 0:
-        return counts
-    c0, c1, c2 = np.moveaxis(tests, -1, 0)
+    hit = np.zeros(len(a), dtype=bool)
+    (open_pairs,) = np.nonzero(~one_side.any(axis=1))
+    if len(open_pairs) == 0:
+        return hit
+    c0, c1, c2 = np.moveaxis(tests[open_pairs], -1, 0)
     with np.errstate(divide="ignore", invalid="ignore"):
         root = np.sqrt(np.where(c1 * c1 - 4 * c2 * c0 >= 0, c1 * c1 - 4 * c2 * c0, np.nan))
         # The stable pair of roots (no cancellation); a linear test has one root.
@@ -587,17 +653,15 @@ def crossing_pairs(
             [np.where(c2 != 0, half / c2, -c0 / c1), np.where(c2 != 0, c0 / half, np.nan)], 1
         )
     roots = np.where((roots > 0) & (roots < 1), roots, 0.0)
-    ones = np.ones((len(e), 1))
+    ones = np.ones((len(open_pairs), 1))
     breaks = np.sort(np.concatenate([0 * ones, ones, roots], axis=1), axis=1)
     s = (0.5 * (breaks[:, 1:] + breaks[:, :-1]))[:, None, :]  # [pairs, 1, intervals]
     values = c0[..., None] + s * (c1[..., None] + s * c2[..., None])
-    # Rounding in an orientation is about the machine epsilon times the coordinates' size
-    # times the edges' lengths (plus how far they move).
-    motion = np.abs(starts[1] - starts[0]).max()
-    scale = rounding * np.abs(starts).max() * (np.abs(ends - starts).max() + motion)
     values = np.where(np.abs(values) > scale, values, 0.0)
-    hit = np.any((values[:, 0] * values[:, 1] < 0) & (values[:, 2] * values[:, 3] < 0), axis=1)
-    return counts + np.bincount(e[hit] // n, minlength=len(first))
+    hit[open_pairs] = np.any(
+        (values[:, 0] * values[:, 1] < 0) & (values[:, 2] * values[:, 3] < 0), axis=1
+    )
+    return hit
 
 
 def _sample(composite: _Composite, steps: int, floor: float | None) -> tuple[np.ndarray, int]:

@@ -136,9 +136,10 @@ class MorphResult:
         min_edge_ratio: smallest edge over mean edge, over every curve of every part.
         options: the options of the job (``points`` the count of the longest part).
         blend_crossings: ``shape=[N − 1]``, per step between neighbouring keys, the edge pairs
-            of any part that cross in a blend Blender plays between them, for some ``s``
-            (each part's own, as :attr:`GeodesicResult.blend_crossings`): all 0 means no part
-            crosses itself at any frame.
+            that cross in a blend Blender plays between them, for some ``s``: each part's own
+            (as :attr:`GeodesicResult.blend_crossings`) and those of two different parts
+            (:func:`._embedded.crossings_between`). All 0 means no part crosses itself or
+            another at any frame.
     """
 
     paths: tuple[np.ndarray, ...]
@@ -249,8 +250,8 @@ def crossing_edge_pairs(
     """Which curves cross which: one entry per pair of edges of *different* curves that
     cross, ``(first, second)`` the two curves' indices, ``first < second``.
 
-    Sweep and prune on x over all edges at once (as :func:`_curves.overlapping_edge_pairs`
-    does within one curve): only edges whose boxes overlap are tested. Touching without
+    Only edges whose boxes overlap are tested (:func:`_curves.overlapping_boxes`, all edges
+    at once). Touching without
     crossing does not count, as in :func:`_curves.segment_crossings`. ``closed``, per
     curve (all closed by default): an open curve has no edge from its last point back to
     its first.
@@ -268,16 +269,8 @@ def crossing_edge_pairs(
     a = np.concatenate(starts)
     b = np.concatenate(ends)
     owner = np.repeat(np.arange(len(curves)), [len(start) for start in starts])
-    low, high = np.minimum(a, b), np.maximum(a, b)
-    order = np.argsort(low[:, 0], kind="stable")
-    upper = np.searchsorted(low[order, 0], high[order, 0], side="right")
-    counts = np.maximum(upper - np.arange(len(a)) - 1, 0)
-    earlier = np.repeat(np.arange(len(a)), counts)
-    before = np.repeat(np.cumsum(counts) - counts, counts)
-    later = earlier + 1 + np.arange(int(counts.sum())) - before
-    i, j = order[earlier], order[later]
-    keep = (owner[i] != owner[j]) & (low[i, 1] <= high[j, 1]) & (low[j, 1] <= high[i, 1])
-    i, j = i[keep], j[keep]
+    i, j = _curves.overlapping_boxes(np.minimum(a, b), np.maximum(a, b))
+    i, j = i[owner[i] != owner[j]], j[owner[i] != owner[j]]
 
     def orientation(p: np.ndarray, q: np.ndarray, r: np.ndarray) -> np.ndarray:
         return (q[:, 0] - p[:, 0]) * (r[:, 1] - p[:, 1]) - (q[:, 1] - p[:, 1]) * (r[:, 0] - p[:, 0])
@@ -1323,6 +1316,8 @@ def _summary(
                 else np.asarray(part.blend_crossings)
                 for path, part, pair in zip(paths, parts, pairs, strict=True)
             ),
-            np.zeros(len(paths[0]) - 1, dtype=np.int64),
+            _embedded.crossings_between(
+                list(paths), [pair.closed for pair in pairs], _embedded.TOUCHING
+            ),
         ),
     )

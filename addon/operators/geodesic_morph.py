@@ -217,11 +217,13 @@ class CURVE_MORPH_OT_geodesic_morph(bpy.types.Operator):
         if between and not result.self_intersections:
             # Blender blends neighbouring keys: those frames are what the viewer sees.
             steps = ", ".join(f"{step}–{step + 1}" for step in between)
-            self.report(
-                {"WARNING"},
-                f"'{ob.name}': frames between steps {steps} cross themselves; turn Avoid "
-                "Crossings on, or add steps",
+            advice = (
+                "cross themselves or each other (parts are not yet kept apart); try another "
+                "pairing, or add steps"
+                if record.parts > 1
+                else "cross themselves; turn Avoid Crossings on, or add steps"
             )
+            self.report({"WARNING"}, f"'{ob.name}': frames between steps {steps} {advice}")
         if result.self_intersections:
             # Parts are not yet kept from crossing each other, only themselves.
             what = "cross themselves or each other" if record.parts > 1 else "cross themselves"

@@ -11,7 +11,7 @@ import bpy
 
 from ..bake import morphs_of_pair
 from ..errors import MorphError
-from ..morph import pick_pair
+from ..morph import pick_pair, preview_key
 from ..properties import draw_settings
 from ..running import RUNNING
 from ..settings import PRESETS
@@ -75,6 +75,7 @@ class VIEW3D_PT_curve_morph(bpy.types.Panel):
         _value_row(col, "Source", source.name, _ICONS.get(source.type, "CURVE_DATA"))
         _value_row(col, "Target", target.name, _ICONS.get(target.type, "CURVE_DATA"))
         layout.prop(settings, "swap")
+        _draw_preview(layout, settings, source, target)
         return source, target
 
     @staticmethod
@@ -125,6 +126,25 @@ class VIEW3D_PT_curve_morph(bpy.types.Panel):
             _draw_size(col, record)
         if record.message:
             body.label(text=record.message)
+
+
+def _draw_preview(
+    layout: bpy.types.UILayout, settings: Any, source: bpy.types.Object, target: bpy.types.Object
+) -> None:
+    """The Preview Pairing button and, while the pair it was made for is selected, what it
+    found: the parts by name, then as the Pairing field writes them (to edit into an
+    override)."""
+    layout.operator("curve_morph.preview_pairing", icon="LINKED")
+    if not settings.pairing_preview or settings.pairing_preview_of != preview_key(
+        source.name, target.name
+    ):
+        return
+    col = layout.column(align=True)
+    pairs = settings.pairing_preview.split(", ")
+    for start in range(0, len(pairs), _PAIRS_PER_LINE):
+        label = "Will pair" if start == 0 else ""
+        _value_row(col, label, ", ".join(pairs[start : start + _PAIRS_PER_LINE]))
+    _value_row(col, "As numbers", settings.pairing_preview_numbers)
 
 
 def _draw_size(col: bpy.types.UILayout, record) -> None:

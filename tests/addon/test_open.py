@@ -4,6 +4,8 @@ solved open, baked as open splines with exact first and last keys, sources untou
 
 from __future__ import annotations
 
+import importlib
+
 import bpy
 import numpy as np
 from curve_helpers import FAST, fingerprint, key_points, make_curve, make_poly, world
@@ -76,3 +78,19 @@ def test_a_curve_of_open_and_closed_splines_morphs_part_by_part(extension) -> No
     stroke_world = world(source, np.c_[_stroke(0.2, 2.0), np.zeros(30)])
     np.testing.assert_allclose(stroke_first[[0, -1]], stroke_world[[0, -1]], atol=FLOAT32_ATOL)
     assert {name: fingerprint(bpy.data.objects[name]) for name in before} == before
+
+
+def test_the_path_figure_draws_a_stroke_open(extension) -> None:
+    """Every step, the source and the target of an open stroke's morph are drawn open: no
+    line of the figure returns to its first point (a closed spline's lines do)."""
+    path_figure = importlib.import_module(f"{extension.__name__}.addon.path_figure")
+    make_poly("Stroke A", _stroke(0.3), cyclic=False)
+    make_poly("Stroke B", _stroke(-0.5, 0.5, 2.0), cyclic=False)
+    assert _morph(source="Stroke A", target="Stroke B") == {"FINISHED"}
+    ob = bpy.data.objects["Stroke A → Stroke B"]
+    figure = path_figure.draw_path_figure(ob, 128, 64)
+    lines = [line.get_xydata() for line in figure.axes[0].get_lines()]
+    steps = len(ob.data.shape_keys.key_blocks) - 1
+    assert len(lines) == steps + 2  # the steps, then the source and the target
+    for line in lines:
+        assert np.linalg.norm(line[0] - line[-1]) > 1.0  # the stroke's two ends, ~2 apart

@@ -26,6 +26,7 @@ from curve_helpers import (
     make_text,
     point_in_polygon,
     regular_polygon,
+    select_pair,
     snapshot,
     square,
     star,
@@ -227,6 +228,47 @@ def _result_labels(extension, ob: bpy.types.Object) -> list[str]:
     panel = extension.addon.ui.panel.VIEW3D_PT_curve_morph
     panel._draw_result(_Layout(labels), SimpleNamespace(active_object=ob), None)
     return labels
+
+
+def test_the_pairing_preview_is_the_pairing_the_morph_then_uses(extension) -> None:
+    source = make_text("AB", "AB")
+    target = make_text("OP", "OP", location=(0.2, -1.2, 0.0))
+    select_pair(source, target)
+    settings = bpy.context.scene.curve_morph
+    before, counts = snapshot(), datablock_counts()
+
+    assert bpy.ops.curve_morph.preview_pairing() == {"FINISHED"}
+
+    # Nothing but the preview changed: no object, curve or key made, the texts untouched.
+    assert snapshot() == before and datablock_counts() == counts
+    ob, result, _ = _run(extension, "AB", "OP")
+    assert settings.pairing_preview == ob.curve_morph.pairing
+    assert settings.pairing_preview == "A→O, A hole→O hole, B→P, B hole→P hole, −1 shrunk"
+    numbers = ",".join(
+        ":".join("-" if index is None else str(index) for index in (pair.source, pair.target))
+        for pair in result.pairs
+    )
+    assert settings.pairing_preview_numbers == numbers
+    # The Pairing field reads those numbers back as the pairing the morph used.
+    parse = extension.addon.settings.parse_pairing
+    assert parse(numbers) == tuple((pair.source, pair.target) for pair in result.pairs)
+
+    # The sidebar shows it under the pair it was made for, and not once another is chosen.
+    draw = extension.addon.ui.panel._draw_preview
+    labels: list[str] = []
+    draw(_Layout(labels), settings, source, target)
+    assert labels[labels.index("Will pair") + 1] == "A→O, A hole→O hole, B→P"
+    assert labels[labels.index("As numbers") + 1] == numbers
+    labels = []
+    draw(_Layout(labels), settings, target, source)
+    assert labels == []
+
+    # A pair that cannot be paired says why and leaves no stale preview.
+    settings.pairing = "0:7"
+    with pytest.raises(RuntimeError, match="pairing"):
+        bpy.ops.curve_morph.preview_pairing()
+    assert settings.pairing_preview == settings.pairing_preview_of == ""
+    settings.pairing = ""
 
 
 def test_the_jobs_file_takes_texts_and_a_pairing(extension, tmp_path: Path, capsys) -> None:

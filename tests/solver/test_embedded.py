@@ -466,3 +466,67 @@ def test_bad_open_ends_are_refused():
         _embedded.embed_open(start, start[:-1], 6)
     with pytest.raises(ValueError, match="at least its two end curves"):
         _embedded.embed_open(start, start, 1)
+
+
+# ---------------------------------------------------------------------------------------
+# Crossings between parts
+
+
+def _square(centre, half: float) -> np.ndarray:
+    x, y = centre
+    return np.array(
+        [(x - half, y - half), (x + half, y - half), (x + half, y + half), (x - half, y + half)]
+    )
+
+
+def test_a_part_passing_through_another_between_keys_is_counted():
+    # A small square jumps from left of a bar to right of it between keys 0 and 1, then moves
+    # on: no key has the two parts overlapping, every frame of the first step's middle does.
+    moving = np.stack([_square((x, 0.0), 0.2) for x in (0.0, 2.0, 3.0)])
+    bar = np.stack([np.array([(0.9, -1.0), (1.1, -1.0), (1.1, 1.0), (0.9, 1.0)])] * 3)
+    counts = _embedded.crossings_between([moving, bar], [True, True])
+    # Two edges of the square (top and bottom) cross the bar's two long sides: 4 pairs.
+    assert counts.tolist() == [4, 0]
+    # Each part on its own crosses nothing, and the order of the parts does not matter.
+    assert _embedded.crossing_pairs(moving[:-1], moving[1:]).tolist() == [0, 0]
+    assert _embedded.crossings_between([bar, moving], [True, True]).tolist() == [4, 0]
+    # An open stroke has no closing edge: the bar as a stroke from its bottom left corner
+    # round to its top left keeps the long right side and loses the left one.
+    assert _embedded.crossings_between([moving, bar], [True, False]).tolist() == [2, 0]
+
+
+def _edges_of_two_cross(first: np.ndarray, second: np.ndarray) -> bool:
+    """Whether some edge of closed polygon ``first`` strictly crosses one of ``second``
+    (every pair tested)."""
+
+    def side(p, q, r):
+        return np.sign(
+            (q[..., 0] - p[..., 0]) * (r[..., 1] - p[..., 1])
+            - (q[..., 1] - p[..., 1]) * (r[..., 0] - p[..., 0])
+        )
+
+    a, b = first[:, None], np.roll(first, -1, axis=0)[:, None]
+    c, d = second[None], np.roll(second, -1, axis=0)[None]
+    return bool(np.any((side(a, b, c) * side(a, b, d) < 0) & (side(c, d, a) * side(c, d, b) < 0)))
+
+
+def test_crossings_between_parts_agree_with_dense_sampling():
+    rng = np.random.default_rng(1)
+    outcomes = set()
+    for _ in range(40):
+        parts = []
+        for centre in ((0.0, 0.0), (0.8, 0.0)):
+            count = int(rng.integers(4, 12))
+            angles = np.sort(rng.uniform(0, 2 * np.pi, count))
+            first = np.asarray(centre) + rng.uniform(0.2, 0.5, count)[:, None] * np.stack(
+                [np.cos(angles), np.sin(angles)], 1
+            )
+            parts.append(np.stack([first, first + rng.normal(0.0, 0.25, first.shape)]))
+        exact = bool(_embedded.crossings_between(parts, [True, True])[0])
+        dense = any(
+            _edges_of_two_cross(*((1 - s) * part[0] + s * part[1] for part in parts))
+            for s in np.linspace(0.0, 1.0, 401)
+        )
+        assert exact == dense
+        outcomes.add(exact)
+    assert outcomes == {True, False}

@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from solver_core import InputError, MorphResult, PartPair, _curves, _parts, _shapes
+from solver_core import InputError, MorphResult, PartPair, SolverOptions, _curves, _parts, _shapes
 from solver_core._result import Status
 
 # Small solves: the tests check the bookkeeping, not convergence.
@@ -270,6 +270,20 @@ def test_a_part_grows_from_inside_a_c_shape():
 
 # ---------------------------------------------------------------------------------------
 # Crossings between parts, on arrays
+
+
+def test_a_part_passing_through_another_between_keys_shows_in_the_blend_crossings():
+    # No key has the parts overlapping; the first step's blends pass the square through the
+    # bar (its top and bottom edges across the bar's long sides: 4 edge pairs).
+    square = _shapes.square(0.4)
+    moving = np.stack([moved(square, x, 0.0) for x in (0.0, 2.0, 3.0)])
+    bar = np.stack([np.array([(0.9, -1.0), (1.1, -1.0), (1.1, 1.0), (0.9, 1.0)])] * 3)
+    pairs = tuple(PartPair(k, k, "island", k, "geodesic") for k in range(2))
+    result = _parts._summary(
+        (moving, bar), pairs, (None, None), SolverOptions.create(), 0.0, None, 0
+    )
+    assert result.crossings.tolist() == [0, 0, 0]
+    assert result.blend_crossings.tolist() == [4, 0]
 
 
 def test_crossings_between_parts_are_counted_per_step():

@@ -217,7 +217,15 @@ def scenario():
     check(key_coordinates() == solved_keys, "the reused solve baked other shape keys")
     log("repeated click baked at once from the same solve")
 
-    # 3. The sidebar "Morph" panel, with the morph active, for the docs.
+    # 3. Preview Pairing on the pair, then the sidebar "Morph" panel with the morph active,
+    # for the docs.
+    select_pair(bpy.data.objects[SOURCE], bpy.data.objects[TARGET])
+    with bpy.context.temp_override(window=window, area=area, region=main):
+        result = bpy.ops.curve_morph.preview_pairing()
+    preview = bpy.context.scene.curve_morph.pairing_preview
+    check(result == {"FINISHED"} and preview == "0→0", f"the preview gave {result}, {preview!r}")
+    check(describe_bake() == bake, "the preview changed the morph")
+    log("pairing previewed", preview=preview)
     bpy.context.view_layer.objects.active = bpy.data.objects[MORPH]
     window, area, main, sidebar = view3d()
     sidebar.active_panel_category = "Morph"
