@@ -286,10 +286,10 @@ def pairing_summary(pairs: Any, source: Shape, target: Shape) -> str:
     return ", ".join(paired)
 
 
-def preview_key(source_name: str, target_name: str) -> str:
+def preview_key(source_name: str, target_name: str, pairing: str) -> str:
     """What a pairing preview was made for: the panel shows it only while that pair is
-    selected."""
-    return f"{source_name}\n{target_name}"
+    selected and the Pairing field reads as it did."""
+    return f"{source_name}\n{target_name}\n{pairing}"
 
 
 def planned_pairing(plan: MorphPlan) -> tuple[str, str]:

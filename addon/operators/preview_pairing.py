@@ -38,7 +38,8 @@ class CURVE_MORPH_OT_preview_pairing(bpy.types.Operator):
             return {"CANCELLED"}
         settings.pairing_preview = summary
         settings.pairing_preview_numbers = numbers
-        settings.pairing_preview_of = preview_key(plan.source.name, plan.target.name)
+        key = preview_key(plan.source.name, plan.target.name, settings.pairing)
+        settings.pairing_preview_of = key
         self.report({"INFO"}, f"Pairing: {summary}")
         return {"FINISHED"}
 

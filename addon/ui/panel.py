@@ -131,13 +131,12 @@ class VIEW3D_PT_curve_morph(bpy.types.Panel):
 def _draw_preview(
     layout: bpy.types.UILayout, settings: Any, source: bpy.types.Object, target: bpy.types.Object
 ) -> None:
-    """The Preview Pairing button and, while the pair it was made for is selected, what it
-    found: the parts by name, then as the Pairing field writes them (to edit into an
-    override)."""
+    """The Preview Pairing button and, while the pair it was made for is selected (and the
+    Pairing field unchanged), what it found: the parts by name, then as the Pairing field
+    writes them (to edit into an override)."""
     layout.operator("curve_morph.preview_pairing", icon="LINKED")
-    if not settings.pairing_preview or settings.pairing_preview_of != preview_key(
-        source.name, target.name
-    ):
+    key = preview_key(source.name, target.name, settings.pairing)
+    if not settings.pairing_preview or settings.pairing_preview_of != key:
         return
     col = layout.column(align=True)
     pairs = settings.pairing_preview.split(", ")

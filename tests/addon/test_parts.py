@@ -262,6 +262,10 @@ def test_the_pairing_preview_is_the_pairing_the_morph_then_uses(extension) -> No
     labels = []
     draw(_Layout(labels), settings, target, source)
     assert labels == []
+    settings.pairing = "0:0,1:1,2:2,3:3,4:-"  # an override: the preview is of the old field
+    labels = []
+    draw(_Layout(labels), settings, source, target)
+    assert labels == []
 
     # A pair that cannot be paired says why and leaves no stale preview.
     settings.pairing = "0:7"
