@@ -53,7 +53,7 @@ sys.path.insert(0, str(ROOT / "benchmarks"))
 from provenance import report_header  # noqa: E402
 from suite import text_contours  # noqa: E402
 
-from solver_core import _curves, _parts, pair_parts  # noqa: E402
+from solver_core import _curves, _embedded, _parts, pair_parts  # noqa: E402
 
 WORDS = ("CURVE:MORPH", "BOA:PEG")
 
@@ -193,9 +193,12 @@ def step_quality(paths: list[np.ndarray], pairs: list[dict]) -> dict:
         )
         for k in range(steps)
     ]
+    # Between the keys too: two parts' blends at the same s, for every s (per gap, N − 1).
+    between_keys = _embedded.crossings_between(paths, [pair.closed for pair in part_pairs])
     return {
         "within": within,
         "between": between,
+        "between_keys": between_keys.tolist(),
         "hole_island": hole_island,
         "holes_outside": outside,
     }
@@ -269,16 +272,18 @@ def markdown(records: list[dict]) -> str:
         )
     lines += [
         "",
-        "| words | crossings within parts, per step | between parts | of them a hole and "
-        "its island | holes outside | status |",
-        "|" + "---|" * 6,
+        "| words | crossings within parts, per step | between parts | between parts, "
+        "between the keys (per gap, any s) | of them a hole and its island | holes outside "
+        "| status |",
+        "|" + "---|" * 7,
     ]
     for r in records:
         q = r["quality"]
         lines.append(
             f"| {r['words'].replace(':', ' → ')} | {_per_step(q['within'])} | "
-            f"{_per_step(q['between'])} | {_per_step(q['hole_island'])} | "
-            f"{_per_step(q['holes_outside'])} | {r['status']} |"
+            f"{_per_step(q['between'])} | {_per_step(q['between_keys'])} | "
+            f"{_per_step(q['hole_island'])} | {_per_step(q['holes_outside'])} | "
+            f"{r['status']} |"
         )
     return "\n".join(lines)
 

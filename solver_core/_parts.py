@@ -61,6 +61,9 @@ HOLE_FIT = 0.8
 HOLE_MARGIN = 0.25
 HOLE_LADDER = 0.9
 HOLE_SLIDE = 9
+# Rungs of the ladder a hole may come down at a step whose blends cut its island's outline
+# (0.9^40 ≈ 1.5%: near a point).
+HOLE_BLEND_ROUNDS = 40
 
 # A vertex closer than this (relative to the curve's size) to another curve's outline is on
 # it: it cannot tell inside from outside.
@@ -1068,7 +1071,15 @@ def morph_parts(
             anchor = anchors[pair.island]
             centres = np.repeat(anchor[None], options.steps, axis=0)
         else:
-            paths[index] = hole_path(curve, paths[pair.island], grow)
+            siblings = [
+                paths[other]
+                for other, sibling in enumerate(pairs)
+                if other != index
+                and sibling.kind == "hole"
+                and sibling.island == pair.island
+                and paths[other] is not None
+            ]
+            paths[index] = hole_path(curve, paths[pair.island], grow, siblings)
             continue
         paths[index] = scaled_path(curve, centres, anchor, grow)
 
@@ -1161,7 +1172,12 @@ def _largest_fit(
     return radial
 
 
-def hole_path(curve: np.ndarray, island_path: np.ndarray, grow: bool) -> np.ndarray:
+def hole_path(
+    curve: np.ndarray,
+    island_path: np.ndarray,
+    grow: bool,
+    siblings: Sequence[np.ndarray] = (),
+) -> np.ndarray:
     """The path of a hole that grows into ``curve`` (or shrinks from it) inside a paired
     island whose path is solved, ``shape=[N, n, 2]``.
 
@@ -1192,6 +1208,8 @@ def hole_path(curve: np.ndarray, island_path: np.ndarray, grow: bool) -> np.ndar
             that end.
         island_path: ``shape=[N, m, 2]``, the island's path.
         grow: the end that exists is the last (else the first).
+        siblings: the paths of the island's other holes already made, which the hole's
+            blends must not cross either.
     """
     steps = len(island_path)
     end, far = (steps - 1, 0) if grow else (0, steps - 1)
@@ -1227,8 +1245,61 @@ def hole_path(curve: np.ndarray, island_path: np.ndarray, grow: bool) -> np.ndar
         scales[k] = scale
     # Never below the schedule's smallest: a curve of zero size would be a degenerate key.
     scales = np.maximum(scales, TINY_SCALE)
-    path = centres[:, None, :] + scales[:, None, None] * offsets[None]
-    path[end] = curve
+
+    def made(scales: np.ndarray) -> np.ndarray:
+        path = centres[:, None, :] + scales[:, None, None] * offsets[None]
+        path[end] = curve
+        return path
+
+    def crossing(path: np.ndarray) -> np.ndarray:
+        # Per step, edge pairs of the hole against its island and each sibling hole that
+        # cross for some s.
+        return sum(
+            _embedded.crossings_between([path, other], [True, True], _embedded.TOUCHING)
+            for other in (island_path, *siblings)
+        )
+
+    path = made(scales)
+    # Between the keys too: Blender plays the blend of two neighbouring keys, and a hole
+    # that fits its island at both can still cut through the outline (or a sibling hole)
+    # between them where the island changes fast. Such a step's hole is made smaller at its
+    # keys (never at the end that exists), a rung of the ladder at a time, and once at the
+    # ladder's foot its centre there moves to the island's nearest deep point, until no
+    # blend crosses.
+    for round_ in range(2 * HOLE_BLEND_ROUNDS):
+        failing = np.flatnonzero(crossing(path))
+        if not len(failing):
+            break
+        for k in failing:
+            for key in (k, k + 1):
+                if key == end:
+                    continue
+                scales[key] = max(HOLE_LADDER * scales[key], TINY_SCALE)
+                if round_ == HOLE_BLEND_ROUNDS:
+                    centres[key] = _nearest_deep(centres[key], island_path[key])
+        # Never larger farther from the end that exists: the hole grows (or shrinks) without
+        # a pulse.
+        toward_far = slice(end, None) if end == 0 else slice(end, None, -1)
+        scales[toward_far] = np.minimum.accumulate(scales[toward_far])
+        path = made(scales)
+    return path
+
+    path = made(scales)
+    # Between the keys too: Blender plays the blend of two neighbouring keys, and a hole
+    # that fits its island at both can still cut through the outline between them where the
+    # island changes fast. Such a step's hole is made smaller at its keys (never at the end
+    # that exists), a rung of the ladder at a time, until no blend crosses.
+    for _ in range(HOLE_BLEND_ROUNDS):
+        crossing = _embedded.crossings_between(
+            [path, island_path], [True, True], _embedded.TOUCHING
+        )
+        if not crossing.any():
+            break
+        for k in np.flatnonzero(crossing):
+            for key in (k, k + 1):
+                if key != end:
+                    scales[key] = max(HOLE_LADDER * scales[key], TINY_SCALE)
+        path = made(scales)
     return path
 
 

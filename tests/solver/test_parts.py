@@ -18,7 +18,16 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from solver_core import InputError, MorphResult, PartPair, SolverOptions, _curves, _parts, _shapes
+from solver_core import (
+    InputError,
+    MorphResult,
+    PartPair,
+    SolverOptions,
+    _curves,
+    _embedded,
+    _parts,
+    _shapes,
+)
 from solver_core._result import Status
 
 # Small solves: the tests check the bookkeeping, not convergence.
@@ -788,3 +797,26 @@ def test_a_stroke_without_a_partner_grows_from_the_middle_of_its_length():
     path = morph.paths[grown]
     np.testing.assert_allclose(path[-1], _curves.resample_open(stroke, 32), atol=1e-15)
     np.testing.assert_allclose(path[0].mean(axis=0), [1.0, 0.0], atol=1e-3)
+
+
+def test_a_growing_hole_stays_inside_its_island_between_the_keys_too():
+    # A bar turning by 1.5 rad over 4 steps, its hole off centre: at every key the hole fits,
+    # but the blend from key 1 to key 2 cut through the bar's outline (4 edge pairs) until
+    # the blends were checked; the hole is made smaller at that step's keys instead.
+    def bar(angle: float) -> np.ndarray:
+        rectangle = np.array([(-1.0, -0.25), (1.0, -0.25), (1.0, 0.25), (-1.0, 0.25)])
+        return _curves.rotate(_curves.resample_closed(rectangle, 64, 35.0), angle)
+
+    island = np.stack([bar(angle) for angle in np.linspace(0.0, 1.5, 5)])
+    square = np.array([(0.5, -0.1), (0.8, -0.1), (0.8, 0.1), (0.5, 0.1)])
+    hole = _curves.resample_closed(_curves.rotate(square, 1.5), 32, 35.0)
+
+    path = _parts.hole_path(hole, island, grow=True)
+
+    np.testing.assert_array_equal(path[-1], hole)  # the end that exists, exactly
+    between = _embedded.crossings_between([path, island], [True, True], _embedded.TOUCHING)
+    assert between.tolist() == [0, 0, 0, 0]  # every s of every step
+    assert all(_parts.points_inside(path[k], island[k]).all() for k in range(5))
+    # It grows without a pulse: every key at least as large as the one before.
+    sizes = np.ptp(path, axis=1).max(axis=1)
+    assert np.all(np.diff(sizes) >= 0)
