@@ -61,8 +61,8 @@ HOLE_FIT = 0.8
 HOLE_MARGIN = 0.25
 HOLE_LADDER = 0.9
 HOLE_SLIDE = 9
-# Rungs of the ladder a hole may come down at a step whose blends cut its island's outline
-# (0.9^40 ≈ 1.5%: near a point).
+# Rungs of the ladder a hole comes down at a step whose blends cut its island's outline
+# before its centre there moves too (0.9^40 ≈ 1.5%: near a point), and as many again after.
 HOLE_BLEND_ROUNDS = 40
 
 # A vertex closer than this (relative to the curve's size) to another curve's outline is on
@@ -1281,24 +1281,6 @@ def hole_path(
         # a pulse.
         toward_far = slice(end, None) if end == 0 else slice(end, None, -1)
         scales[toward_far] = np.minimum.accumulate(scales[toward_far])
-        path = made(scales)
-    return path
-
-    path = made(scales)
-    # Between the keys too: Blender plays the blend of two neighbouring keys, and a hole
-    # that fits its island at both can still cut through the outline between them where the
-    # island changes fast. Such a step's hole is made smaller at its keys (never at the end
-    # that exists), a rung of the ladder at a time, until no blend crosses.
-    for _ in range(HOLE_BLEND_ROUNDS):
-        crossing = _embedded.crossings_between(
-            [path, island_path], [True, True], _embedded.TOUCHING
-        )
-        if not crossing.any():
-            break
-        for k in np.flatnonzero(crossing):
-            for key in (k, k + 1):
-                if key != end:
-                    scales[key] = max(HOLE_LADDER * scales[key], TINY_SCALE)
         path = made(scales)
     return path
 
