@@ -530,3 +530,34 @@ def test_crossings_between_parts_agree_with_dense_sampling():
         assert exact == dense
         outcomes.add(exact)
     assert outcomes == {True, False}
+
+
+def _random_stroke(rng: np.random.Generator, points: int = 96) -> np.ndarray:
+    """An open stroke of unit length whose turning is a random sum of six sines."""
+    t = np.linspace(0.0, 1.0, points - 1)
+    weights, phases = rng.normal(0.0, 1.0, 6), rng.uniform(0.0, 2 * np.pi, 6)
+    turning = sum(
+        w * np.sin((j + 1) * np.pi * t + p)
+        for j, (w, p) in enumerate(zip(weights, phases, strict=True))
+    )
+    directions = np.cumsum(turning * rng.uniform(0.3, 1.2)) * 6.0 / points
+    steps = np.stack([np.cos(directions), np.sin(directions)], axis=-1) / points
+    return np.concatenate([np.zeros((1, 2)), np.cumsum(steps, axis=0)])
+
+
+def test_random_simple_stroke_pairs_get_paths_that_cross_at_no_s():
+    rng = np.random.default_rng(3)
+    kinds = set()
+    pairs = 0
+    while pairs < 60:
+        start, target = _random_stroke(rng), _random_stroke(rng) + rng.normal(0.0, 0.3, 2)
+        if _curves.segment_crossings(start, False) or _curves.segment_crossings(target, False):
+            continue  # not a pair of simple strokes
+        pairs += 1
+        embedding = _embedded.embed_open(start, target, 10)
+        assert embedding.failed_gaps == 0
+        assert not open_crossings(embedding.path).any()
+        assert np.array_equal(embedding.path[0], start)
+        assert np.array_equal(embedding.path[-1], target)
+        kinds.add("linear" if embedding.flow_fraction == 0.0 else "straightened")
+    assert kinds == {"linear", "straightened"}  # both kinds of pair were drawn
