@@ -1,5 +1,5 @@
 # SPDX-License-Identifier: GPL-3.0-or-later
-"""A crossing-free starting path between two simple closed curves.
+"""A crossing-free starting path between two simple closed curves (or two open strokes).
 
 The linear blend ``(1 − t) A + t B`` crosses itself on many real pairs (S → Z, M → W), and a
 self-avoidance barrier can only keep an embedded path embedded, so it needs a start in which
@@ -48,6 +48,11 @@ without a promise on the upper side: on letters and random shapes their areas st
 
 Cost: a dense ``n × n`` solve per end that flows, then per flow step a product with it and
 a few sweeps over the edges; at 256 points and 10 curves the letter pairs took 5 to 65 ms.
+
+Open strokes have :func:`embed_open`: the same three parts with *monotone* (a graph over a
+line) in place of star-shaped, each end straightened at constant edge lengths instead of
+flowed. :func:`crossings_between` counts the crossings between two curves' blends, for the
+figures of a morph of several parts.
 """
 
 from __future__ import annotations
@@ -723,7 +728,8 @@ def embed_open(start: np.ndarray, target: np.ndarray, steps: int) -> Embedding:
 
     1. Each end is straightened: its edges keep their lengths while their directions blend
        linearly towards their length-weighted mean, the centroid staying put, until they
-       span less than a half turn (an end already monotone does not move). Its nodes are
+       span less than a half turn less :data:`_MONOTONE_MARGIN` (an end already monotone
+       does not move). Its nodes are
        refined where the blend between two crosses; an end that cannot be straightened so
        leaves the linear blend, with its failing gaps counted.
     2. The two monotone strokes turn into each other: in the frame of each one's middle
