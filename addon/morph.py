@@ -46,6 +46,8 @@ class MorphPlan:
         settings: the checked settings.
         frame_start, frame_end: resolved frame range.
         name: the morph object's name.
+        pairs: the parts as :func:`solver_core.pair_parts` paired them while checking
+            (``None`` for one curve each side with no pairing given: nothing was checked).
     """
 
     source: Shape
@@ -57,6 +59,7 @@ class MorphPlan:
     frame_start: int
     frame_end: int
     name: str
+    pairs: tuple | None = None
 
     def request(self, cache_directory: str | None) -> SolveRequest:
         """The worker's input."""
@@ -145,7 +148,7 @@ def plan_morph(
     name = settings.name.strip() or f"{source.name} → {target.name}"
     source_xy = tuple(plane.to_plane(spline) for spline in source.splines)
     target_xy = tuple(plane.to_plane(spline) for spline in target.splines)
-    check_parts(
+    pairs = check_parts(
         source_xy,
         target_xy,
         settings.pairs(),
@@ -163,6 +166,7 @@ def plan_morph(
         frame_start=frame_start,
         frame_end=frame_end,
         name=name,
+        pairs=pairs,
     )
 
 
@@ -186,23 +190,26 @@ def check_parts(
     what: str,
     source_closed: tuple[bool, ...] | None = None,
     target_closed: tuple[bool, ...] | None = None,
-) -> None:
+    always: bool = False,
+) -> tuple | None:
     """Check, before any solve, that the splines can be paired (closed ones do not cross
     each other, and a pairing given by hand fits them: no open spline with a closed one): a
-    refusal then comes at once, from the main thread, like every other bad input.
+    refusal then comes at once, from the main thread, like every other bad input. Returns
+    the pairs (:func:`solver_core.pair_parts`).
 
     NumPy and SciPy only (:func:`solver_core.pair_parts` solves nothing, loads no JAX).
-    One curve each side with no pairing has nothing to check.
+    One curve each side with no pairing has nothing to check, and gives ``None`` unless
+    ``always``.
 
     Raises:
         MorphError: the solver's reason, saying ``what`` it refused ("'A' → 'B'").
     """
-    if pairing is None and len(source_xy) == len(target_xy) == 1:
-        return
+    if pairing is None and len(source_xy) == len(target_xy) == 1 and not always:
+        return None
     from ..solver_core import InputError, pair_parts
 
     try:
-        pair_parts(
+        return pair_parts(
             source_xy,
             target_xy,
             pairing=pairing,
@@ -298,24 +305,24 @@ def planned_pairing(plan: MorphPlan) -> tuple[str, str]:
     (``"0:0,1:1,-:5"``, source spline : target spline, ``-`` for a part that grows from a
     point or shrinks into one), which can be edited into an override.
 
-    NumPy and SciPy only (:func:`solver_core.pair_parts`): the pairs :func:`solver_core.
-    morph_parts` makes from the same curves and settings.
+    The pairs :func:`plan_morph` checked (paired here only for one curve each side, which
+    it does not check): those :func:`solver_core.morph_parts` makes from the same curves
+    and settings.
 
     Raises:
         MorphError: the parts cannot be paired (as :func:`check_parts` says).
     """
-    from ..solver_core import InputError, pair_parts
-
-    try:
-        pairs = pair_parts(
+    pairs = plan.pairs
+    if pairs is None:
+        pairs = check_parts(
             plan.source_xy,
             plan.target_xy,
-            pairing=plan.settings.pairs(),
-            source_closed=plan.source.closed_flags,
-            target_closed=plan.target.closed_flags,
+            plan.settings.pairs(),
+            f"'{plan.source.name}' → '{plan.target.name}'",
+            plan.source.closed_flags,
+            plan.target.closed_flags,
+            always=True,
         )
-    except InputError as error:
-        raise _rejected(error, f"'{plan.source.name}' → '{plan.target.name}'") from None
     numbers = format_pairing(tuple((pair.source, pair.target) for pair in pairs))
     return pairing_summary(pairs, plan.source, plan.target), numbers
 

@@ -24,7 +24,7 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from solver_core import GeodesicSolver, SolverOptions, _contact, geodesic  # noqa: E402
+from solver_core import GeodesicSolver, SolverOptions, _contact, _curves, geodesic  # noqa: E402
 
 
 def _spiral(turns: float, sign: float = 1.0, points: int = 200) -> np.ndarray:
@@ -34,17 +34,12 @@ def _spiral(turns: float, sign: float = 1.0, points: int = 200) -> np.ndarray:
     return np.stack([t * np.cos(angle), t * np.sin(angle)], axis=-1)
 
 
-def _turned(points: np.ndarray, angle: float) -> np.ndarray:
-    c, s = np.cos(angle), np.sin(angle)
-    return points @ np.array([[c, s], [-s, c]])
-
-
 # Two turns into the mirror image, outer end to outer end: the winding must reverse. A curl
 # of a turn and a quarter into itself turned half a turn and drawn from its other end: the
 # inner end must come out.
 PAIRS = {
     "spiral-mirror": (_spiral(2.0), (_spiral(2.0) * [1.0, -1.0])[::-1]),
-    "curl-uncurl": (_spiral(1.25), _turned(_spiral(1.25), np.pi)[::-1]),
+    "curl-uncurl": (_spiral(1.25), _curves.rotate(_spiral(1.25), np.pi)[::-1]),
 }
 CONFIGS = {"no self-avoidance": {"self_avoid": False}, "default": {}}
 

@@ -33,8 +33,6 @@ from ._problem import Contact
 
 # Relative size of a side value that is rounding, not a side (f64 rounding is 1e-16).
 _ROUNDING = 1e-12
-# The host's count of crossing blends takes a crossing shallower than this for touching.
-_TOUCHING = _embedded.TOUCHING
 # The share of the swept test's candidates whose roots are sought when that many or fewer
 # are open (not settled by one edge staying on one side): 4% to 10% of the pairs built at
 # the letter pairs' starting paths (10 curves, 256 points) were.
@@ -64,7 +62,7 @@ def blend_crossings(path: np.ndarray, closed: bool = True) -> np.ndarray:
     played morph crosses itself, at any frame rate. A step with a non-finite point counts 1.
 
     Two edges that only touch do not cross, and here that takes in a crossing shallower
-    than :data:`_TOUCHING` of the path's size (side values below it count as zero): the
+    than :data:`._embedded.TOUCHING` of the path's size (side values below it count as zero): the
     guard of :func:`blends_cross` may let a blend between the keys, which no barrier holds
     apart, come as close as rounding, and a test that then found a crossing its own
     rounding put there would throw the crossing-free path away.
@@ -73,7 +71,7 @@ def blend_crossings(path: np.ndarray, closed: bool = True) -> np.ndarray:
     have no edge from the last point back to the first.
     """
     array = np.asarray(path, dtype=np.float64)
-    return _embedded.crossing_pairs(array[:-1], array[1:], _TOUCHING, closed)
+    return _embedded.crossing_pairs(array[:-1], array[1:], _embedded.TOUCHING, closed)
 
 
 def _segment_distances(points, first, second, following):

@@ -599,23 +599,14 @@ def overlapping_edge_pairs(low: np.ndarray, high: np.ndarray, n: int, closed: bo
     count = len(low) // n
     spacing = 2.0 * (high[:, 0].max() - low[:, 0].min() + 1.0)
     shift = np.repeat(np.arange(count) * spacing, n)
-    xmin, xmax = low[:, 0] + shift, high[:, 0] + shift
-    order = np.argsort(xmin, kind="stable")
-    # For the edge at sorted position k, candidates are the later sorted edges whose xmin
-    # is at most this edge's xmax.
-    upper = np.searchsorted(xmin[order], xmax[order], side="right")
-    counts = np.maximum(upper - np.arange(len(low)) - 1, 0)
-    total = int(counts.sum())
-    earlier = np.repeat(np.arange(len(low)), counts)
-    later = earlier + 1 + np.arange(total) - np.repeat(np.cumsum(counts) - counts, counts)
-    i, j = order[earlier], order[later]
+    shifted_low = np.stack([low[:, 0] + shift, low[:, 1]], axis=1)
+    shifted_high = np.stack([high[:, 0] + shift, high[:, 1]], axis=1)
+    i, j = overlapping_boxes(shifted_low, shifted_high)
     gap = np.abs(i - j)
     if closed:
         keep = (gap > 1) & (gap != n - 1)  # the shift keeps curves apart; neighbours share a point
     else:
         keep = (gap > 1) & (i % n != n - 1) & (j % n != n - 1)
-    i, j = i[keep], j[keep]
-    keep = (low[i, 1] <= high[j, 1]) & (low[j, 1] <= high[i, 1])
     return i[keep], j[keep]
 
 

@@ -151,18 +151,10 @@ def embed(start: np.ndarray, target: np.ndarray, steps: int) -> Embedding:
         ValueError: the ends are not ``[n, 2]`` of one shape, not simple or not
             counter-clockwise, or ``steps < 2``.
     """
-    start = np.asarray(start, dtype=np.float64)
-    target = np.asarray(target, dtype=np.float64)
-    if start.shape != target.shape or start.ndim != 2 or start.shape[1] != 2:
-        raise ValueError(f"the ends must be [n, 2] of one shape, not {start.shape}, {target.shape}")
-    if steps < 2:
-        raise ValueError(f"a path needs at least its two end curves, not {steps}")
+    start, target, linear = _ends_and_linear_path(start, target, steps)
     for name, curve in (("start", start), ("target", target)):
         if _curves.signed_area(curve) <= 0 or _curves.segment_crossings(curve):
             raise ValueError(f"{name} must be a simple counter-clockwise polygon")
-    times = np.linspace(0.0, 1.0, steps)[:, None, None]
-    linear = (1 - times) * start + times * target
-    linear[0], linear[-1] = start, target
     # Every blend between samples of the linear blend is a piece of it: when the whole of it
     # passes, so does every gap.
     floor = _MIN_AREA_SHARE * min(_curves.signed_area(start), _curves.signed_area(target))
@@ -183,6 +175,25 @@ def embed(start: np.ndarray, target: np.ndarray, steps: int) -> Embedding:
         if failed_gaps == 0:
             break
     return best
+
+
+def _ends_and_linear_path(start, target, steps: int):
+    """The ends as float64 arrays and their linear blend over ``steps`` curves (its first
+    and last exactly the ends), for :func:`embed` and :func:`embed_open`.
+
+    Raises:
+        ValueError: the ends are not ``[n, 2]`` of one shape, or ``steps < 2``.
+    """
+    start = np.asarray(start, dtype=np.float64)
+    target = np.asarray(target, dtype=np.float64)
+    if start.shape != target.shape or start.ndim != 2 or start.shape[1] != 2:
+        raise ValueError(f"the ends must be [n, 2] of one shape, not {start.shape}, {target.shape}")
+    if steps < 2:
+        raise ValueError(f"a path needs at least its two end curves, not {steps}")
+    times = np.linspace(0.0, 1.0, steps)[:, None, None]
+    linear = (1 - times) * start + times * target
+    linear[0], linear[-1] = start, target
+    return start, target, linear
 
 
 def _candidates(flow_a, centre_a, flow_b, centre_b, floor: float):
@@ -612,7 +623,8 @@ def crossings_between(
     for k in range(steps):
         corners = np.stack([first[k], first[k + 1], last[k], last[k + 1]])
         i, j = _curves.overlapping_boxes(corners.min(axis=0), corners.max(axis=0))
-        i, j = i[owner[i] != owner[j]], j[owner[i] != owner[j]]
+        apart = owner[i] != owner[j]
+        i, j = i[apart], j[apart]
         if len(i) == 0:
             continue
 
@@ -746,18 +758,10 @@ def embed_open(start: np.ndarray, target: np.ndarray, steps: int) -> Embedding:
         ValueError: the ends are not ``[n, 2]`` of one shape, cross themselves, or
             ``steps < 2``.
     """
-    start = np.asarray(start, dtype=np.float64)
-    target = np.asarray(target, dtype=np.float64)
-    if start.shape != target.shape or start.ndim != 2 or start.shape[1] != 2:
-        raise ValueError(f"the ends must be [n, 2] of one shape, not {start.shape}, {target.shape}")
-    if steps < 2:
-        raise ValueError(f"a path needs at least its two end curves, not {steps}")
+    start, target, linear = _ends_and_linear_path(start, target, steps)
     for name, curve in (("start", start), ("target", target)):
         if _curves.segment_crossings(curve, closed=False):
             raise ValueError(f"{name} must be a simple open polyline")
-    times = np.linspace(0.0, 1.0, steps)[:, None, None]
-    linear = (1 - times) * start + times * target
-    linear[0], linear[-1] = start, target
     failed = int(np.count_nonzero(crossing_pairs(linear[:-1], linear[1:], closed=False)))
     best = Embedding(linear, failed, (0, 0), 0.0)
     if not crossing_pairs(start[None], target[None], closed=False)[0] or steps == 2:

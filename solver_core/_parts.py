@@ -273,7 +273,8 @@ def crossing_edge_pairs(
     b = np.concatenate(ends)
     owner = np.repeat(np.arange(len(curves)), [len(start) for start in starts])
     i, j = _curves.overlapping_boxes(np.minimum(a, b), np.maximum(a, b))
-    i, j = i[owner[i] != owner[j]], j[owner[i] != owner[j]]
+    apart = owner[i] != owner[j]
+    i, j = i[apart], j[apart]
 
     def orientation(p: np.ndarray, q: np.ndarray, r: np.ndarray) -> np.ndarray:
         return (q[:, 0] - p[:, 0]) * (r[:, 1] - p[:, 1]) - (q[:, 1] - p[:, 1]) * (r[:, 0] - p[:, 0])

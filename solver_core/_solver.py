@@ -158,6 +158,9 @@ class SolverState:
     # (an end that does not straighten without crossing itself, :func:`._embedded.embed_open`):
     # the self-avoiding branch is skipped.
     no_crossing_free_start: bool = False
+    # Open curves whose linear start crosses: the crossing-free start made for them at init
+    # (:func:`._embedded.embed_open`), which the self-avoiding branch starts from.
+    open_start: np.ndarray | None = None
 
 
 class GeodesicSolver:
@@ -232,13 +235,16 @@ class GeodesicSolver:
                 target_polygon = target_polygon[::-1].copy()
         initial = initial_path(start, target, opts.steps, opts.init, angle)
         crossing_ends = _crossing_ends(initial[0], initial[-1], closed)
-        no_crossing_free_start = (
+        no_crossing_free_start, open_start = False, None
+        if (
             not closed
             and opts.self_avoid
             and not crossing_ends
             and bool(np.any(_contact.blend_crossings(initial, closed)))
-            and embed_open(initial[0], initial[-1], opts.steps).failed_gaps > 0
-        )
+        ):
+            embedding = embed_open(initial[0], initial[-1], opts.steps)
+            no_crossing_free_start = embedding.failed_gaps > 0
+            open_start = None if no_crossing_free_start else embedding.path
 
         terms = Fidelity(
             target=f64(target),
@@ -298,6 +304,7 @@ class GeodesicSolver:
             initial_data=data,
             crossing_ends=crossing_ends,
             no_crossing_free_start=no_crossing_free_start,
+            open_start=open_start,
         )
 
     def compile_ahead(self, target: object) -> None:
@@ -436,7 +443,8 @@ class GeodesicSolver:
         variables, optimiser_state, value, history, done, window, met = run(*arguments)
         done = int(done)
         value = float(value)
-        if stage.avoid and done and not math.isfinite(float(history[0])):
+        history = np.asarray(history)[:done]
+        if stage.avoid and done and not math.isfinite(history[0]):
             # Refused from its first iteration: the guard lets a blend between the keys come
             # within rounding of touching (no barrier holds it apart), and the path had
             # stopped there, pressed against it; re-expressing it in this stage's variables
@@ -445,7 +453,7 @@ class GeodesicSolver:
             return self._next_stage(state)
         state = dataclasses.replace(
             state,
-            history=(*state.history, np.asarray(history)[:done]),
+            history=(*state.history, history),
             iterations=state.iterations + done,
             stage_iterations=state.stage_iterations + done,
         )
@@ -598,10 +606,12 @@ class GeodesicSolver:
         # The guard refuses any path with a crossing blend, so the start must have none at
         # any s (the embedded start's promise), not only at the keys and mid-blends.
         closed = self.options.closed
-        # (Open curves reach here only when their crossing-free start could be made.)
-        if np.any(_contact.blend_crossings(initial, closed)):
-            embed = embedded_path if closed else lambda *ends: embed_open(*ends).path
-            initial = embed(initial[0], initial[-1], self.options.steps)
+        # (Open curves reach here only with a linear start that crosses at no s, or with
+        # the crossing-free start made at init.)
+        if state.open_start is not None:
+            initial = state.open_start
+        elif closed and np.any(_contact.blend_crossings(initial)):
+            initial = embedded_path(initial[0], initial[-1], self.options.steps)
         spacing = 0.5 * (mean_edges(initial[[0, -1]], closed).sum())
         data = state.data
         energy = _energy(initial, data.weights, data.eps, data.fidelity, self.options)

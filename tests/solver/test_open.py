@@ -119,7 +119,7 @@ def test_an_arc_straightens_into_a_line_without_crossing():
 def test_a_spiral_reversing_its_winding_is_morphed_without_crossing():
     # Two turns one way into two turns the other, outer end to outer end: the linear start
     # passes the stroke through itself, and so does the geodesic without self-avoidance
-    # (56 crossing edge pairs between two keys at 10 x 256 when it was not avoided).
+    # (benchmarks/stroke_crossings.py, the spiral-mirror rows).
     turns = np.linspace(0.3, 1.0, 120)
     spiral = _stroke(turns * np.cos(4 * np.pi * turns), turns * np.sin(4 * np.pi * turns))
     reversed_spiral = (spiral * [1.0, -1.0])[::-1]
