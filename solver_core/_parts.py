@@ -64,6 +64,13 @@ HOLE_SLIDE = 9
 # Rungs of the ladder a hole comes down at a step whose blends cut its island's outline
 # before its centre there moves too (0.9^40 ≈ 1.5%: near a point), and as many again after.
 HOLE_BLEND_ROUNDS = 40
+# A hole still cut between keys at the ladder's foot gets a new route (see
+# ``_tracked_centres``): candidate centres per key, samples of s per step, the room past
+# which more is no better (of the island's size) and the weight of the centre's travel.
+HOLE_TRACK_CANDIDATES = 32
+HOLE_TRACK_SAMPLES = 16
+HOLE_TRACK_ROOM = 0.05
+HOLE_TRACK_MOVE = 0.05
 
 # A vertex closer than this (relative to the curve's size) to another curve's outline is on
 # it: it cannot tell inside from outside.
@@ -1247,7 +1254,7 @@ def hole_path(
     # Never below the schedule's smallest: a curve of zero size would be a degenerate key.
     scales = np.maximum(scales, TINY_SCALE)
 
-    def made(scales: np.ndarray) -> np.ndarray:
+    def made(scales: np.ndarray, centres: np.ndarray = centres) -> np.ndarray:
         path = centres[:, None, :] + scales[:, None, None] * offsets[None]
         path[end] = curve
         return path
@@ -1283,7 +1290,91 @@ def hole_path(
         toward_far = slice(end, None) if end == 0 else slice(end, None, -1)
         scales[toward_far] = np.minimum.accumulate(scales[toward_far])
         path = made(scales)
+    failing = crossing(path)
+    if failing.any():
+        # At the ladder's foot a hole too small to see can still be cut where its island's
+        # outline or a sibling sweeps over the place it shrank to between two keys. Its
+        # centres from the first failing step to the far end are then chosen again together
+        # (:func:`_tracked_centres`), kept only if fewer edge pairs cross.
+        order = list(range(end, far + 1) if end < far else range(end, far - 1, -1))
+        nearest = min(min(order.index(k), order.index(k + 1)) for k in np.flatnonzero(failing))
+        tail = order[max(nearest - 1, 0) :]
+        tracked = made(
+            scales, _tracked_centres(centres, scales * radius, island_path, siblings, tail)
+        )
+        if crossing(tracked).sum() < failing.sum():
+            path = tracked
     return path
+
+
+def _signed_room(points: np.ndarray, outlines: Sequence[np.ndarray]) -> np.ndarray:
+    """Room of each point inside the first outline (an island) and outside the others (its
+    holes), ``shape=[p]``: the distance to the nearest outline, negative where the point is
+    on the wrong side of one."""
+    island, *holes = outlines
+    room = _curves.distance_to_polygon(points, island)
+    room[~points_inside(points, island)] *= -1
+    for hole in holes:
+        distance = _curves.distance_to_polygon(points, hole)
+        distance[points_inside(points, hole)] *= -1
+        room = np.minimum(room, distance)
+    return room
+
+
+def _tracked_centres(
+    centres: np.ndarray,
+    radii: np.ndarray,
+    island_path: np.ndarray,
+    siblings: Sequence[np.ndarray],
+    keys: Sequence[int],
+) -> np.ndarray:
+    """``centres`` with those of ``keys[1:]`` replaced by the route through candidate
+    points that keeps the hole's disc (centre, radius) most inside its island and outside
+    its siblings at every blend between consecutive keys, ``shape=[N, 2]``.
+
+    The hole at a blend of two keys lies inside the blend of their discs (the disc at the
+    blended centre with the blended radius: both are the same combination of the keys), so
+    a route whose discs keep room at every ``s`` cannot cut an outline; the room is sampled
+    at ``HOLE_TRACK_SAMPLES`` values of ``s`` (the caller tests the result exactly). The
+    candidates at a key: its present centre and up to ``HOLE_TRACK_CANDIDATES`` points of a
+    grid over the island whose disc fits there; ``keys[0]``'s centre stays. The route is the
+    best by dynamic programming over the keys: each step scores its least room (capped at a
+    twentieth of the island's size: more room is no better, and a negative room weighs a
+    hundredfold) less a twentieth of the distance the centre moves.
+    """
+
+    def outlines(k: int) -> list[np.ndarray]:
+        return [island_path[k], *(sibling[k] for sibling in siblings)]
+
+    def candidates(k: int) -> np.ndarray:
+        low, high = island_path[k].min(axis=0), island_path[k].max(axis=0)
+        u = (np.arange(HOLE_GRID) + 0.5) / HOLE_GRID
+        grid = low + (high - low) * np.stack(np.meshgrid(u, u), axis=-1).reshape(-1, 2)
+        grid = grid[_signed_room(grid, outlines(k)) > radii[k]]
+        stride = max(1, -(-len(grid) // HOLE_TRACK_CANDIDATES))
+        return np.concatenate([centres[k][None], grid[::stride]])
+
+    size = float(np.ptp(island_path[keys[0]], axis=0).max())
+    points = [centres[keys[0]][None]] + [candidates(k) for k in keys[1:]]
+    value, best_before = np.zeros(1), []
+    for i in range(1, len(keys)):
+        a, b, before, after = keys[i - 1], keys[i], points[i - 1], points[i]
+        room = np.full((len(before), len(after)), np.inf)
+        for s in np.linspace(0.0, 1.0, HOLE_TRACK_SAMPLES):
+            blends = [(1 - s) * p + s * q for p, q in zip(outlines(a), outlines(b), strict=True)]
+            at = ((1 - s) * before[:, None] + s * after[None]).reshape(-1, 2)
+            disc = (1 - s) * radii[a] + s * radii[b]
+            room = np.minimum(room, _signed_room(at, blends).reshape(room.shape) - disc)
+        score = np.minimum(room, HOLE_TRACK_ROOM * size) + 100.0 * np.minimum(room, 0.0)
+        score -= HOLE_TRACK_MOVE * np.linalg.norm(before[:, None] - after[None], axis=-1)
+        total = value[:, None] + score
+        best_before.append(np.argmax(total, axis=0))
+        value = total.max(axis=0)
+    tracked, pick = centres.copy(), int(np.argmax(value))
+    for i in range(len(keys) - 1, 0, -1):
+        tracked[keys[i]] = points[i][pick]
+        pick = int(best_before[i - 1][pick])
+    return tracked
 
 
 def _nearest_deep(point: np.ndarray, island: np.ndarray) -> np.ndarray:

@@ -820,3 +820,29 @@ def test_a_growing_hole_stays_inside_its_island_between_the_keys_too():
     # It grows without a pulse: every key at least as large as the one before.
     sizes = np.ptp(path, axis=1).max(axis=1)
     assert np.all(np.diff(sizes) >= 0)
+
+
+def test_a_shrinking_hole_steps_out_of_the_way_of_a_sibling_sweeping_over_it():
+    # A sibling hole crosses the square island from left to right through its middle, where
+    # the other hole shrinks to a point: however small it is made there, the sibling sweeps
+    # over it (the ladder alone left crossing pairs). Its route is chosen again: it moves out
+    # of the sibling's band while it shrinks.
+    def square(centre: tuple[float, float], half: float, count: int) -> np.ndarray:
+        corners = np.array([(-1.0, -1.0), (1.0, -1.0), (1.0, 1.0), (-1.0, 1.0)])
+        return _curves.resample_closed(np.asarray(centre) + half * corners, count, 35.0)
+
+    steps = 5
+    island = np.stack([square((0.0, 0.0), 20.0, 64)] * steps)
+    sibling = np.stack([square((x, 0.0), 2.0, 16) for x in np.linspace(-15.0, 15.0, steps)])
+    hole = square((0.0, 0.0), 2.0, 16)
+
+    path = _parts.hole_path(hole, island, grow=False, siblings=[sibling])
+
+    np.testing.assert_array_equal(path[0], hole)  # the end that exists, exactly
+    for other in (island, sibling):
+        between = _embedded.crossings_between([path, other], [True, True], _embedded.TOUCHING)
+        assert between.tolist() == [0] * (steps - 1)  # every s of every step
+    assert all(_parts.points_inside(path[k], island[k]).all() for k in range(steps))
+    assert not any(_parts.points_inside(path[k], sibling[k]).any() for k in range(steps))
+    sizes = np.ptp(path, axis=1).max(axis=1)
+    assert np.all(np.diff(sizes) <= 0)  # it shrinks without a pulse
