@@ -67,10 +67,11 @@ HOLE_BLEND_ROUNDS = 40
 # A hole still cut between keys at the ladder's foot gets a new route (see
 # ``_tracked_centres``): candidate centres per key, samples of s per step, the room past
 # which more is no better (of the island's size) and the weight of the centre's travel.
-HOLE_TRACK_CANDIDATES = 32
-HOLE_TRACK_SAMPLES = 16
+HOLE_TRACK_CANDIDATES = 16
+HOLE_TRACK_SAMPLES = 12
 HOLE_TRACK_ROOM = 0.05
-HOLE_TRACK_MOVE = 0.05
+HOLE_TRACK_MOVE = 1.0
+HOLE_TRACK_REACH = 2.0
 
 # A vertex closer than this (relative to the curve's size) to another curve's outline is on
 # it: it cannot tell inside from outside.
@@ -907,9 +908,14 @@ def morph_parts(
        the centre slides deeper into the island where needed, the scale is capped by what
        fits).
 
-    Parts may cross each other on the way: such crossings are reported in
-    :attr:`MorphResult.crossings`, not avoided (each part's own self-avoidance works as in
-    ``geodesic``). A single curve each side gives exactly ``geodesic``'s path.
+    6. **Kept apart**: an island that grows or shrinks (with its holes) where another part
+       sweeps over its place, at any ``s`` between the keys, is made smaller there, and
+       moved out of the way where that is not enough (:func:`kept_apart`).
+
+    Two solved parts may still cross each other on the way: such crossings are reported in
+    :attr:`MorphResult.crossings` and ``blend_crossings``, not avoided (each part's own
+    self-avoidance works as in ``geodesic``). A single curve each side gives exactly
+    ``geodesic``'s path.
 
     Args:
         source_curves: closed planar curves, ``shape=[m_i, 2]`` each (last point not
@@ -1090,6 +1096,19 @@ def morph_parts(
             paths[index] = hole_path(curve, paths[pair.island], grow, siblings)
             continue
         paths[index] = scaled_path(curve, centres, anchor, grow)
+
+    for index, pair in enumerate(pairs):
+        if pair.kind == "island" and pair.how != "geodesic":
+            group = [index] + [
+                h for h, hole in enumerate(pairs) if hole.island == index and h != index
+            ]
+            others = [other for other in range(len(pairs)) if other not in group]
+            kept = kept_apart(
+                [paths[m] for m in group], [pairs[m].closed for m in group], anchors[index],
+                pair.how == "grow", [paths[o] for o in others], [pairs[o].closed for o in others],
+            )  # fmt: skip
+            for member, path in zip(group, kept, strict=True):
+                paths[member] = path
 
     finished = tuple(paths)  # type: ignore[arg-type]
     return _summary(finished, pairs, tuple(parts), options, started, cancelled_in, len(solved))
@@ -1293,30 +1312,138 @@ def hole_path(
     failing = crossing(path)
     if failing.any():
         # At the ladder's foot a hole too small to see can still be cut where its island's
-        # outline or a sibling sweeps over the place it shrank to between two keys. Its
-        # centres from the first failing step to the far end are then chosen again together
-        # (:func:`_tracked_centres`), kept only if fewer edge pairs cross.
-        order = list(range(end, far + 1) if end < far else range(end, far - 1, -1))
-        nearest = min(min(order.index(k), order.index(k + 1)) for k in np.flatnonzero(failing))
-        tail = order[max(nearest - 1, 0) :]
-        tracked = made(
-            scales, _tracked_centres(centres, scales * radius, island_path, siblings, tail)
-        )
-        if crossing(tracked).sum() < failing.sum():
-            path = tracked
+        # outline or a sibling sweeps over the place it shrank to between two keys: a new
+        # route for its centre from there (:func:`_retracked`).
+        def outlines(k: int) -> list[Outline]:
+            return [(island_path[k], True, True), *((h[k], True, False) for h in siblings)]
+
+        def box(k: int) -> tuple[np.ndarray, np.ndarray]:
+            return island_path[k].min(axis=0), island_path[k].max(axis=0)
+
+        path, _, _ = _retracked(path, failing, centres, scales, radius, end, made, crossing,
+                                outlines, box)  # fmt: skip
     return path
 
 
-def _signed_room(points: np.ndarray, outlines: Sequence[np.ndarray]) -> np.ndarray:
-    """Room of each point inside the first outline (an island) and outside the others (its
-    holes), ``shape=[p]``: the distance to the nearest outline, negative where the point is
-    on the wrong side of one."""
-    island, *holes = outlines
-    room = _curves.distance_to_polygon(points, island)
-    room[~points_inside(points, island)] *= -1
-    for hole in holes:
-        distance = _curves.distance_to_polygon(points, hole)
-        distance[points_inside(points, hole)] *= -1
+def kept_apart(
+    members: Sequence[np.ndarray],
+    closed: Sequence[bool],
+    anchor: np.ndarray,
+    grow: bool,
+    others: Sequence[np.ndarray],
+    others_closed: Sequence[bool],
+) -> list[np.ndarray]:
+    """The paths of an island that grows (or shrinks) and of its holes, ``members`` as
+    :func:`scaled_path` made them (the island first), kept clear of the ``others`` parts'
+    paths at every ``s`` of every step where they were not.
+
+    Where a blend of the group between two keys crosses another part (a letter sweeping over
+    the place one grows from), the group is made smaller at that step's keys (never at the
+    end that exists), a rung of ``HOLE_LADDER`` at a time for up to ``HOLE_BLEND_ROUNDS``
+    rungs, its scales kept monotone: it grows once the others have left its place. If some
+    blend still crosses at the ladder's foot, its centre takes a new route from there
+    (:func:`_retracked`, outside every other part), within ``HOLE_TRACK_REACH`` of its
+    size from its own place: a dodge, not a journey. Members that cross nothing, or no fewer
+    edge pairs after both, are returned as they are.
+    """
+    steps = len(members[0])
+    end = steps - 1 if grow else 0
+    curves = [member[end] for member in members]
+    radius = float(np.max(np.linalg.norm(curves[0] - anchor, axis=1)))
+
+    def made(scales: np.ndarray, centres: np.ndarray) -> list[np.ndarray]:
+        group = []
+        for curve in curves:
+            path = centres[:, None, :] + scales[:, None, None] * (curve - anchor)[None]
+            path[end] = curve
+            group.append(path)
+        return group
+
+    def crossing(group: Sequence[np.ndarray]) -> np.ndarray:
+        return sum(
+            _embedded.crossings_between([path, other], [flag, other_flag], _embedded.TOUCHING)
+            for path, flag in zip(group, closed, strict=True)
+            for other, other_flag in zip(others, others_closed, strict=True)
+        )
+
+    if not len(others):
+        return list(members)
+    failing = crossing(members)
+    if not failing.any():
+        return list(members)
+    # Candidates near its own place: a dodge, not a journey.
+    low, high = anchor - HOLE_TRACK_REACH * radius, anchor + HOLE_TRACK_REACH * radius
+
+    def outlines(k: int) -> list[Outline]:
+        return [(other[k], flag, False) for other, flag in zip(others, others_closed, strict=True)]
+
+    def box(k: int) -> tuple[np.ndarray, np.ndarray]:
+        return low, high
+
+    def routed(group, centres, failing):
+        return _retracked(group, failing, centres, scales, radius, end, made, crossing,
+                          outlines, box)  # fmt: skip
+
+    scales = scale_schedule(steps, grow)
+    centres = np.repeat(anchor[None], steps, axis=0)
+    group, first_count = members, failing.sum()
+    toward_far = slice(end, None) if end == 0 else slice(end, None, -1)
+    for _ in range(HOLE_BLEND_ROUNDS):
+        for k in np.flatnonzero(failing):
+            for key in (k, k + 1):
+                if key != end:
+                    scales[key] = max(HOLE_LADDER * scales[key], TINY_SCALE)
+        scales[toward_far] = np.minimum.accumulate(scales[toward_far])
+        group = made(scales, centres)
+        failing = crossing(group)
+        if not failing.any():
+            return group
+    group, _, failing = routed(group, centres, failing)
+    # Fewer crossings than the part grown in place, or the part grown in place.
+    return group if failing.sum() < first_count else list(members)
+
+
+Outline = tuple[np.ndarray, bool, bool]
+"""An outline a moving part must keep clear of at one key: ``(curve, closed, inside)``, the
+part to stay inside it (its island) or outside (anything else)."""
+
+
+def _retracked(
+    path, failing, centres, scales, radius, end, made, crossing, outlines, box
+) -> np.ndarray:  # fmt: skip
+    """``path`` with its centres from the first failing step on chosen again together
+    (:func:`_tracked_centres`), if the exact test (``crossing``) then finds fewer crossing
+    edge pairs; else ``path``; with its centres and ``crossing``'s count per step, as
+    ``(path, centres, failing)``. ``made(scales, centres)`` makes a path, ``end`` is the
+    key that exists (its centre stays)."""
+    steps = len(centres)
+    order = list(range(end, steps)) if end == 0 else list(range(end, -1, -1))
+    nearest = min(min(order.index(k), order.index(k + 1)) for k in np.flatnonzero(failing))
+    keys = order[max(nearest - 1, 0) :]
+    routed = _tracked_centres(centres, scales * radius, keys, outlines, box)
+    tracked = made(scales, routed)
+    now = crossing(tracked)
+    return (tracked, routed, now) if now.sum() < failing.sum() else (path, centres, failing)
+
+
+def _signed_room(
+    points: np.ndarray, outlines: Sequence[Outline], enough: float = np.inf
+) -> np.ndarray:
+    """Room of each point, ``shape=[p]``: its distance to the nearest outline, negative
+    where it is on the wrong side of a closed one (an open stroke has no sides). A point
+    farther than ``enough`` from an outline's bounding box, and outside it, gets its distance
+    to the box from that outline instead (a lower bound, itself at least ``enough``)."""
+    room = np.full(len(points), np.inf)
+    for curve, closed, inside in outlines:
+        low, high = curve.min(axis=0), curve.max(axis=0)
+        distance = np.linalg.norm(np.maximum(np.maximum(low - points, points - high), 0), axis=1)
+        near = distance < enough
+        if inside or np.any(near):
+            at = slice(None) if inside else near
+            exact = _curves.distance_to_polygon(points[at], curve, closed)
+            if closed:
+                exact[points_inside(points[at], curve) != inside] *= -1
+            distance[at] = exact
         room = np.minimum(room, distance)
     return room
 
@@ -1324,47 +1451,50 @@ def _signed_room(points: np.ndarray, outlines: Sequence[np.ndarray]) -> np.ndarr
 def _tracked_centres(
     centres: np.ndarray,
     radii: np.ndarray,
-    island_path: np.ndarray,
-    siblings: Sequence[np.ndarray],
     keys: Sequence[int],
+    outlines: Callable[[int], list[Outline]],
+    box: Callable[[int], tuple[np.ndarray, np.ndarray]],
 ) -> np.ndarray:
     """``centres`` with those of ``keys[1:]`` replaced by the route through candidate
-    points that keeps the hole's disc (centre, radius) most inside its island and outside
-    its siblings at every blend between consecutive keys, ``shape=[N, 2]``.
+    points that keeps the part's disc (centre, radius) most clear of ``outlines`` (on their
+    right sides) at every blend between consecutive keys, ``shape=[N, 2]``.
 
-    The hole at a blend of two keys lies inside the blend of their discs (the disc at the
+    The part at a blend of two keys lies inside the blend of their discs (the disc at the
     blended centre with the blended radius: both are the same combination of the keys), so
     a route whose discs keep room at every ``s`` cannot cut an outline; the room is sampled
     at ``HOLE_TRACK_SAMPLES`` values of ``s`` (the caller tests the result exactly). The
     candidates at a key: its present centre and up to ``HOLE_TRACK_CANDIDATES`` points of a
-    grid over the island whose disc fits there; ``keys[0]``'s centre stays. The route is the
+    grid over ``box(k)`` whose disc fits there; ``keys[0]``'s centre stays. The route is the
     best by dynamic programming over the keys: each step scores its least room (capped at a
-    twentieth of the island's size: more room is no better, and a negative room weighs a
+    twentieth of the first box's size: more room is no better, and a negative room weighs a
     hundredfold) less a twentieth of the distance the centre moves.
     """
 
-    def outlines(k: int) -> list[np.ndarray]:
-        return [island_path[k], *(sibling[k] for sibling in siblings)]
-
     def candidates(k: int) -> np.ndarray:
-        low, high = island_path[k].min(axis=0), island_path[k].max(axis=0)
+        low, high = box(k)
         u = (np.arange(HOLE_GRID) + 0.5) / HOLE_GRID
         grid = low + (high - low) * np.stack(np.meshgrid(u, u), axis=-1).reshape(-1, 2)
-        grid = grid[_signed_room(grid, outlines(k)) > radii[k]]
+        grid = grid[_signed_room(grid, outlines(k), enough) > radii[k]]
         stride = max(1, -(-len(grid) // HOLE_TRACK_CANDIDATES))
         return np.concatenate([centres[k][None], grid[::stride]])
 
-    size = float(np.ptp(island_path[keys[0]], axis=0).max())
+    low, high = box(keys[0])
+    size = float(np.max(high - low))
+    # Room beyond the cap scores no more: farther outlines need no exact distance.
+    enough = HOLE_TRACK_ROOM * size + float(np.max(radii[list(keys)]))
     points = [centres[keys[0]][None]] + [candidates(k) for k in keys[1:]]
     value, best_before = np.zeros(1), []
     for i in range(1, len(keys)):
         a, b, before, after = keys[i - 1], keys[i], points[i - 1], points[i]
         room = np.full((len(before), len(after)), np.inf)
         for s in np.linspace(0.0, 1.0, HOLE_TRACK_SAMPLES):
-            blends = [(1 - s) * p + s * q for p, q in zip(outlines(a), outlines(b), strict=True)]
+            blends = [
+                ((1 - s) * p + s * q, closed, inside)
+                for (p, closed, inside), (q, _, _) in zip(outlines(a), outlines(b), strict=True)
+            ]
             at = ((1 - s) * before[:, None] + s * after[None]).reshape(-1, 2)
             disc = (1 - s) * radii[a] + s * radii[b]
-            room = np.minimum(room, _signed_room(at, blends).reshape(room.shape) - disc)
+            room = np.minimum(room, _signed_room(at, blends, enough).reshape(room.shape) - disc)
         score = np.minimum(room, HOLE_TRACK_ROOM * size) + 100.0 * np.minimum(room, 0.0)
         score -= HOLE_TRACK_MOVE * np.linalg.norm(before[:, None] - after[None], axis=-1)
         total = value[:, None] + score

@@ -211,14 +211,14 @@ class CURVE_MORPH_OT_geodesic_morph(bpy.types.Operator):
             self.report(
                 {"WARNING"},
                 f"'{ob.name}': at steps {', '.join(map(str, outside))} a hole lies outside its "
-                "outline (parts are not yet kept apart); try another pairing",
+                "outline (solved parts are not yet kept apart); try another pairing",
             )
         between = [int(step) for step in np.flatnonzero(result.blend_crossings)]
         if between and not result.self_intersections:
             # Blender blends neighbouring keys: those frames are what the viewer sees.
             steps = ", ".join(f"{step}–{step + 1}" for step in between)
             advice = (
-                "cross themselves or each other (parts are not yet kept apart); try another "
+                "cross themselves or each other (solved parts are not yet kept apart); try another "
                 "pairing, or add steps"
                 if record.parts > 1
                 else "cross themselves; turn Avoid Crossings on, or add steps"

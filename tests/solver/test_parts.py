@@ -845,4 +845,29 @@ def test_a_shrinking_hole_steps_out_of_the_way_of_a_sibling_sweeping_over_it():
     assert all(_parts.points_inside(path[k], island[k]).all() for k in range(steps))
     assert not any(_parts.points_inside(path[k], sibling[k]).any() for k in range(steps))
     sizes = np.ptp(path, axis=1).max(axis=1)
-    assert np.all(np.diff(sizes) <= 0)  # it shrinks without a pulse
+    # It shrinks without a pulse (two keys at the same tiny scale, at different centres, may
+    # differ by the rounding of coordinates of about 10: 1e-12 allows for it).
+    assert np.all(np.diff(sizes) <= 1e-12)
+
+
+def test_a_part_growing_where_another_sweeps_is_kept_clear_of_it():
+    # A circle travels from left to right through the point where a small circle grows: grown
+    # in place, the small one is swept over between the keys (the traveller cuts it). It is
+    # made smaller there, and moved out of the way where that is not enough.
+    from solver_core import morph_parts
+
+    traveller = [_shapes.circle(48, 1.0, (-3.0, 0.0))]
+    arrived = [_shapes.circle(48, 1.0, (3.0, 0.0)), _shapes.circle(32, 0.6, (0.0, 0.0))]
+
+    morph = morph_parts(
+        traveller, arrived, pairing=[(0, 0), (None, 1)], points=32, **FAST | {"steps": 6}
+    )
+
+    grown = next(i for i, pair in enumerate(morph.pairs) if pair.how == "grow")
+    between = _embedded.crossings_between(list(morph.paths), [True, True], _embedded.TOUCHING)
+    assert between.tolist() == [0] * 5  # every s of every step
+    assert np.all(morph.blend_crossings == 0)
+    # The end that exists, exactly; it grows without a pulse.
+    np.testing.assert_array_equal(morph.paths[grown][-1], _resampled(arrived[1], 32))
+    sizes = np.ptp(morph.paths[grown], axis=1).max(axis=1)
+    assert np.all(np.diff(sizes) >= -1e-12)
