@@ -56,6 +56,9 @@ MIN_PART_POINTS = 32
 # distance to the island's outline (or the hole passes the exact test, at least HOLE_MARGIN
 # of its end gap from the outline); the exact test tries scales HOLE_LADDER apart; the
 # centre slides to its grid point in HOLE_SLIDE tries.
+# Leaving a part unpaired costs this times its size squared in the pairing: a pair of parts
+# farther apart than about 2.8 times their size (sqrt(2 · 4)) grows and shrinks instead.
+UNPAIRED_COST = 4.0
 HOLE_GRID = 32
 HOLE_FIT = 0.8
 HOLE_MARGIN = 0.25
@@ -550,15 +553,32 @@ def _box(curves: Sequence[np.ndarray]) -> np.ndarray:
 
 
 def _assign(source_features: np.ndarray, target_features: np.ndarray) -> list[tuple]:
-    """Pairs of row indices minimising the summed squared feature distance; the rows of the
-    larger side left over come back paired with ``None``."""
+    """Pairs of row indices minimising the summed squared feature distance, each pair's
+    cost capped at leaving both unpaired (``UNPAIRED_COST`` times each one's size squared:
+    a pair with a part of no size at its own place, which shrinks to a point or grows from
+    one); a pair whose distance is above its cap is split. The rows left over come back
+    paired with ``None``.
+
+    So a part does not travel to a partner more than about ``sqrt(2 · UNPAIRED_COST)``
+    times its size away (the dot of an i in "Hi" → "iH" would pass through the H): it
+    shrinks where it was and its partner grows where it will be. The rows a larger side
+    has over leave as before: which of them pair is decided by distance alone.
+    """
     from scipy.optimize import linear_sum_assignment
 
     pairs: list[tuple] = []
     if len(source_features) and len(target_features):
         differences = source_features[:, None, :] - target_features[None, :, :]
-        rows, columns = linear_sum_assignment(np.sum(differences**2, axis=-1))
-        pairs = [(int(r), int(c)) for r, c in zip(rows, columns, strict=True)]
+        distance = np.sum(differences**2, axis=-1)
+        apart = UNPAIRED_COST * (
+            source_features[:, None, 2] ** 2 + target_features[None, :, 2] ** 2
+        )
+        rows, columns = linear_sum_assignment(np.minimum(distance, apart))
+        pairs = [
+            (int(r), int(c))
+            for r, c in zip(rows, columns, strict=True)
+            if distance[r, c] <= apart[r, c]
+        ]
     paired_s = {r for r, _ in pairs}
     paired_t = {c for _, c in pairs}
     pairs += [(r, None) for r in range(len(source_features)) if r not in paired_s]

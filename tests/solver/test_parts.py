@@ -871,3 +871,34 @@ def test_a_part_growing_where_another_sweeps_is_kept_clear_of_it():
     np.testing.assert_array_equal(morph.paths[grown][-1], _resampled(arrived[1], 32))
     sizes = np.ptp(morph.paths[grown], axis=1).max(axis=1)
     assert np.all(np.diff(sizes) >= -1e-12)
+
+
+def _box_curve(centre: tuple[float, float], half: float) -> np.ndarray:
+    corners = np.array([(-1.0, -1.0), (1.0, -1.0), (1.0, 1.0), (-1.0, 1.0)])
+    return np.asarray(centre) + half * corners
+
+
+def test_a_small_part_far_from_its_partner_shrinks_and_grows_instead_of_travelling():
+    # A letter and a dot trade places ("Hi" → "iH" in miniature): the letter travels half the
+    # word, about its own size; the dot would cross the whole word, twenty times its size,
+    # through the letter. The dot shrinks where it was and grows where it will be.
+    source = [_box_curve((0.0, 0.0), 2.0), _box_curve((9.0, 0.0), 0.2)]
+    swapped = [_box_curve((-9.0, 0.0), 0.2), _box_curve((0.5, 0.0), 2.0)]
+    pairs, _, _ = auto_pairs(source, swapped)
+    assert sorted(pairs, key=str) == sorted([(0, 1), (1, None), (None, 0)], key=str)
+    # Where the dot stays near its place, the two pair as before.
+    kept = [_box_curve((0.5, 0.0), 2.0), _box_curve((8.0, 0.5), 0.2)]
+    pairs, _, _ = auto_pairs(source, kept)
+    assert sorted(pairs, key=str) == sorted([(0, 0), (1, 1)], key=str)
+
+
+def test_which_hole_of_a_larger_set_pairs_is_decided_by_place_alone():
+    # A B-like island (a small upper hole, a large lower one) to a P-like one (one hole
+    # above): the upper hole pairs, though leaving the larger one unpaired would cost more
+    # were leftovers charged; the lower one shrinks.
+    island = _box_curve((0.0, 0.0), 10.0)
+    upper, lower = _box_curve((0.0, 5.0), 2.0), _box_curve((0.0, -4.0), 4.0)
+    source = [island, upper, lower]
+    target = [island.copy(), _box_curve((0.0, 5.0), 3.0)]
+    pairs, _, _ = auto_pairs(source, target)
+    assert sorted(pairs, key=str) == sorted([(0, 0), (1, 1), (2, None)], key=str)
