@@ -1,7 +1,7 @@
 # SPDX-License-Identifier: GPL-3.0-or-later
 """Morphs of several parts: a word into a word, against its letters morphed one by one.
 
-    .venv/bin/python benchmarks/parts_bench.py [--words CURVE:MORPH BOA:PEG] [--steps 10]
+    .venv/bin/python benchmarks/parts_bench.py [--words CURVE:MORPH BOA:PEG B:% Hi:iH] [--steps 10]
         [--points 256] [--markdown] [--out FILE.json] [--sheet FILE.png]
 
 Each word is every closed contour of its DejaVu Sans outline (``suite.text_contours``:
@@ -55,7 +55,9 @@ from suite import text_contours  # noqa: E402
 
 from solver_core import _curves, _embedded, _parts, pair_parts  # noqa: E402
 
-WORDS = ("CURVE:MORPH", "BOA:PEG")
+# Two five- and three-letter words, and two pairs whose parts would pass through each other
+# (the slash of a % growing where a B's bowl sweeps; the dot of an i crossing an H).
+WORDS = ("CURVE:MORPH", "BOA:PEG", "B:%", "Hi:iH")
 
 
 def _arguments(argv: list[str] | None) -> argparse.Namespace:
@@ -310,7 +312,8 @@ def contact_sheet(records: list[dict], paths: dict, args: argparse.Namespace, pa
         ax.set_title(
             f"{record['words'].replace(':', ' → ')}: {record['parts']} parts, "
             f"{record['solved_parts']} solved; crossings within {sum(q['within'])}, between "
-            f"parts {sum(q['between'])}, holes outside {sum(q['holes_outside'])} (all steps)",
+            f"parts {sum(q['between'])} at the keys, {sum(q['between_keys'])} between them, "
+            f"holes outside {sum(q['holes_outside'])} (all steps)",
             fontsize=13,
         )
         ax.set_aspect("equal")
