@@ -58,3 +58,41 @@ def test_no_frame_of_a_random_morph_crosses_itself_and_its_ends_are_exact(source
     assert _curves.distance_to_polygon(result.path[-1], target).max() < 1e-9
     # No in-between turned inside out (every key keeps the ends' orientation).
     assert _quality.path_quality(result.path)["inside_out"] == 0
+
+
+@settings(max_examples=30, deadline=None, derandomize=True)
+@given(
+    start=st.tuples(st.floats(-4.0, 4.0), st.floats(-4.0, 4.0)),
+    end=st.tuples(st.floats(-4.0, 4.0), st.floats(-4.0, 4.0)),
+    place=st.tuples(st.floats(-2.0, 2.0), st.floats(-2.0, 2.0)),
+    size=st.floats(0.2, 1.5),
+    grow=st.booleans(),
+)
+def test_a_part_kept_apart_never_crosses_more_and_keeps_its_end(start, end, place, size, grow):
+    # A circle travelling in a straight line past the place where another grows (or
+    # shrinks): whatever the two, the part kept apart crosses the traveller in no more edge
+    # pairs than grown in place, its end that exists is exact, and its size never pulses.
+    from solver_core import _embedded, _parts, _shapes
+
+    steps = 6
+    traveller = np.stack(
+        [_shapes.circle(48, 1.0, tuple((1 - t) * np.array(start) + t * np.array(end)))
+         for t in np.linspace(0.0, 1.0, steps)]
+    )  # fmt: skip
+    part = _shapes.circle(24, size, place)
+    anchor = _parts.interior_point(part)
+    in_place = _parts.scaled_path(part, np.repeat(anchor[None], steps, axis=0), anchor, grow)
+
+    (kept,) = _parts.kept_apart([in_place], [True], anchor, grow, [traveller], [True])
+
+    def crossing(path):
+        return _embedded.crossings_between([path, traveller], [True, True]).sum()
+
+    assert crossing(kept) <= crossing(in_place)
+    end_key = -1 if grow else 0
+    np.testing.assert_array_equal(kept[end_key], part)
+    sizes = np.ptp(kept, axis=1).max(axis=1)
+    growth = np.diff(sizes) if grow else -np.diff(sizes)
+    assert np.all(growth >= -1e-12 * sizes.max())  # rounding of the centres' coordinates
+    event("crossed in place" if crossing(in_place) else "clear in place")
+    event("crosses after" if crossing(kept) else "clear after")
