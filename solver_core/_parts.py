@@ -51,14 +51,15 @@ TINY_SCALE = 1e-3
 POINT_HALVINGS = 2
 MIN_PART_POINTS = 32
 
+# Leaving a part unpaired costs this times its size squared in the pairing: a pair of parts
+# farther apart than about 2.8 times their size (sqrt(2 · 4)) grows and shrinks instead.
+UNPAIRED_COST = 4.0
+
 # A hole that grows or shrinks in a paired island: the grid its centre may move to is this
 # many points a side; the scaled hole's farthest vertex stays within HOLE_FIT of the centre's
 # distance to the island's outline (or the hole passes the exact test, at least HOLE_MARGIN
 # of its end gap from the outline); the exact test tries scales HOLE_LADDER apart; the
 # centre slides to its grid point in HOLE_SLIDE tries.
-# Leaving a part unpaired costs this times its size squared in the pairing: a pair of parts
-# farther apart than about 2.8 times their size (sqrt(2 · 4)) grows and shrinks instead.
-UNPAIRED_COST = 4.0
 HOLE_GRID = 32
 HOLE_FIT = 0.8
 HOLE_MARGIN = 0.25
@@ -67,9 +68,11 @@ HOLE_SLIDE = 9
 # Rungs of the ladder a hole comes down at a step whose blends cut its island's outline
 # before its centre there moves too (0.9^40 ≈ 1.5%: near a point), and as many again after.
 HOLE_BLEND_ROUNDS = 40
-# A hole still cut between keys at the ladder's foot gets a new route (see
-# ``_tracked_centres``): candidate centres per key, samples of s per step, the room past
-# which more is no better (of the island's size) and the weight of the centre's travel.
+# A hole still cut between keys at the ladder's foot, or an island grown where another part
+# passes, gets a new route (see ``_tracked_centres``): candidate centres per key, samples of
+# s per step, the room past which more is no better (of the candidates' box), the weight of
+# the centre's travel against room, and how far from its own place (in its radii) an
+# island's candidates may lie.
 HOLE_TRACK_CANDIDATES = 16
 HOLE_TRACK_SAMPLES = 12
 HOLE_TRACK_ROOM = 0.05
@@ -1430,7 +1433,7 @@ part to stay inside it (its island) or outside (anything else)."""
 
 def _retracked(
     path, failing, centres, scales, radius, end, made, crossing, outlines, box
-) -> np.ndarray:  # fmt: skip
+) -> tuple:  # fmt: skip
     """``path`` with its centres from the first failing step on chosen again together
     (:func:`_tracked_centres`), if the exact test (``crossing``) then finds fewer crossing
     edge pairs; else ``path``; with its centres and ``crossing``'s count per step, as
@@ -1485,9 +1488,9 @@ def _tracked_centres(
     at ``HOLE_TRACK_SAMPLES`` values of ``s`` (the caller tests the result exactly). The
     candidates at a key: its present centre and up to ``HOLE_TRACK_CANDIDATES`` points of a
     grid over ``box(k)`` whose disc fits there; ``keys[0]``'s centre stays. The route is the
-    best by dynamic programming over the keys: each step scores its least room (capped at a
-    twentieth of the first box's size: more room is no better, and a negative room weighs a
-    hundredfold) less a twentieth of the distance the centre moves.
+    best by dynamic programming over the keys: each step scores its least room (capped at
+    ``HOLE_TRACK_ROOM`` of the first box's size: more room is no better, and a negative room
+    weighs a hundredfold) less ``HOLE_TRACK_MOVE`` times the distance the centre moves.
     """
 
     def candidates(k: int) -> np.ndarray:
