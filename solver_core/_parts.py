@@ -931,11 +931,13 @@ def morph_parts(
        the centre slides deeper into the island where needed, the scale is capped by what
        fits).
 
-    6. **Kept apart**: an island that grows or shrinks (with its holes) where another part
-       sweeps over its place, at any ``s`` between the keys, is made smaller there, and
-       moved out of the way where that is not enough (:func:`kept_apart`).
+    6. **Kept apart**: a paired hole whose solved path pokes out of its island's (or into
+       a sibling's) between the keys is made smaller there (:func:`held_inside`); an
+       island that grows or shrinks (with its holes) where another part sweeps over its
+       place, at any ``s`` between the keys, is made smaller there, and moved out of the
+       way where that is not enough (:func:`kept_apart`).
 
-    Two solved parts may still cross each other on the way: such crossings are reported in
+    Two solved islands may still cross each other on the way: such crossings are reported in
     :attr:`MorphResult.crossings` and ``blend_crossings``, not avoided (each part's own
     self-avoidance works as in ``geodesic``). A single curve each side gives exactly
     ``geodesic``'s path.
@@ -1090,6 +1092,17 @@ def morph_parts(
                 source[pair.source], target[pair.target], counts[index], options.steps,
                 options.corner_angle, pair.closed,
             )  # fmt: skip
+    # A paired hole solved on its own may cut its solved island (or a sibling) between two
+    # keys: it is made smaller there.
+    for index, pair in enumerate(pairs):
+        if pair.kind == "hole" and pair.how == "geodesic":
+            siblings = [
+                paths[other]
+                for other, sibling in enumerate(pairs)
+                if other != index and sibling.kind == "hole" and sibling.island == pair.island
+                and sibling.how == "geodesic"
+            ]  # fmt: skip
+            paths[index] = held_inside(paths[index], paths[pair.island], siblings)
     # Islands first: a hole that grows or shrinks may follow its island's path.
     anchors: dict[int, np.ndarray] = {}
     for index in sorted(range(len(pairs)), key=lambda i: pairs[i].kind != "island"):
@@ -1346,6 +1359,46 @@ def hole_path(
         path, _, _ = _retracked(path, failing, centres, scales, radius, end, made, crossing,
                                 outlines, box)  # fmt: skip
     return path
+
+
+def held_inside(
+    path: np.ndarray, island_path: np.ndarray, siblings: Sequence[np.ndarray] = ()
+) -> np.ndarray:
+    """A paired hole's solved path, ``shape=[N, n, 2]``, kept inside its island's solved
+    path and clear of its sibling holes at every ``s`` of every step.
+
+    Each part is solved on its own, so a hole's geodesic can poke out of its island's
+    between two keys. Where a blend does, the hole is made smaller at that step's keys
+    about each key's :func:`interior_point`, a rung of ``HOLE_LADDER`` at a time for up to
+    ``HOLE_BLEND_ROUNDS`` rungs; its two ends are never changed. The path with the fewest
+    crossing edge pairs is returned (``path`` itself where none crosses).
+    """
+
+    def crossing(hole: np.ndarray) -> np.ndarray:
+        return sum(
+            _embedded.crossings_between([hole, other], [True, True], _embedded.TOUCHING)
+            for other in (island_path, *siblings)
+        )
+
+    failing = crossing(path)
+    if not failing.any():
+        return path
+    steps = len(path)
+    centres = np.array([interior_point(curve) for curve in path])
+    scales = np.ones(steps)
+    best, fewest = path, failing.sum()
+    for _ in range(HOLE_BLEND_ROUNDS):
+        for k in np.flatnonzero(failing):
+            for key in (k, k + 1):
+                if 0 < key < steps - 1:
+                    scales[key] *= HOLE_LADDER
+        held = centres[:, None] + scales[:, None, None] * (path - centres[:, None])
+        failing = crossing(held)
+        if failing.sum() < fewest:
+            best, fewest = held, failing.sum()
+        if not failing.any():
+            break
+    return best
 
 
 def kept_apart(

@@ -902,3 +902,26 @@ def test_which_hole_of_a_larger_set_pairs_is_decided_by_place_alone():
     target = [island.copy(), _box_curve((0.0, 5.0), 3.0)]
     pairs, _, _ = auto_pairs(source, target)
     assert sorted(pairs, key=str) == sorted([(0, 0), (1, 1), (2, None)], key=str)
+
+
+def test_a_paired_hole_poking_out_of_its_island_between_keys_is_made_smaller_there():
+    # Solved apart, a hole's path may swell past its island's outline mid-way (here the hole
+    # grows to 1.3 times the island's half width at the middle key): it is made smaller at
+    # the keys of the steps whose blends cut, its ends untouched, the rest as solved.
+    steps = 5
+    island = np.stack([_shapes.circle(64, 2.0, (0.0, 0.0))] * steps)
+    radii = [1.0, 1.4, 2.6, 1.4, 1.0]
+    hole = np.stack([_shapes.circle(32, r, (0.0, 0.0)) for r in radii])
+
+    held = _parts.held_inside(hole, island)
+
+    between = _embedded.crossings_between([held, island], [True, True], _embedded.TOUCHING)
+    assert between.tolist() == [0] * (steps - 1)  # every s of every step
+    np.testing.assert_array_equal(held[0], hole[0])  # the ends, exactly
+    np.testing.assert_array_equal(held[-1], hole[-1])
+    sizes = np.ptp(held, axis=1).max(axis=1) / np.ptp(hole, axis=1).max(axis=1)
+    assert sizes[2] < 2.0 / 2.6  # inside the island at the middle key
+    assert np.all(sizes <= 1.0 + 1e-12)  # only ever smaller
+    # A hole that stays inside is returned as it is.
+    inside = np.stack([_shapes.circle(32, 1.0, (0.0, 0.0))] * steps)
+    assert _parts.held_inside(inside, island) is inside
