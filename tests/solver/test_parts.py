@@ -925,3 +925,32 @@ def test_a_paired_hole_poking_out_of_its_island_between_keys_is_made_smaller_the
     # A hole that stays inside is returned as it is.
     inside = np.stack([_shapes.circle(32, 1.0, (0.0, 0.0))] * steps)
     assert _parts.held_inside(inside, island) is inside
+
+
+def test_a_part_growing_inside_another_stays_too_small_to_show_until_it_is_clear():
+    # A letter covers the place where a small part grows, then moves off it: grown in place,
+    # the part would show inside the letter as a hole punched in it (even-odd fill) for three
+    # keys, crossing no outline there. The letter's outline crosses it as it leaves, and the
+    # monotone scales keep every earlier key at most as large as that step's: it stays too
+    # small to see while covered.
+    from solver_core import _parts
+
+    steps = 6
+    cover = np.stack([_shapes.circle(64, 2.0, (x, 0.0)) for x in (0.0, 0.0, 0.0, 1.5, 3.0, 4.5)])
+    part = _shapes.circle(32, 0.3, (0.0, 0.0))
+    anchor = _parts.interior_point(part)
+    in_place = _parts.scaled_path(part, np.repeat(anchor[None], steps, axis=0), anchor, True)
+
+    (kept,) = _parts.kept_apart([in_place], [True], anchor, True, [cover], [True])
+
+    inside = [k for k in range(steps) if _parts.points_inside(kept[k][:1], cover[k])[0]]
+    assert inside == [0, 1, 2, 3]  # where the cover stands over its place
+    size = np.ptp(kept, axis=1).max(axis=1)
+    assert np.all(size[inside] < 0.02 * size[-1])  # under 2% of its size: too small to see
+    np.testing.assert_array_equal(kept[-1], part)
+    # Leaving the cover, its outline must pass over the part (too small to see by then): no
+    # more edge pairs cross than grown in place.
+    def crossing(path):
+        return _embedded.crossings_between([path, cover], [True, True], _embedded.TOUCHING)
+
+    assert crossing(kept).sum() <= crossing(in_place).sum()
