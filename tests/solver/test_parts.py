@@ -948,6 +948,7 @@ def test_a_part_growing_inside_another_stays_too_small_to_show_until_it_is_clear
     size = np.ptp(kept, axis=1).max(axis=1)
     assert np.all(size[inside] < 0.02 * size[-1])  # under 2% of its size: too small to see
     np.testing.assert_array_equal(kept[-1], part)
+
     # Leaving the cover, its outline must pass over the part (too small to see by then): no
     # more edge pairs cross than grown in place.
     def crossing(path):
