@@ -1571,8 +1571,19 @@ def _tracked_centres(
             at = ((1 - s) * before[:, None] + s * after[None]).reshape(-1, 2)
             disc = (1 - s) * radii[a] + s * radii[b]
             room = np.minimum(room, _signed_room(at, blends, enough).reshape(room.shape) - disc)
+        # Between two samples the room changes by at most how far the outlines, the centre
+        # and the radius move over that stretch of s (each moves linearly in s): what the
+        # samples see, less that, holds at every s, a stroke sweeping over a point between
+        # two samples included.
+        motion = max(
+            (float(np.max(np.linalg.norm(q - p, axis=1)))
+             for (p, _, _), (q, _, _) in zip(outlines(a), outlines(b), strict=True)),
+            default=0.0,
+        )  # fmt: skip
+        travel = np.linalg.norm(before[:, None] - after[None], axis=-1)
+        room -= 0.5 / (HOLE_TRACK_SAMPLES - 1) * (motion + travel + abs(radii[b] - radii[a]))
         score = np.minimum(room, HOLE_TRACK_ROOM * size) + 100.0 * np.minimum(room, 0.0)
-        score -= HOLE_TRACK_MOVE * np.linalg.norm(before[:, None] - after[None], axis=-1)
+        score -= HOLE_TRACK_MOVE * travel
         total = value[:, None] + score
         best_before.append(np.argmax(total, axis=0))
         value = total.max(axis=0)

@@ -426,13 +426,20 @@ def test_a_grown_island_starts_tiny_at_its_centroid_and_ends_on_its_target(grown
     assert np.array_equal(island[-1], final)
     assert np.array_equal(hole[-1], _resampled(GROW_TARGET[4], 32))
     # The first key is the tiny copy, 1e-3 of the final size (rel=1e-9: rounding of
-    # coordinates near 3 in a curve 1e-3 across), at the final curve's centroid (the
-    # interior point of a convex curve). Its vertices' mean is the centroid plus 1e-3 times
-    # their offset from it (under 1e-3 for a resampled circle): atol=1e-6.
+    # coordinates near 3 in a curve 1e-3 across); the others grow at the final curve's
+    # centroid (the interior point of a convex curve). Their vertices' mean is the centroid
+    # plus the scale times their offset from it (under 1e-3 for a resampled circle):
+    # atol=1e-6 at the tiny key, 1e-3 at the others. The travelling square's outline starts
+    # on that centroid (x = 3), so at the first key the tiny copy steps aside (within its
+    # final radius): no frame of the morph crosses.
     size = _curves.diameter(island[0]) / _curves.diameter(final)
     assert size == pytest.approx(_parts.TINY_SCALE, rel=1e-9)
-    assert np.allclose(island[0].mean(axis=0), _parts.centroid(final), atol=1e-6)
     assert np.allclose(_parts.centroid(final), (3.0, 0.0), atol=1e-3)
+    for step in range(1, 4):
+        assert np.allclose(island[step].mean(axis=0), _parts.centroid(final), atol=1e-3)
+    offset = np.linalg.norm(island[0].mean(axis=0) - _parts.centroid(final))
+    assert 1e-6 < offset < 0.9
+    assert result.blend_crossings.tolist() == [0, 0, 0]
     # Its hole scales about the same point, so it is inside its island at every step.
     assert result.holes_outside.tolist() == [0, 0, 0, 0]
     for step in range(4):
