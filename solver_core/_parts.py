@@ -73,11 +73,11 @@ HOLE_BLEND_ROUNDS = 40
 # s per step, the room past which more is no better (of the candidates' box), the weight of
 # the centre's travel against room, and how far from its own place (in its radii) an
 # island's candidates may lie.
-HOLE_TRACK_CANDIDATES = 16
-HOLE_TRACK_SAMPLES = 12
-HOLE_TRACK_ROOM = 0.05
-HOLE_TRACK_MOVE = 1.0
-HOLE_TRACK_REACH = 2.0
+ROUTE_CANDIDATES = 16
+ROUTE_SAMPLES = 12
+ROUTE_ROOM = 0.05
+ROUTE_MOVE = 1.0
+ROUTE_REACH = 2.0
 
 # A vertex closer than this (relative to the curve's size) to another curve's outline is on
 # it: it cannot tell inside from outside.
@@ -347,6 +347,13 @@ def holes_outside(paths: Sequence[np.ndarray], pairs: Sequence[PartPair]) -> np.
     return counts
 
 
+def _grid(low: np.ndarray, high: np.ndarray, count: int) -> np.ndarray:
+    """The centres of a ``count`` × ``count`` grid of cells over the box ``[low, high]``,
+    ``shape=[count², 2]``."""
+    u = (np.arange(count) + 0.5) / count
+    return low + (high - low) * np.stack(np.meshgrid(u, u), axis=-1).reshape(-1, 2)
+
+
 def interior_point(curve: np.ndarray) -> np.ndarray:
     """A point well inside a closed polygon, ``shape=[2]``: where a part grows from.
 
@@ -355,9 +362,7 @@ def interior_point(curve: np.ndarray) -> np.ndarray:
     centroid); otherwise that best grid point (the centroid of a C or a U lies outside it).
     """
     centre = centroid(curve)
-    low, high = curve.min(axis=0), curve.max(axis=0)
-    u = (np.arange(16) + 0.5) / 16
-    grid = low + (high - low) * np.stack(np.meshgrid(u, u), axis=-1).reshape(-1, 2)
+    grid = _grid(curve.min(axis=0), curve.max(axis=0), 16)
     grid = grid[points_inside(grid, curve)]
     if len(grid) == 0:
         return centre
@@ -1192,9 +1197,7 @@ def _carried_once(point: np.ndarray, start: np.ndarray, end: np.ndarray) -> np.n
 def _deep_grid(curve: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """The points of a ``HOLE_GRID`` × ``HOLE_GRID`` grid over the curve's box that lie
     inside it, ``shape=[p, 2]``, and their distances to its outline, ``shape=[p]``."""
-    low, high = curve.min(axis=0), curve.max(axis=0)
-    u = (np.arange(HOLE_GRID) + 0.5) / HOLE_GRID
-    grid = low + (high - low) * np.stack(np.meshgrid(u, u), axis=-1).reshape(-1, 2)
+    grid = _grid(curve.min(axis=0), curve.max(axis=0), HOLE_GRID)
     grid = grid[points_inside(grid, curve)]
     return grid, _curves.distance_to_polygon(grid, curve)
 
@@ -1266,6 +1269,10 @@ def hole_path(
     of a quarter of the end hole's gap to its island, scaled with the hole): a hole stays
     smaller for a while where its island is narrow rather than cross it.
 
+    Between the keys: a step whose blends cut the island or a sibling comes down the
+    ladder (:func:`_rung_down`); a hole still cut at its foot takes a new route
+    (:func:`_retracked`).
+
     Args:
         curve: ``shape=[n, 2]``, the hole's end that exists, inside the island's curve at
             that end.
@@ -1315,12 +1322,7 @@ def hole_path(
         return path
 
     def crossing(path: np.ndarray) -> np.ndarray:
-        # Per step, edge pairs of the hole against its island and each sibling hole that
-        # cross for some s.
-        return sum(
-            _embedded.crossings_between([path, other], [True, True], _embedded.TOUCHING)
-            for other in (island_path, *siblings)
-        )
+        return _crossings_with([path], [True], [island_path, *siblings])
 
     path = made(scales)
     # Between the keys too: Blender plays the blend of two neighbouring keys, and a hole
@@ -1333,17 +1335,9 @@ def hole_path(
         failing = np.flatnonzero(crossing(path))
         if not len(failing):
             break
-        for k in failing:
-            for key in (k, k + 1):
-                if key == end:
-                    continue
-                scales[key] = max(HOLE_LADDER * scales[key], TINY_SCALE)
-                if round_ == HOLE_BLEND_ROUNDS:
-                    centres[key] = _nearest_deep(centres[key], island_path[key])
-        # Never larger farther from the end that exists: the hole grows (or shrinks) without
-        # a pulse.
-        toward_far = slice(end, None) if end == 0 else slice(end, None, -1)
-        scales[toward_far] = np.minimum.accumulate(scales[toward_far])
+        for key in _rung_down(scales, failing, fixed=(end,), monotone_from=end):
+            if round_ == HOLE_BLEND_ROUNDS:
+                centres[key] = _nearest_deep(centres[key], island_path[key])
         path = made(scales)
     failing = crossing(path)
     if failing.any():
@@ -1375,10 +1369,7 @@ def held_inside(
     """
 
     def crossing(hole: np.ndarray) -> np.ndarray:
-        return sum(
-            _embedded.crossings_between([hole, other], [True, True], _embedded.TOUCHING)
-            for other in (island_path, *siblings)
-        )
+        return _crossings_with([hole], [True], [island_path, *siblings])
 
     failing = crossing(path)
     if not failing.any():
@@ -1388,10 +1379,7 @@ def held_inside(
     scales = np.ones(steps)
     best, fewest = path, failing.sum()
     for _ in range(HOLE_BLEND_ROUNDS):
-        for k in np.flatnonzero(failing):
-            for key in (k, k + 1):
-                if 0 < key < steps - 1:
-                    scales[key] *= HOLE_LADDER
+        _rung_down(scales, np.flatnonzero(failing), fixed=(0, steps - 1))
         held = centres[:, None] + scales[:, None, None] * (path - centres[:, None])
         failing = crossing(held)
         if failing.sum() < fewest:
@@ -1418,7 +1406,7 @@ def kept_apart(
     end that exists), a rung of ``HOLE_LADDER`` at a time for up to ``HOLE_BLEND_ROUNDS``
     rungs, its scales kept monotone: it grows once the others have left its place. If some
     blend still crosses at the ladder's foot, its centre takes a new route from there
-    (:func:`_retracked`, outside every other part), within ``HOLE_TRACK_REACH`` of its
+    (:func:`_retracked`, outside every other part), within ``ROUTE_REACH`` of its
     size from its own place: a dodge, not a journey. Members that cross nothing, or no fewer
     edge pairs after both, are returned as they are.
     """
@@ -1436,11 +1424,7 @@ def kept_apart(
         return group
 
     def crossing(group: Sequence[np.ndarray]) -> np.ndarray:
-        return sum(
-            _embedded.crossings_between([path, other], [flag, other_flag], _embedded.TOUCHING)
-            for path, flag in zip(group, closed, strict=True)
-            for other, other_flag in zip(others, others_closed, strict=True)
-        )
+        return _crossings_with(group, closed, others, others_closed)
 
     if not len(others):
         return list(members)
@@ -1448,7 +1432,7 @@ def kept_apart(
     if not failing.any():
         return list(members)
     # Candidates near its own place: a dodge, not a journey.
-    low, high = anchor - HOLE_TRACK_REACH * radius, anchor + HOLE_TRACK_REACH * radius
+    low, high = anchor - ROUTE_REACH * radius, anchor + ROUTE_REACH * radius
 
     def outlines(k: int) -> list[Outline]:
         return [(other[k], flag, False) for other, flag in zip(others, others_closed, strict=True)]
@@ -1463,13 +1447,8 @@ def kept_apart(
     scales = scale_schedule(steps, grow)
     centres = np.repeat(anchor[None], steps, axis=0)
     group, first_count = members, failing.sum()
-    toward_far = slice(end, None) if end == 0 else slice(end, None, -1)
     for _ in range(HOLE_BLEND_ROUNDS):
-        for k in np.flatnonzero(failing):
-            for key in (k, k + 1):
-                if key != end:
-                    scales[key] = max(HOLE_LADDER * scales[key], TINY_SCALE)
-        scales[toward_far] = np.minimum.accumulate(scales[toward_far])
+        _rung_down(scales, np.flatnonzero(failing), fixed=(end,), monotone_from=end)
         group = made(scales, centres)
         failing = crossing(group)
         if not failing.any():
@@ -1477,6 +1456,40 @@ def kept_apart(
     group, _, failing = routed(group, centres, failing)
     # Fewer crossings than the part grown in place, or the part grown in place.
     return group if failing.sum() < first_count else list(members)
+
+
+def _crossings_with(
+    paths: Sequence[np.ndarray],
+    closed: Sequence[bool],
+    others: Sequence[np.ndarray],
+    others_closed: Sequence[bool] | None = None,
+) -> np.ndarray:
+    """Per step, the edge pairs of ``paths`` (one part's curves) and ``others`` (closed
+    unless ``others_closed`` says) that cross for some ``s``, ``shape=[N − 1]``
+    (:func:`._embedded.crossings_between`, touching within rounding not counted)."""
+    flags = [True] * len(others) if others_closed is None else others_closed
+    return sum(
+        _embedded.crossings_between([path, other], [flag, other_flag], _embedded.TOUCHING)
+        for path, flag in zip(paths, closed, strict=True)
+        for other, other_flag in zip(others, flags, strict=True)
+    )
+
+
+def _rung_down(
+    scales: np.ndarray, failing: Sequence[int], fixed: Sequence[int], monotone_from=None
+) -> list[int]:
+    """One rung of the ladder, in place: the scale at both keys of each failing step,
+    except the ``fixed`` keys, times ``HOLE_LADDER`` (never below ``TINY_SCALE``), so a key
+    between two failing steps comes down twice; with ``monotone_from`` (the end that
+    exists), no key is then larger than one nearer that end, so a part grows (or shrinks)
+    without a pulse. Returns the keys made smaller, in that order."""
+    keys = [key for k in failing for key in (k, k + 1) if key not in fixed]
+    for key in keys:
+        scales[key] = max(HOLE_LADDER * scales[key], TINY_SCALE)
+    if monotone_from is not None:
+        toward_far = slice(monotone_from, None) if monotone_from == 0 else slice(None, None, -1)
+        scales[toward_far] = np.minimum.accumulate(scales[toward_far])
+    return keys
 
 
 Outline = tuple[np.ndarray, bool, bool]
@@ -1538,32 +1551,30 @@ def _tracked_centres(
     The part at a blend of two keys lies inside the blend of their discs (the disc at the
     blended centre with the blended radius: both are the same combination of the keys), so
     a route whose discs keep room at every ``s`` cannot cut an outline; the room is sampled
-    at ``HOLE_TRACK_SAMPLES`` values of ``s`` (the caller tests the result exactly). The
-    candidates at a key: its present centre and up to ``HOLE_TRACK_CANDIDATES`` points of a
+    at ``ROUTE_SAMPLES`` values of ``s`` (the caller tests the result exactly). The
+    candidates at a key: its present centre and up to ``ROUTE_CANDIDATES`` points of a
     grid over ``box(k)`` whose disc fits there; ``keys[0]``'s centre stays. The route is the
     best by dynamic programming over the keys: each step scores its least room (capped at
-    ``HOLE_TRACK_ROOM`` of the first box's size: more room is no better, and a negative room
-    weighs a hundredfold) less ``HOLE_TRACK_MOVE`` times the distance the centre moves.
+    ``ROUTE_ROOM`` of the first box's size: more room is no better, and a negative room
+    weighs a hundredfold) less ``ROUTE_MOVE`` times the distance the centre moves.
     """
 
     def candidates(k: int) -> np.ndarray:
-        low, high = box(k)
-        u = (np.arange(HOLE_GRID) + 0.5) / HOLE_GRID
-        grid = low + (high - low) * np.stack(np.meshgrid(u, u), axis=-1).reshape(-1, 2)
+        grid = _grid(*box(k), HOLE_GRID)
         grid = grid[_signed_room(grid, outlines(k), enough) > radii[k]]
-        stride = max(1, -(-len(grid) // HOLE_TRACK_CANDIDATES))
+        stride = max(1, -(-len(grid) // ROUTE_CANDIDATES))
         return np.concatenate([centres[k][None], grid[::stride]])
 
     low, high = box(keys[0])
     size = float(np.max(high - low))
     # Room beyond the cap scores no more: farther outlines need no exact distance.
-    enough = HOLE_TRACK_ROOM * size + float(np.max(radii[list(keys)]))
+    enough = ROUTE_ROOM * size + float(np.max(radii[list(keys)]))
     points = [centres[keys[0]][None]] + [candidates(k) for k in keys[1:]]
     value, best_before = np.zeros(1), []
     for i in range(1, len(keys)):
         a, b, before, after = keys[i - 1], keys[i], points[i - 1], points[i]
         room = np.full((len(before), len(after)), np.inf)
-        for s in np.linspace(0.0, 1.0, HOLE_TRACK_SAMPLES):
+        for s in np.linspace(0.0, 1.0, ROUTE_SAMPLES):
             blends = [
                 ((1 - s) * p + s * q, closed, inside)
                 for (p, closed, inside), (q, _, _) in zip(outlines(a), outlines(b), strict=True)
@@ -1581,9 +1592,9 @@ def _tracked_centres(
             default=0.0,
         )  # fmt: skip
         travel = np.linalg.norm(before[:, None] - after[None], axis=-1)
-        room -= 0.5 / (HOLE_TRACK_SAMPLES - 1) * (motion + travel + abs(radii[b] - radii[a]))
-        score = np.minimum(room, HOLE_TRACK_ROOM * size) + 100.0 * np.minimum(room, 0.0)
-        score -= HOLE_TRACK_MOVE * travel
+        room -= 0.5 / (ROUTE_SAMPLES - 1) * (motion + travel + abs(radii[b] - radii[a]))
+        score = np.minimum(room, ROUTE_ROOM * size) + 100.0 * np.minimum(room, 0.0)
+        score -= ROUTE_MOVE * travel
         total = value[:, None] + score
         best_before.append(np.argmax(total, axis=0))
         value = total.max(axis=0)

@@ -835,8 +835,7 @@ def test_a_shrinking_hole_steps_out_of_the_way_of_a_sibling_sweeping_over_it():
     # over it (the ladder alone left crossing pairs). Its route is chosen again: it moves out
     # of the sibling's band while it shrinks.
     def square(centre: tuple[float, float], half: float, count: int) -> np.ndarray:
-        corners = np.array([(-1.0, -1.0), (1.0, -1.0), (1.0, 1.0), (-1.0, 1.0)])
-        return _curves.resample_closed(np.asarray(centre) + half * corners, count, 35.0)
+        return _curves.resample_closed(_shapes.square(2 * half, centre), count, 35.0)
 
     steps = 5
     island = np.stack([square((0.0, 0.0), 20.0, 64)] * steps)
@@ -880,21 +879,16 @@ def test_a_part_growing_where_another_sweeps_is_kept_clear_of_it():
     assert np.all(np.diff(sizes) >= -1e-12)
 
 
-def _box_curve(centre: tuple[float, float], half: float) -> np.ndarray:
-    corners = np.array([(-1.0, -1.0), (1.0, -1.0), (1.0, 1.0), (-1.0, 1.0)])
-    return np.asarray(centre) + half * corners
-
-
 def test_a_small_part_far_from_its_partner_shrinks_and_grows_instead_of_travelling():
     # A letter and a dot trade places ("Hi" → "iH" in miniature): the letter travels half the
     # word, about its own size; the dot would cross the whole word, twenty times its size,
     # through the letter. The dot shrinks where it was and grows where it will be.
-    source = [_box_curve((0.0, 0.0), 2.0), _box_curve((9.0, 0.0), 0.2)]
-    swapped = [_box_curve((-9.0, 0.0), 0.2), _box_curve((0.5, 0.0), 2.0)]
+    source = [_shapes.square(4.0, (0.0, 0.0)), _shapes.square(0.4, (9.0, 0.0))]
+    swapped = [_shapes.square(0.4, (-9.0, 0.0)), _shapes.square(4.0, (0.5, 0.0))]
     pairs, _, _ = auto_pairs(source, swapped)
     assert sorted(pairs, key=str) == sorted([(0, 1), (1, None), (None, 0)], key=str)
     # Where the dot stays near its place, the two pair as before.
-    kept = [_box_curve((0.5, 0.0), 2.0), _box_curve((8.0, 0.5), 0.2)]
+    kept = [_shapes.square(4.0, (0.5, 0.0)), _shapes.square(0.4, (8.0, 0.5))]
     pairs, _, _ = auto_pairs(source, kept)
     assert sorted(pairs, key=str) == sorted([(0, 0), (1, 1)], key=str)
 
@@ -903,10 +897,10 @@ def test_which_hole_of_a_larger_set_pairs_is_decided_by_place_alone():
     # A B-like island (a small upper hole, a large lower one) to a P-like one (one hole
     # above): the upper hole pairs, though leaving the larger one unpaired would cost more
     # were leftovers charged; the lower one shrinks.
-    island = _box_curve((0.0, 0.0), 10.0)
-    upper, lower = _box_curve((0.0, 5.0), 2.0), _box_curve((0.0, -4.0), 4.0)
+    island = _shapes.square(20.0, (0.0, 0.0))
+    upper, lower = _shapes.square(4.0, (0.0, 5.0)), _shapes.square(8.0, (0.0, -4.0))
     source = [island, upper, lower]
-    target = [island.copy(), _box_curve((0.0, 5.0), 3.0)]
+    target = [island.copy(), _shapes.square(6.0, (0.0, 5.0))]
     pairs, _, _ = auto_pairs(source, target)
     assert sorted(pairs, key=str) == sorted([(0, 0), (1, 1), (2, None)], key=str)
 
