@@ -110,10 +110,12 @@ bench-peer: $(STAMP) $(PEER_STAMP)
 
 # The morph-quality suite (letters, a horse silhouette, the star and the arm): crossings,
 # swelling and bunching of the solved morphs beside the linear blend, and a contact sheet.
-# The defaults beside the paper's problem (solver_core.PAPER_PROBLEM), both metrics.
+# The defaults beside one slide at the last ε (BV²'s slide continuation off) and the paper's
+# problem (solver_core.PAPER_PROBLEM), both metrics.
 bench-quality: $(STAMP)
 	$(PY) benchmarks/quality_bench.py --metrics bv2 h2 --config default='{}' \
-		--config paper='{"weights":[1,0,1],"self_avoid":false,"align_translation":false}' \
+		--config one_slide='{"slide_continuation":false}' \
+		--config paper='{"weights":[1,0,1],"self_avoid":false,"align_translation":false,"slide_continuation":false}' \
 		--markdown --out docs/quality.json --sheet docs/images/quality_suite.png
 
 # Several parts: words morphed into words (islands and holes) against their letters morphed

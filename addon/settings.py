@@ -546,6 +546,12 @@ class Preset:
         return self.settings().replace(**kept)
 
 
+_PAPER_SETTINGS = {
+    name: value
+    for name, value in PAPER_PROBLEM.items()
+    if name in {setting.name for setting in MORPH_SETTINGS}
+}
+
 PRESETS: dict[str, Preset] = {
     "ARTICULATED": Preset(
         label="Articulated (BV²)",
@@ -562,7 +568,9 @@ PRESETS: dict[str, Preset] = {
             "The published problem: BV² with the paper's weights (1, 0, 1) and no term "
             "against crossings; letters' in-betweens swell and may cross themselves"
         ),
-        values={"metric": "bv2", "output_type": "poly", **PAPER_PROBLEM},
+        # The paper's objective; how it is minimised (the slide continuation) stays the
+        # solver's default, which the add-on does not expose.
+        values={"metric": "bv2", "output_type": "poly", **_PAPER_SETTINGS},
     ),
     "SMOOTH": Preset(
         label="Smooth (H²)",

@@ -62,7 +62,7 @@ def main(argv: list[str] | None = None) -> None:
             cells = ", ".join(f"{name}: {'yes' if cross else 'no'}" for name, cross in ends.items())
             print(f"| {pair} | {metric} | {cells} |", flush=True)
             total += 1
-            differ += ends["exact ends"] != ends["slide ends"]
+            differ += ends["exact ends"] != list(ends.values())[-1]
     print(f"\nfixed ends and slide disagree on {differ} of {total}")
 
 

@@ -42,17 +42,45 @@ def assemble_path(free: jax.Array, data: Problem, closed: bool = True) -> jax.Ar
     target by construction while its parametrisation is optimised, except at the points
     pinned to the target's corners (and, open, to its two endpoints).
     """
-    slot = free[-1]
-    pinned = data.corner_mask
-    positions = (1.0 - pinned) * slot[:, 0] + pinned * data.corner_positions
+    positions = end_positions(free, data)
     knots, polygon = data.end_knots, data.end_polygon
     # Around a closed target the positions wrap; along an open one `interp` holds them at
     # its ends.
     s = jnp.mod(positions, knots[-1]) if closed else positions
     slid = jnp.stack([jnp.interp(s, knots, polygon[:, 0]), jnp.interp(s, knots, polygon[:, 1])], -1)
     fixed = 1.0 - data.end_free - data.end_slide
-    end = data.end_free * slot + data.end_slide * slid + fixed * data.fixed_end
+    end = data.end_free * free[-1] + data.end_slide * slid + fixed * data.fixed_end
     return jnp.concatenate([data.start[None], free[:-1], end[None]])
+
+
+def end_positions(free: jax.Array, data: Problem) -> jax.Array:
+    """The sliding end's arc-length positions: the end slot's first column, except at the
+    points pinned to the target's corners."""
+    pinned = data.corner_mask
+    return (1.0 - pinned) * free[-1][:, 0] + pinned * data.corner_positions
+
+
+# The sliding end's points keep at least this fraction of the mean spacing along the target.
+GAP_FLOOR = 0.05
+
+
+def end_crowding(free: jax.Array, data: Problem, closed: bool = True) -> jax.Array:
+    """How far the sliding end's neighbouring points come closer than ``GAP_FLOOR`` times
+    their mean spacing along the target: ``Σ max(0, 1 − gap/floor)²``, zero while every gap
+    is above the floor.
+
+    BV²'s order-0 term weighs each point's speed by its edge's length, so two neighbours
+    that travel together and meet on the target save energy: left alone the slide lets them
+    merge, and rounding then lets one pass the other, a fold of the end curve.
+    """
+    positions = end_positions(free, data)
+    total = data.end_knots[-1]
+    if closed:
+        gaps = jnp.diff(jnp.concatenate([positions, positions[:1] + total]))
+    else:
+        gaps = jnp.diff(positions)
+    floor = GAP_FLOOR * total / gaps.shape[0]
+    return jnp.sum(jnp.maximum(0.0, 1.0 - gaps / floor) ** 2)
 
 
 @host_jit
@@ -94,8 +122,12 @@ def objective(
     complete, so no line search accepts one: the barrier keeps the curves apart, the test
     makes sure of it at every frame Blender can play (a step can jump over a contact).
     """
-    path = assemble_path(precondition(variables, data, closed), data, closed)
+    free = precondition(variables, data, closed)
+    path = assemble_path(free, data, closed)
     energy = path_energy_jax(path, metric, data.weights, data.eps, rule, closed)
+    # While the end slides its points are held apart along the target (end_crowding): a
+    # multiple of the energy, so it is scale-free, and exactly zero above the floor.
+    energy = energy * (1.0 + data.end_slide * end_crowding(free, data, closed))
     terms = data.fidelity
 
     def with_fidelity():

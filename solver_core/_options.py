@@ -32,7 +32,12 @@ DEFAULT_WEIGHTS = {"bv2": (100.0, 0.0, 1.0), "h2": (10000.0, 0.0, 1.0)}
 # The paper's problem (§4.6): its weights for both metrics, no term against crossings, and the
 # travel between the curves' places measured by the metric (with exact ends, as every option
 # set here; ``exact_ends=False`` relaxes the end as the paper does).
-PAPER_PROBLEM = {"weights": (1.0, 0.0, 1.0), "self_avoid": False, "align_translation": False}
+PAPER_PROBLEM = {
+    "weights": (1.0, 0.0, 1.0),
+    "self_avoid": False,
+    "align_translation": False,
+    "slide_continuation": False,
+}
 
 
 @dataclass(frozen=True)
@@ -72,6 +77,11 @@ class SolverOptions:
             (the end stays exactly on it; its parametrisation is optimised, corners stay
             pinned). ``False`` keeps the projected end fixed (docs/method.md,
             "Optimisation").
+        slide_continuation: BV² with the sliding end: slide first at ten times the last ε,
+            with at most half of ``max_iterations``, then at the last ε with the rest. The
+            smoothed norm's soft directions are a hundred times stiffer at 10 ε, so that slide
+            gets most of the way in far fewer iterations (docs/method.md, "Optimisation").
+            ``False`` slides at the last ε alone, as the paper's problem does.
         second_start: with ``exact_ends``, also solve from a second warm start, the paper's
             own (relaxed) problem solved to ``max_iterations``, and keep whichever of the
             two exact-ends paths has the lower energy (one that does not cross itself before
@@ -140,6 +150,7 @@ class SolverOptions:
     match: str = "energy"
     exact_ends: bool = True
     slide_end: bool = True
+    slide_continuation: bool = True
     second_start: bool = False
     method: str = "lbfgs"
     max_iterations: int = 2000
@@ -265,6 +276,7 @@ class SolverOptions:
             "align_rotation",
             "exact_ends",
             "slide_end",
+            "slide_continuation",
             "second_start",
             "precondition",
             "relax_to_final_eps",

@@ -88,6 +88,9 @@ class Stage:
         end: ``"relaxed"``, ``"fixed"`` or ``"slide"``: how the path's end is made
             (:func:`._objective.assemble_path`).
         long: limited by ``max_iterations`` (else ``relax_iterations``): a branch's last.
+        share: the part of ``max_iterations`` a long stage may use: at most half for the
+            first slide of BV²'s slide continuation (``SolverOptions.slide_continuation``),
+            whose unused iterations the slide after it gets.
         stiffen: a relaxed stage whose preconditioner models the end fidelity's stiffening
             (:func:`._precondition.end_stiffening`).
         branch: which warm start the stage belongs to; a new branch restarts from the
@@ -101,6 +104,7 @@ class Stage:
     eps: float
     end: str
     long: bool = False
+    share: float = 1.0
     stiffen: bool = False
     branch: int = 0
     avoid: bool = False
@@ -143,6 +147,9 @@ class SolverState:
     last_value: float = math.inf  # the last objective value reached, for progress reports
     history: tuple[np.ndarray, ...] = ()  # the objective after each iteration, per chunk
     final_stage_met_tolerance: bool = False
+    # Iterations the current branch's long stages with a share of the limit used: the
+    # branch's last stage has the rest.
+    shared_iterations: int = 0
     cancelled: bool = False
     failure: str | None = None
     # With a second warm start: each finished branch, and why earlier branches failed.
@@ -497,13 +504,25 @@ class GeodesicSolver:
     def _stage_limit(self, state: SolverState) -> int:
         # Relaxed stages before a branch's last are warm starts: a short budget is enough.
         limit = self.options.max_iterations
-        long = state.stages[min(state.stage_index, len(state.stages) - 1)].long
-        return limit if long else min(self.options.relax_iterations, limit)
+        stage = state.stages[min(state.stage_index, len(state.stages) - 1)]
+        if not stage.long:
+            return min(self.options.relax_iterations, limit)
+        if stage.share < 1.0:
+            return max(1, round(stage.share * limit))
+        return max(1, limit - state.shared_iterations)
 
     def _next_stage(self, state: SolverState) -> SolverState:
-        branch = state.stages[state.stage_index].branch
+        finished = state.stages[state.stage_index]
+        branch = finished.branch
+        shared = state.shared_iterations
+        if finished.long and finished.share < 1.0:
+            shared += state.stage_iterations
         state = dataclasses.replace(
-            state, stage_index=state.stage_index + 1, stage_iterations=0, window=(math.inf, 0)
+            state,
+            stage_index=state.stage_index + 1,
+            stage_iterations=0,
+            window=(math.inf, 0),
+            shared_iterations=shared,
         )
         if state.stage_index >= len(state.stages):
             return state
@@ -570,10 +589,12 @@ class GeodesicSolver:
             )
             free[-1] = curves[-1] = end
         elif stage.end == "slide":
-            # The end slot now holds arc-length positions along the target (first column).
-            data = data._replace(end_slide=f64(1.0))
-            positions = np.asarray(data.corner_positions)
-            free[-1] = np.stack([positions, np.zeros_like(positions)], axis=-1)
+            # The end slot now holds arc-length positions along the target (first column):
+            # those of the fixed end, or a slide's at the coarser ε where it goes on.
+            if not float(state.data.end_slide):
+                data = data._replace(end_slide=f64(1.0))
+                positions = np.asarray(data.corner_positions)
+                free[-1] = np.stack([positions, np.zeros_like(positions)], axis=-1)
             if self.options.precondition:
                 scale = slide_scale(path, data, state.target_polygon, self.options)
                 data = data._replace(end_matrix=f64(scale))
@@ -591,6 +612,7 @@ class GeodesicSolver:
             state,
             finished=finished,
             final_stage_met_tolerance=False,
+            shared_iterations=0,
             data=state.initial_data._replace(eps=f64(stage.eps)),
             branch=stage.branch,
         )
@@ -994,10 +1016,27 @@ def plan_stages(opts: SolverOptions) -> tuple[Stage, ...]:
             Stage("untangle", final, "fixed", long=not opts.slide_end, avoid=True, branch=branch),
         )
         if opts.slide_end:
-            stages += (
-                Stage("untangle: slide ends", final, "slide", long=True, avoid=True, branch=branch),
-            )
+            stages += _slides(opts, "untangle: slide ends", branch, avoid=True)
     return stages
+
+
+def _slides(opts: SolverOptions, name: str, branch: int, avoid: bool = False) -> tuple:
+    """A branch's sliding stages: at the last ε; for BV² with ``slide_continuation`` first
+    at ten times it, with at most half of ``max_iterations``, the rest left to the slide at
+    the last ε (docs/method.md, "Optimisation").
+    """
+    final = opts.eps_schedule()[-1]
+    if not (opts.slide_continuation and opts.metric == "bv2"):
+        return (Stage(name, final, "slide", long=True, avoid=avoid, branch=branch),)
+    coarse = COARSE_SLIDE * final
+    return (
+        Stage(f"{name} ε={coarse:g}", coarse, "slide", True, 0.5, avoid=avoid, branch=branch),
+        Stage(f"{name} ε={final:g}", final, "slide", True, avoid=avoid, branch=branch),
+    )
+
+
+# BV²'s slide continuation starts at this multiple of the last ε.
+COARSE_SLIDE = 10.0
 
 
 def _branch(opts: SolverOptions, relaxed_eps, paper: bool, branch: int) -> tuple[Stage, ...]:
@@ -1029,7 +1068,7 @@ def _branch(opts: SolverOptions, relaxed_eps, paper: bool, branch: int) -> tuple
         if opts.slide_end:
             # From a smooth interior (after the fixed stage), sliding converges; straight
             # after the projection the end's roughness stalls the line search.
-            stages.append(Stage("slide ends" + label, final, "slide", long=True, branch=branch))
+            stages.extend(_slides(opts, "slide ends" + label, branch))
     return tuple(stages)
 
 

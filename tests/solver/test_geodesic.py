@@ -394,15 +394,32 @@ def test_the_stages_of_each_setting():
         stages = plan_stages(SolverOptions.create(**settings))
         return [(s.end, s.eps, s.long, s.stiffen, s.branch) for s in stages]
 
+    # BV²'s slide continuation: a slide at 10 ε with at most half the limit, then one at ε
+    # with the rest (test_the_slide_continuation_goes_on_from_where_the_coarse_slide_stopped).
+    sliding = [
+        (s.end, s.eps, s.long, s.share)
+        for s in plan_stages(SolverOptions.create(eps=1e-3, self_avoid=False))
+    ]
+    assert sliding[-2:] == [("slide", 1e-2, True, 0.5), ("slide", 1e-3, True, 1.0)]
+    plain = plan_stages(SolverOptions.create(eps=1e-3, self_avoid=False, slide_continuation=False))
+    assert [(s.end, s.eps, s.share) for s in plain[-1:]] == [("slide", 1e-3, 1.0)]
+    h2 = plan_stages(SolverOptions.create(metric="h2", self_avoid=False))
+    assert [(s.end, s.share) for s in h2 if s.end == "slide"] == [("slide", 1.0)]
+
     # Self-avoidance appends a branch of its own, after any second start: exact ends only.
     avoiding = [
         (s.end, s.eps, s.long, s.branch, s.avoid)
         for s in plan_stages(SolverOptions.create(eps=1e-3, second_start=True))
     ]
-    assert avoiding[-2:] == [("fixed", 1e-3, False, 2, True), ("slide", 1e-3, True, 2, True)]
-    assert not any(stage[-1] for stage in avoiding[:-2])
-    assert table(self_avoid=True)[3:] == [
+    assert avoiding[-3:] == [
+        ("fixed", 1e-3, False, 2, True),
+        ("slide", 1e-2, True, 2, True),
+        ("slide", 1e-3, True, 2, True),
+    ]
+    assert not any(stage[-1] for stage in avoiding[:-3])
+    assert table(self_avoid=True)[4:] == [
         ("fixed", 1e-3, False, False, 1),
+        ("slide", 1e-2, True, False, 1),
         ("slide", 1e-3, True, False, 1),
     ]
     assert table(self_avoid=True, exact_ends=False) == table(exact_ends=False)
@@ -413,6 +430,7 @@ def test_the_stages_of_each_setting():
     assert table(metric="bv2") == [
         ("relaxed", 1e-2, False, False, 0),
         ("fixed", 1e-3, False, False, 0),
+        ("slide", 1e-2, True, False, 0),
         ("slide", 1e-3, True, False, 0),
     ]
     # Without the slide the relaxed stages run to the last ε, the fixed end is last.
@@ -428,15 +446,92 @@ def test_the_stages_of_each_setting():
     ]
     assert table(metric="h2", exact_ends=False) == [("relaxed", 0.0, True, False, 0)]
     # A second start appends the paper's problem and its exact ends as branch 1.
-    assert table(metric="bv2", second_start=True)[3:] == [
+    assert table(metric="bv2", second_start=True)[4:] == [
         ("relaxed", 1e-2, False, True, 1),
         ("relaxed", 1e-3, True, True, 1),
         ("fixed", 1e-3, False, False, 1),
+        ("slide", 1e-2, True, False, 1),
         ("slide", 1e-3, True, False, 1),
     ]
     assert table(metric="bv2", second_start=True, exact_ends=False) == table(
         metric="bv2", exact_ends=False
     )
+
+
+def _solver_at(stage_name, options):
+    """A solver of square → circle and its state on entering the stage named ``stage_name``."""
+    solver = GeodesicSolver(SolverOptions.create(**options))
+    state = solver.init(_shapes.square(), _shapes.circle(40))
+    while state.stages[state.stage_index].name != stage_name:
+        state = solver.step(state)
+    return solver, state
+
+
+def test_the_slide_continuation_goes_on_from_where_the_coarse_slide_stopped():
+    # Entering the slide at the last ε re-expresses the path in that stage's variables and
+    # changes ε: the end keeps the positions the slide at 10 ε reached (the fixed stage's
+    # projection would undo that slide), and every curve stays where it was.
+    options = {"metric": "bv2", "steps": 5, "points": 32, "max_iterations": 400, "chunk": 10}
+    solver, coarse = _solver_at("slide ends ε=0.1", options)
+    assert float(coarse.data.eps) == pytest.approx(0.1)
+    for _ in range(3):  # thirty iterations of the coarse slide
+        coarse = solver.step(coarse)
+    assert coarse.stages[coarse.stage_index].name == "slide ends ε=0.1"
+    assert coarse.stage_iterations == 30 and solver._stage_limit(coarse) == 200
+    final = solver._next_stage(coarse)
+    assert final.stages[final.stage_index].name == "slide ends ε=0.01"
+    # The slide at the last ε has the iterations the coarse one left.
+    assert solver._stage_limit(final) == 400 - 30
+    assert float(final.data.eps) == 0.01
+    path_before = np.asarray(solver._free_and_path(coarse.variables, coarse.data)[1])
+    path_after = np.asarray(solver._free_and_path(final.variables, final.data)[1])
+    size = np.ptp(path_before[0], axis=0).max()
+    # Rounding of the change of variables and back (about 1e-15 of the size).
+    assert np.abs(path_after - path_before).max() <= 1e-10 * size
+    # The coarse slide did move the end off the fixed stage's projection.
+    projected = _curves.evaluate_at_arclength(
+        final.target_polygon, np.asarray(final.data.corner_positions)
+    )
+    assert np.abs(path_before[-1] - projected).max() > 1e-4 * size
+
+
+def test_the_sliding_end_keeps_its_points_apart_along_the_target():
+    # While the end slides, the objective is the energy times 1 + Σ max(0, 1 − gap/floor)²
+    # over the gaps between neighbouring end points along the target (floor 5% of their
+    # mean): zero above the floor, so evenly spaced points see the energy alone; two points
+    # moved onto one another (gap 0) double it, and its gradient pulls them apart.
+    from solver_core._energies import path_energy_jax
+    from solver_core._objective import GAP_FLOOR, end_crowding, objective
+    from solver_core._precondition import precondition, precondition_inverse
+
+    options = {"metric": "bv2", "steps": 5, "points": 32, "max_iterations": 200}
+    solver, state = _solver_at("slide ends ε=0.1", options)
+    data = state.data
+    terms = {"metric": "bv2", "rule": "midpoint", "kind": "currents"}
+
+    def energy_and_value(variables):
+        path = solver._free_and_path(variables, data)[1]
+        energy = float(path_energy_jax(path, "bv2", data.weights, data.eps, "midpoint"))
+        return energy, float(objective(variables, data, **terms))
+
+    energy, value = energy_and_value(state.variables)
+    free = np.array(precondition(state.variables, data))
+    assert float(end_crowding(free, data)) == 0.0
+    assert value == pytest.approx(energy, rel=1e-12)
+    # Move a point that is not pinned to a corner onto its predecessor.
+    movable = np.flatnonzero(np.asarray(data.corner_mask) == 0)
+    i = int(next(k for k in movable if k - 1 in movable))
+    free[-1, i, 0] = free[-1, i - 1, 0]
+    assert float(end_crowding(free, data)) == pytest.approx(1.0, abs=1e-12)
+    crowded = precondition_inverse(free, data)
+    energy, value = energy_and_value(crowded)
+    assert value == pytest.approx(2.0 * energy, rel=1e-12)
+    # Halfway to the floor: a quarter.
+    total = float(data.end_knots[-1])
+    free[-1, i, 0] = free[-1, i - 1, 0] + 0.5 * GAP_FLOOR * total / 32
+    assert float(end_crowding(free, data)) == pytest.approx(0.25, rel=1e-9)
+    gradient = np.asarray(jax.grad(lambda f: end_crowding(f, data))(free))
+    assert gradient[-1, i, 0] < 0 < gradient[-1, i - 1, 0]
 
 
 def test_a_failed_first_start_leaves_the_second_to_finish():
@@ -463,7 +558,8 @@ def test_a_failed_first_start_leaves_the_second_to_finish():
         state = solver.step(state)
     result = solver.postprocess(state)
     assert result.status in ("converged", "iteration_limit") and np.isfinite(result.energy)
-    assert "a warm start failed: the objective became nan in stage 'slide ends'" in result.message
+    failed = "a warm start failed: the objective became nan in stage 'slide ends ε=0.1'"
+    assert failed in result.message
     assert "the paper's relaxed problem gave the path kept" in result.message
     size = np.ptp(target, axis=0).max()
     assert distance_to_polygon(result.path[-1], target).max() <= 1e-9 * size
