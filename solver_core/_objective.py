@@ -60,18 +60,20 @@ def end_positions(free: jax.Array, data: Problem) -> jax.Array:
     return (1.0 - pinned) * free[-1][:, 0] + pinned * data.corner_positions
 
 
-# The sliding end's points keep at least this fraction of the mean spacing along the target.
-GAP_FLOOR = 0.05
+# With self-avoidance the sliding end's neighbours stay at least this share of their mean
+# spacing apart along the target (Problem.end_spacing).
+END_SPACING = 0.05
 
 
 def end_crowding(free: jax.Array, data: Problem, closed: bool = True) -> jax.Array:
-    """How far the sliding end's neighbouring points come closer than ``GAP_FLOOR`` times
-    their mean spacing along the target: ``Σ max(0, 1 − gap/floor)²``, zero while every gap
-    is above the floor.
+    """How far the sliding end's neighbouring points come closer than ``data.end_spacing``
+    times their mean spacing along the target: ``Σ max(0, 1 − gap/floor)²``, zero while
+    every gap is above the floor, and always zero where ``end_spacing`` is 0.
 
     BV²'s order-0 term weighs each point's speed by its edge's length, so two neighbours
     that travel together and meet on the target save energy: left alone the slide lets them
-    merge, and rounding then lets one pass the other, a fold of the end curve.
+    merge, and rounding then lets one pass the other, a fold of the end curve: a crossing,
+    which self-avoidance promises not to make.
     """
     positions = end_positions(free, data)
     total = data.end_knots[-1]
@@ -79,8 +81,11 @@ def end_crowding(free: jax.Array, data: Problem, closed: bool = True) -> jax.Arr
         gaps = jnp.diff(jnp.concatenate([positions, positions[:1] + total]))
     else:
         gaps = jnp.diff(positions)
-    floor = GAP_FLOOR * total / gaps.shape[0]
-    return jnp.sum(jnp.maximum(0.0, 1.0 - gaps / floor) ** 2)
+    floor = data.end_spacing * total / gaps.shape[0]
+    # A safe divisor where there is no floor, so that neither branch's gradient is NaN.
+    safe = jnp.where(floor > 0, floor, 1.0)
+    crowding = jnp.sum(jnp.maximum(0.0, 1.0 - gaps / safe) ** 2)
+    return jnp.where(floor > 0, crowding, 0.0)
 
 
 @host_jit

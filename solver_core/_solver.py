@@ -38,6 +38,7 @@ from ._embedded import embed_open, embedded_path
 from ._errors import InputError
 from ._jit import compile_ahead, enable_compilation_cache, enable_x64, f64
 from ._objective import (
+    END_SPACING,
     distance,
     evaluator,
     forget_value,
@@ -889,6 +890,8 @@ def _first_problem(
         corner_mask=jnp.zeros(opts.points),
         corner_positions=jnp.zeros(opts.points),
         end_matrix=f64(end_identity(opts.points)),
+        # A fold of the end is a crossing: held off where crossings are (self_avoid).
+        end_spacing=f64(END_SPACING if opts.self_avoid else 0.0),
         weights=weights,
         eps=eps,
         fidelity_weight=fidelity_weight,
