@@ -61,14 +61,14 @@ def end_positions(free: jax.Array, data: Problem) -> jax.Array:
 
 
 # With self-avoidance the sliding end's neighbours stay at least this share of their mean
-# spacing apart along the target (Problem.end_spacing).
+# spacing apart along the target (end_crowding).
 END_SPACING = 0.05
 
 
 def end_crowding(free: jax.Array, data: Problem, closed: bool = True) -> jax.Array:
-    """How far the sliding end's neighbouring points come closer than ``data.end_spacing``
-    times their mean spacing along the target: ``Σ max(0, 1 − gap/floor)²``, zero while
-    every gap is above the floor, and always zero where ``end_spacing`` is 0.
+    """How far the sliding end's neighbouring points come closer than ``END_SPACING`` times
+    their mean spacing along the target: ``Σ max(0, 1 − gap/floor)²``, zero while every gap
+    is above the floor.
 
     BV²'s order-0 term weighs each point's speed by its edge's length, so two neighbours
     that travel together and meet on the target save energy: left alone the slide lets them
@@ -81,11 +81,8 @@ def end_crowding(free: jax.Array, data: Problem, closed: bool = True) -> jax.Arr
         gaps = jnp.diff(jnp.concatenate([positions, positions[:1] + total]))
     else:
         gaps = jnp.diff(positions)
-    floor = data.end_spacing * total / gaps.shape[0]
-    # A safe divisor where there is no floor, so that neither branch's gradient is NaN.
-    safe = jnp.where(floor > 0, floor, 1.0)
-    crowding = jnp.sum(jnp.maximum(0.0, 1.0 - gaps / safe) ** 2)
-    return jnp.where(floor > 0, crowding, 0.0)
+    floor = END_SPACING * total / gaps.shape[0]
+    return jnp.sum(jnp.maximum(0.0, 1.0 - gaps / floor) ** 2)
 
 
 @host_jit
@@ -116,9 +113,13 @@ def objective(
     kind: str,
     avoid: bool = False,
     closed: bool = True,
+    spaced: bool = False,
 ):
     """The stage's objective at the optimiser's ``variables``: the path energy at
     ``data.eps`` plus, while its weight is positive, the weighted end fidelity.
+
+    ``spaced`` holds the sliding end's neighbours apart (:func:`end_crowding`): the
+    solver's choice with self-avoidance on; without it the program is the paper's sums.
 
     ``avoid`` adds the self-avoidance barrier on the path's contact curves
     (:mod:`._contact`) and makes the objective infinite at any path of which some blend
@@ -130,9 +131,10 @@ def objective(
     free = precondition(variables, data, closed)
     path = assemble_path(free, data, closed)
     energy = path_energy_jax(path, metric, data.weights, data.eps, rule, closed)
-    # While the end slides its points are held apart along the target (end_crowding): a
-    # multiple of the energy, so it is scale-free, and exactly zero above the floor.
-    energy = energy * (1.0 + data.end_slide * end_crowding(free, data, closed))
+    if spaced:
+        # While the end slides its points are held apart along the target (end_crowding):
+        # a multiple of the energy, so it is scale-free, and exactly zero above the floor.
+        energy = energy * (1.0 + data.end_slide * end_crowding(free, data, closed))
     terms = data.fidelity
 
     def with_fidelity():
@@ -182,8 +184,10 @@ def runners(
     chunk: int,
     avoid: bool = False,
     closed: bool = True,
+    spaced: bool = False,
 ):
-    """Jitted ``init`` and ``run_chunk`` for one configuration (cached: no retrace).
+    """Jitted ``init`` and ``run_chunk`` for one configuration (cached: no retrace);
+    ``avoid``, ``closed`` and ``spaced`` as :func:`objective` takes them.
 
     The optimiser sees the variables as one flat vector: Optax's L-BFGS takes inner
     products of its memory with the gradient, and over a ``[N-1, n, 2]`` array XLA's CPU
@@ -191,7 +195,7 @@ def runners(
     runs of docs/benchmarks.md's "Optimiser overhead"). The objective reshapes them back.
     """
     stage_objective = functools.partial(
-        objective, metric=metric, rule=rule, kind=kind, avoid=avoid, closed=closed
+        objective, metric=metric, rule=rule, kind=kind, avoid=avoid, closed=closed, spaced=spaced
     )
     window_length = AVOID_WINDOW if avoid else WINDOW
 
@@ -295,7 +299,7 @@ def runners(
         variables, state = args[0], args[1]
         return variables, state, 0, 0, 0, (0, 0), 0
 
-    config = (metric, rule, kind, method, memory, chunk, avoid, closed)
+    config = (metric, rule, kind, method, memory, chunk, avoid, closed, spaced)
     return jax.jit(init), PersistentJit(run_chunk, config, outputs)
 
 

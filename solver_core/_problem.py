@@ -85,8 +85,7 @@ class Problem(NamedTuple):
     end is ``fixed_end``); ``corner_mask`` marks the end's points pinned to the target's
     corners at ``corner_positions``, and ``end_matrix`` is the sliding end's change of
     variables (a matrix, or its diagonal for long curves). See
-    :func:`._objective.assemble_path`. ``end_spacing`` is the least gap between the sliding
-    end's neighbours, as a share of their mean (0: none; :func:`._objective.end_crowding`).
+    :func:`._objective.assemble_path`.
     """
 
     start: jax.Array
@@ -98,7 +97,6 @@ class Problem(NamedTuple):
     corner_mask: jax.Array
     corner_positions: jax.Array
     end_matrix: jax.Array
-    end_spacing: jax.Array
     weights: jax.Array
     eps: jax.Array
     fidelity_weight: jax.Array

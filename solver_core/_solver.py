@@ -38,7 +38,6 @@ from ._embedded import embed_open, embedded_path
 from ._errors import InputError
 from ._jit import compile_ahead, enable_compilation_cache, enable_x64, f64
 from ._objective import (
-    END_SPACING,
     distance,
     evaluator,
     forget_value,
@@ -196,9 +195,12 @@ class GeodesicSolver:
             self.options.chunk,
         )
         closed = self.options.closed
-        self._init, self._run_chunk = runners(*config, False, closed)
+        # A fold of the sliding end is a crossing: its points are held apart where crossings
+        # are avoided (_objective.end_crowding).
+        spaced = self.options.self_avoid
+        self._init, self._run_chunk = runners(*config, False, closed, spaced)
         # The self-avoiding stages' loop (compiled only when a solve needs it).
-        self._init_avoiding, self._run_avoiding = runners(*config, True, closed)
+        self._init_avoiding, self._run_avoiding = runners(*config, True, closed, spaced)
         self._free_and_path = free_and_path_of(closed)
 
     def init(self, source: object, target: object) -> SolverState:
@@ -890,8 +892,6 @@ def _first_problem(
         corner_mask=jnp.zeros(opts.points),
         corner_positions=jnp.zeros(opts.points),
         end_matrix=f64(end_identity(opts.points)),
-        # A fold of the end is a crossing: held off where crossings are (self_avoid).
-        end_spacing=f64(END_SPACING if opts.self_avoid else 0.0),
         weights=weights,
         eps=eps,
         fidelity_weight=fidelity_weight,

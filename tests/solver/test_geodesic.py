@@ -508,12 +508,12 @@ def test_the_sliding_end_keeps_its_points_apart_along_the_target():
     options = {"metric": "bv2", "steps": 5, "points": 32, "max_iterations": 200}
     solver, state = _solver_at("slide ends ε=0.1", options)
     data = state.data
-    terms = {"metric": "bv2", "rule": "midpoint", "kind": "currents"}
+    terms = {"metric": "bv2", "rule": "midpoint", "kind": "currents", "spaced": True}
 
-    def energy_and_value(variables):
+    def energy_and_value(variables, **options):
         path = solver._free_and_path(variables, data)[1]
         energy = float(path_energy_jax(path, "bv2", data.weights, data.eps, "midpoint"))
-        return energy, float(objective(variables, data, **terms))
+        return energy, float(objective(variables, data, **{**terms, **options}))
 
     energy, value = energy_and_value(state.variables)
     free = np.array(precondition(state.variables, data))
@@ -527,15 +527,15 @@ def test_the_sliding_end_keeps_its_points_apart_along_the_target():
     crowded = precondition_inverse(free, data)
     energy, value = energy_and_value(crowded)
     assert value == pytest.approx(2.0 * energy, rel=1e-12)
+    # Without self-avoidance (the paper's problem, crossings allowed) nothing holds them.
+    energy, value = energy_and_value(crowded, spaced=False)
+    assert value == pytest.approx(energy, rel=1e-12)
     # Halfway to the floor: a quarter.
     total = float(data.end_knots[-1])
     free[-1, i, 0] = free[-1, i - 1, 0] + 0.5 * END_SPACING * total / 32
     assert float(end_crowding(free, data)) == pytest.approx(0.25, rel=1e-9)
     gradient = np.asarray(jax.grad(lambda f: end_crowding(f, data))(free))
     assert gradient[-1, i, 0] < 0 < gradient[-1, i - 1, 0]
-    # Without self-avoidance (the paper's problem, crossings allowed) nothing holds them.
-    free[-1, i, 0] = free[-1, i - 1, 0]
-    assert float(end_crowding(free, data._replace(end_spacing=np.float64(0.0)))) == 0.0
 
 
 def test_a_failed_first_start_leaves_the_second_to_finish():
