@@ -18,6 +18,7 @@ import functools
 
 import jax
 import jax.numpy as jnp
+import numpy as np
 import optax
 import optax.tree_utils as otu
 
@@ -65,24 +66,39 @@ def end_positions(free: jax.Array, data: Problem) -> jax.Array:
 END_SPACING = 0.05
 
 
-def end_crowding(free: jax.Array, data: Problem, closed: bool = True) -> jax.Array:
-    """How far the sliding end's neighbouring points come closer than ``END_SPACING`` times
-    their mean spacing along the target: ``Σ max(0, 1 − gap/floor)²``, zero while every gap
-    is above the floor.
-
-    BV²'s order-0 term weighs each point's speed by its edge's length, so two neighbours
-    that travel together and meet on the target save energy: left alone the slide lets them
-    merge, and rounding then lets one pass the other, a fold of the end curve: a crossing,
-    which self-avoidance promises not to make.
-    """
+def _end_gaps(free, data: Problem, closed: bool):
+    """The gaps along the target between the sliding end's neighbours, and their mean."""
     positions = end_positions(free, data)
     total = data.end_knots[-1]
     if closed:
         gaps = jnp.diff(jnp.concatenate([positions, positions[:1] + total]))
     else:
         gaps = jnp.diff(positions)
-    floor = END_SPACING * total / gaps.shape[0]
-    return jnp.sum(jnp.maximum(0.0, 1.0 - gaps / floor) ** 2)
+    return gaps, total / gaps.shape[0]
+
+
+def gap_floors(free: np.ndarray, data: Problem, closed: bool = True) -> np.ndarray:
+    """Each gap's floor for a slide starting at ``free``: ``END_SPACING`` times the mean gap,
+    or the gap as it starts where it is smaller (the fixed end's projection can hold two
+    points together), never below 0."""
+    gaps, mean = (np.asarray(x) for x in _end_gaps(jnp.asarray(free), data, closed))
+    return np.clip(gaps, 0.0, END_SPACING * float(mean))
+
+
+def end_crowding(free: jax.Array, data: Problem, closed: bool = True) -> jax.Array:
+    """How far the sliding end's neighbouring points come closer than their gaps' floors
+    (``data.end_gap_floors``, from :func:`gap_floors`): ``Σ max(0, floor − gap)²`` over
+    the square of ``END_SPACING`` times the mean gap; zero at the slide's start and while
+    every gap is above its floor.
+
+    BV²'s order-0 term weighs each point's speed by its edge's length, so two neighbours
+    that travel together and meet on the target save energy: left alone the slide lets them
+    merge, and rounding then lets one pass the other, a fold of the end curve: a crossing,
+    which self-avoidance promises not to make.
+    """
+    gaps, mean = _end_gaps(free, data, closed)
+    floors = data.end_gap_floors[: gaps.shape[0]]
+    return jnp.sum(jnp.maximum(0.0, floors - gaps) ** 2) / (END_SPACING * mean) ** 2
 
 
 @host_jit

@@ -85,7 +85,8 @@ class Problem(NamedTuple):
     end is ``fixed_end``); ``corner_mask`` marks the end's points pinned to the target's
     corners at ``corner_positions``, and ``end_matrix`` is the sliding end's change of
     variables (a matrix, or its diagonal for long curves). See
-    :func:`._objective.assemble_path`.
+    :func:`._objective.assemble_path`. ``end_gap_floors`` are the least gaps along the
+    target the sliding end's neighbours keep (:func:`._objective.end_crowding`).
     """
 
     start: jax.Array
@@ -97,6 +98,7 @@ class Problem(NamedTuple):
     corner_mask: jax.Array
     corner_positions: jax.Array
     end_matrix: jax.Array
+    end_gap_floors: jax.Array
     weights: jax.Array
     eps: jax.Array
     fidelity_weight: jax.Array

@@ -42,6 +42,7 @@ from ._objective import (
     evaluator,
     forget_value,
     free_and_path_of,
+    gap_floors,
     path_energy_jit,
     runners,
     self_inner,
@@ -195,9 +196,10 @@ class GeodesicSolver:
             self.options.chunk,
         )
         closed = self.options.closed
-        # A fold of the sliding end is a crossing: its points are held apart where crossings
-        # are avoided (_objective.end_crowding).
-        spaced = self.options.self_avoid
+        # A fold of the sliding end is a crossing: BV²'s points, whose merging its order-0
+        # term rewards, are held apart where crossings are avoided (_objective.end_crowding).
+        # H²'s slide is compiled as it was.
+        spaced = self.options.self_avoid and self.options.metric == "bv2"
         self._init, self._run_chunk = runners(*config, False, closed, spaced)
         # The self-avoiding stages' loop (compiled only when a solve needs it).
         self._init_avoiding, self._run_avoiding = runners(*config, True, closed, spaced)
@@ -598,6 +600,10 @@ class GeodesicSolver:
                 data = data._replace(end_slide=f64(1.0))
                 positions = np.asarray(data.corner_positions)
                 free[-1] = np.stack([positions, np.zeros_like(positions)], axis=-1)
+            # Each gap's floor, from where this slide starts (_objective.end_crowding).
+            floors = gap_floors(free, data, closed)
+            floors = np.pad(floors, (0, len(free[-1]) - len(floors)))
+            data = data._replace(end_gap_floors=f64(floors))
             if self.options.precondition:
                 scale = slide_scale(path, data, state.target_polygon, self.options)
                 data = data._replace(end_matrix=f64(scale))
@@ -892,6 +898,7 @@ def _first_problem(
         corner_mask=jnp.zeros(opts.points),
         corner_positions=jnp.zeros(opts.points),
         end_matrix=f64(end_identity(opts.points)),
+        end_gap_floors=jnp.zeros(opts.points),
         weights=weights,
         eps=eps,
         fidelity_weight=fidelity_weight,

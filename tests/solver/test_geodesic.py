@@ -497,12 +497,12 @@ def test_the_slide_continuation_goes_on_from_where_the_coarse_slide_stopped():
 
 def test_the_sliding_end_keeps_its_points_apart_along_the_target():
     # While the end slides with self-avoidance on, the objective is the energy times
-    # 1 + Σ max(0, 1 − gap/floor)² over the gaps between neighbouring end points along the
-    # target (floor 5% of their mean): zero above the floor, so evenly spaced points see the
-    # energy alone; two points moved onto one another (gap 0) double it, and its gradient
-    # pulls them apart.
+    # 1 + Σ max(0, floor − gap)²/f² over the gaps between neighbouring end points along the
+    # target, f 5% of their mean gap and each floor f or the gap at the slide's start where
+    # smaller: zero above the floors, so evenly spaced points see the energy alone; two
+    # points moved onto one another (gap 0) double it, and its gradient pulls them apart.
     from solver_core._energies import path_energy_jax
-    from solver_core._objective import END_SPACING, end_crowding, objective
+    from solver_core._objective import END_SPACING, end_crowding, gap_floors, objective
     from solver_core._precondition import precondition, precondition_inverse
 
     options = {"metric": "bv2", "steps": 5, "points": 32, "max_iterations": 200}
@@ -536,6 +536,13 @@ def test_the_sliding_end_keeps_its_points_apart_along_the_target():
     assert float(end_crowding(free, data)) == pytest.approx(0.25, rel=1e-9)
     gradient = np.asarray(jax.grad(lambda f: end_crowding(f, data))(free))
     assert gradient[-1, i, 0] < 0 < gradient[-1, i - 1, 0]
+    # A slide that starts with two points together (the fixed end's projection holds a
+    # point that would step back) starts at the energy alone, and holds them from folding.
+    free[-1, i, 0] = free[-1, i - 1, 0]
+    held = data._replace(end_gap_floors=gap_floors(free, data))
+    assert float(end_crowding(free, held)) == 0.0
+    free[-1, i, 0] = free[-1, i - 1, 0] - 0.5 * END_SPACING * total / 32
+    assert float(end_crowding(free, held)) == pytest.approx(0.25, rel=1e-9)
 
 
 def test_a_failed_first_start_leaves_the_second_to_finish():
