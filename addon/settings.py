@@ -340,7 +340,7 @@ SETTINGS: tuple[Setting, ...] = (
         "max_iterations",
         Kind.INTEGER,
         "Iterations",
-        "Iteration limit of each solver stage",
+        "Iteration limit of the solve's last stage (BV²'s slides at 10 ε and at ε share it)",
         section=SOLVER,
         minimum=1,
         soft_maximum=5000,
