@@ -1039,9 +1039,10 @@ def _slides(opts: SolverOptions, name: str, branch: int, avoid: bool = False) ->
     if not (opts.slide_continuation and opts.metric == "bv2"):
         return (Stage(name, final, "slide", long=True, avoid=avoid, branch=branch),)
     coarse = COARSE_SLIDE * final
+    settings = {"end": "slide", "long": True, "avoid": avoid, "branch": branch}
     return (
-        Stage(f"{name} ε={coarse:g}", coarse, "slide", True, 0.5, avoid=avoid, branch=branch),
-        Stage(f"{name} ε={final:g}", final, "slide", True, avoid=avoid, branch=branch),
+        Stage(f"{name} ε={coarse:g}", coarse, share=0.5, **settings),
+        Stage(f"{name} ε={final:g}", final, **settings),
     )
 
 
@@ -1118,7 +1119,7 @@ def geodesic(
         weights: ``(μ0, μ1, μ2)`` / ``(λ0, λ1, λ2)``; default the metric's
             :data:`~solver_core.DEFAULT_WEIGHTS`, which keep the in-betweens about the size of
             the ends; ``**solver_core.PAPER_PROBLEM`` gives the paper's weights and problem.
-        eps: final BV² smoothing ε; default ``1e-3``.
+        eps: final BV² smoothing ε; default ``1e-2``.
         init: ``"linear"`` or ``"constant"``.
         exact_ends: land the end exactly on the target (docs/method.md, "Optimisation").
         progress: called between chunks as ``progress(Progress(...))``; a true return value
