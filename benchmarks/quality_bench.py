@@ -16,8 +16,9 @@ initial path) is scored the same way, its energy measured with the same metric a
 
 Several ``--config`` run side by side in one process, so two option sets compare on the
 same machine under the same load, e.g. ``--config new={} --config old='{"weights": [1, 0,
-1]}'``. Before timing, each (metric, config) solves two throwaway pairs of the same size: the
-first solve of a size compiles, and that would land on whichever pair came first. Seconds are
+1]}'``. Before timing, each (metric, config) solves two throwaway pairs of the same size, and
+briefly a third whose geodesic crosses (its self-avoiding loop): the first solve of a size
+compiles, and that would land on whichever pair came first. Seconds are
 then those of one solve, compilation of any array size the warm-up missed included
 (``--repeats 1``), or the median of the runs after the first (``--repeats 2`` or more).
 
@@ -44,7 +45,7 @@ sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "benchmarks"))
 
 from provenance import report_header  # noqa: E402
-from suite import QUICK, SUITE  # noqa: E402
+from suite import QUICK, SUITE, glyph  # noqa: E402
 
 from solver_core import GeodesicSolver, SolverOptions, _quality, _shapes  # noqa: E402
 
@@ -148,6 +149,10 @@ WARM_UP = (
     (lambda: _shapes.circle(256), _shapes.star),
     _shapes.PAIRS["circle-ellipse"],
 )
+# A pair whose geodesic crosses with either metric (not in the suite), solved briefly: it
+# compiles the self-avoiding loop, which otherwise the suite's first crossing pair would.
+CROSSING_WARM_UP = (lambda: glyph("Z"), lambda: glyph("S"))
+CROSSING_WARM_UP_ITERATIONS = 200
 
 
 def _warm_up(metrics, args: argparse.Namespace) -> dict:
@@ -159,6 +164,9 @@ def _warm_up(metrics, args: argparse.Namespace) -> dict:
             for make_source, make_target in WARM_UP:
                 _solve(make_source(), make_target(), metric, _once(args), config)
                 _linear(make_source(), make_target(), metric, args, config)
+            make_source, make_target = CROSSING_WARM_UP
+            brief = {**config, "max_iterations": CROSSING_WARM_UP_ITERATIONS}
+            _solve(make_source(), make_target(), metric, _once(args), brief)
             seconds[f"{metric}/{name}"] = time.perf_counter() - started
             print(f"warm-up {metric} {name}: {seconds[f'{metric}/{name}']:.1f} s", flush=True)
     return seconds
