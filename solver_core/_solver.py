@@ -199,10 +199,10 @@ class GeodesicSolver:
         # A fold of the sliding end is a crossing: BV²'s points, whose merging its order-0
         # term rewards, are held apart where crossings are avoided (_objective.end_crowding).
         # H²'s slide is compiled as it was.
-        spaced = self.options.self_avoid and self.options.metric == "bv2"
-        self._init, self._run_chunk = runners(*config, False, closed, spaced)
+        self._spaced = self.options.self_avoid and self.options.metric == "bv2"
+        self._init, self._run_chunk = runners(*config, False, closed, self._spaced)
         # The self-avoiding stages' loop (compiled only when a solve needs it).
-        self._init_avoiding, self._run_avoiding = runners(*config, True, closed, spaced)
+        self._init_avoiding, self._run_avoiding = runners(*config, True, closed, self._spaced)
         self._free_and_path = free_and_path_of(closed)
 
     def init(self, source: object, target: object) -> SolverState:
@@ -600,10 +600,12 @@ class GeodesicSolver:
                 data = data._replace(end_slide=f64(1.0))
                 positions = np.asarray(data.corner_positions)
                 free[-1] = np.stack([positions, np.zeros_like(positions)], axis=-1)
-            # Each gap's floor, from where this slide starts (_objective.end_crowding).
-            floors = gap_floors(free, data, closed)
-            floors = np.pad(floors, (0, len(free[-1]) - len(floors)))
-            data = data._replace(end_gap_floors=f64(floors))
+            if self._spaced:
+                # Each gap's floor, from where this slide starts (_objective.end_crowding,
+                # compiled in only then).
+                floors = gap_floors(free, data, closed)
+                floors = np.pad(floors, (0, len(free[-1]) - len(floors)))
+                data = data._replace(end_gap_floors=f64(floors))
             if self.options.precondition:
                 scale = slide_scale(path, data, state.target_polygon, self.options)
                 data = data._replace(end_matrix=f64(scale))
