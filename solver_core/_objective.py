@@ -358,3 +358,39 @@ def path_energy_jit(metric: str, rule: str, closed: bool = True):
     return host_jit(
         lambda path, weights, eps: path_energy_jax(path, metric, weights, eps, rule, closed)
     )
+
+
+@functools.cache
+def slide_balance(metric: str, rule: str, closed: bool = True):
+    """Jitted mean curvature of the path energy over the interior curves, in the optimiser's
+    variables: the mean of Rayleigh quotients along ±1 probes (Hutchinson's estimate of the
+    mean eigenvalue of the interior's block of the Hessian).
+
+    :func:`._precondition.slide_scale` makes the sliding end's block about the identity
+    (the inverse square root of its own band); the interior's change of variables is a
+    model normalised at its translations, whose true curvature grows with the order-0
+    weight. At the size-keeping weights the interior's block is thousands of times stiffer
+    than the end's, and L-BFGS, whose one scalar scale follows the interior, creeps along
+    the end's positions. The solver scales the end's variables by the square root of this
+    mean (docs/method.md, "The slide's preconditioner").
+    """
+
+    def energy(variables, data):
+        path = assemble_path(precondition(variables, data, closed), data, closed)
+        return path_energy_jax(path, metric, data.weights, data.eps, rule, closed)
+
+    def curvature(variables, data, probes):
+        # Central differences of the gradient, batched, as position_curvature takes them: a
+        # reverse-mode graph compiles faster than forward-over-reverse products. The probes
+        # leave the end slot alone: its positions are arc lengths along the target polygon,
+        # piecewise linear, and a difference across a vertex would read its kink.
+        step = 1e-7 * jnp.sqrt(jnp.mean(variables[:-1] ** 2))
+        trials = variables[None] + step * jnp.concatenate([probes, -probes])
+        gradients = jax.vmap(jax.grad(energy), in_axes=(0, None))(trials, data)
+        count = probes.shape[0]
+        products = (gradients[:count] - gradients[count:]) / (2.0 * step)
+        return jnp.mean(
+            jnp.sum(products * probes, axis=(1, 2, 3)) / jnp.sum(probes**2, axis=(1, 2, 3))
+        )
+
+    return host_jit(curvature)

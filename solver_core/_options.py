@@ -82,6 +82,11 @@ class SolverOptions:
             smoothed norm's soft directions are a hundred times stiffer at 10 ε, so that slide
             gets most of the way in far fewer iterations (docs/method.md, "Optimisation").
             ``False`` slides at the last ε alone, as the paper's problem does.
+        balance_slide: scale the sliding end's variables so that their block of the
+            Hessian has the interior curves' mean curvature (measured when the slide
+            starts). Without it the end's positions are thousands of times softer than the
+            interior at the size-keeping weights, and L-BFGS creeps along them
+            (docs/method.md, "The slide's preconditioner"). ``False`` for comparison only.
         second_start: with ``exact_ends``, also solve from a second warm start, the paper's
             own (relaxed) problem solved to ``max_iterations``, and keep whichever of the
             two exact-ends paths has the lower energy (one that does not cross itself before
@@ -151,6 +156,7 @@ class SolverOptions:
     exact_ends: bool = True
     slide_end: bool = True
     slide_continuation: bool = True
+    balance_slide: bool = True
     second_start: bool = False
     method: str = "lbfgs"
     max_iterations: int = 2000
@@ -277,6 +283,7 @@ class SolverOptions:
             "exact_ends",
             "slide_end",
             "slide_continuation",
+            "balance_slide",
             "second_start",
             "precondition",
             "relax_to_final_eps",

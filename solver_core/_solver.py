@@ -46,6 +46,7 @@ from ._objective import (
     path_energy_jit,
     runners,
     self_inner,
+    slide_balance,
 )
 from ._options import SolverOptions
 from ._precondition import (
@@ -387,6 +388,10 @@ class GeodesicSolver:
             path = f64(np.zeros((opts.steps, opts.points, 2)))
             curvature = position_curvature(opts.metric, opts.rule, opts.closed)
             compile_ahead(curvature, (path, path[0], data.weights, data.eps))
+            if opts.balance_slide:
+                probes = f64(np.zeros((BALANCE_PROBES, *variables.shape)))
+                balance = slide_balance(opts.metric, opts.rule, opts.closed)
+                compile_ahead(balance, (variables, data, probes))
 
     def _compile_avoiding_ahead(
         self, path_of: Callable[[], np.ndarray], data: Problem, crossing_ends: str, size: tuple
@@ -602,15 +607,39 @@ class GeodesicSolver:
                 free[-1] = np.stack([positions, np.zeros_like(positions)], axis=-1)
             if self._spaced:
                 # Each gap's floor, from where this slide starts (_objective.end_crowding,
-                # compiled in only then).
+                # compiled in only then). Where an end crosses itself no crossing is avoided:
+                # floors no gap can be below, so the term is zero and the sums the paper's.
                 floors = gap_floors(free, data, closed)
                 floors = np.pad(floors, (0, len(free[-1]) - len(floors)))
+                if state.crossing_ends:
+                    floors = np.full_like(floors, -1e300)
                 data = data._replace(end_gap_floors=f64(floors))
             if self.options.precondition:
                 scale = slide_scale(path, data, state.target_polygon, self.options)
                 data = data._replace(end_matrix=f64(scale))
+                if self.options.balance_slide:
+                    balance = self._slide_balance(free, curves, data)
+                    data = data._replace(end_matrix=f64(balance * scale))
         # The objective changed: old curvature pairs would mislead L-BFGS.
         return self._reset_variables(dataclasses.replace(state, data=data), free, curves)
+
+    def _slide_balance(self, free, curves, data: Problem) -> float:
+        """The factor on the end's change of variables that gives its block of the Hessian
+        (about the identity, :func:`._precondition.slide_scale`) the interior's mean
+        curvature (:func:`._objective.slide_balance`)."""
+        opts = self.options
+        # The interior's change of variables as _reset_variables will build it (ends exact).
+        interim = data._replace(scales=preconditioner(curves, opts, True))
+        variables = f64(precondition_inverse(free, interim, opts.closed))
+        probes = np.random.default_rng(BALANCE_SEED).choice(
+            [-1.0, 1.0], size=(BALANCE_PROBES, *variables.shape)
+        )
+        probes[:, -1] = 0.0
+        curvature = slide_balance(opts.metric, opts.rule, opts.closed)
+        mean = float(curvature(variables, interim, f64(probes)))
+        if not (math.isfinite(mean) and mean > 0.0):
+            return 1.0  # a path where the energy is not convex: the band's own scale
+        return BALANCE_SHARE[opts.metric] * math.sqrt(mean)
 
     def _start_branch(self, state: SolverState, stage: Stage, keep: bool = True) -> SolverState:
         """Keep the finished branch's solution (``keep``) and restart from the initial path."""
@@ -1048,6 +1077,13 @@ def _slides(opts: SolverOptions, name: str, branch: int, avoid: bool = False) ->
     )
 
 
+# The sliding end's balance (GeodesicSolver._slide_balance): its probes, their seed, and the
+# part of the matching factor it takes. BV²'s interior spectrum is broad (its mean sits among
+# the stiff modes), so its end goes a quarter of the way up in curvature (half the factor);
+# H²'s is narrow: the mean itself (docs/benchmarks.md, "Slide balance").
+BALANCE_PROBES = 2
+BALANCE_SEED = 20161
+BALANCE_SHARE = {"bv2": 0.5, "h2": 1.0}
 # BV²'s slide continuation starts at this multiple of the last ε.
 COARSE_SLIDE = 10.0
 

@@ -162,7 +162,10 @@ def test_long_curves_slide_with_the_diagonal_of_the_band(monkeypatch):
     from solver_core import _curves, _precondition
 
     monkeypatch.setattr(_precondition, "DENSE_SLIDE_POINTS", 16)
-    solver = GeodesicSolver(SolverOptions.create(metric="h2", steps=4, points=32))
+    # The band's own scale: the balance against the interior multiplies it by a number
+    # (test_the_sliding_end_is_balanced_against_the_interior).
+    options = SolverOptions.create(metric="h2", steps=4, points=32, balance_slide=False)
+    solver = GeodesicSolver(options)
     state = solver.init(_shapes.circle(64), _shapes.square())
     while state.stages[state.stage_index].end != "slide":
         state = solver.step(state)
@@ -262,3 +265,37 @@ def test_end_stiffening_is_bounded_for_weights_without_an_order_zero_term():
     assert np.all(np.isfinite(ratios)) and ratios[0] < 1e7
     # Mode 1 is seen by the energy with or without μ0: its stiffening is of the same order.
     assert 0.1 < ratios[1] / reference[1] < 10
+
+
+@pytest.mark.parametrize(("metric", "share"), [("bv2", 0.5), ("h2", 1.0)])
+def test_the_sliding_end_is_balanced_against_the_interior(metric, share):
+    # At the size-keeping weights the interior's block of the Hessian (optimiser's variables)
+    # has a mean curvature thousands of times the end's, whose own change of variables makes
+    # it about the identity: measured at 6 × 64, 2.8e4 (BV²) and 3.9e3 (H²). The balance
+    # brings the end's mean to share² of the interior's (the exact diagonal here, two ±1
+    # probes in the solver: 10% covers their scatter, measured 2%), and the BV² slide then
+    # converges in fewer iterations to no higher an energy (measured 260 against 390).
+    ratios, results = {}, {}
+    for balance in (True, False):
+        options = SolverOptions.create(metric=metric, steps=6, points=64, balance_slide=balance)
+        solver = GeodesicSolver(options)
+        state = solver.init(*(make() for make in _shapes.PAIRS["circle-ellipse"]))
+        while state.stages[state.stage_index].end != "slide":
+            state = solver.step(state)
+        shape = state.variables.shape
+
+        def flat(x, data=state.data, shape=shape):
+            return stage_objective(
+                x.reshape(shape), data, metric=metric, rule="midpoint", kind="currents"
+            )
+
+        diagonal = np.diag(np.asarray(jax.hessian(flat)(state.variables.ravel()))).reshape(shape)
+        ratios[balance] = diagonal[:-1].mean() / diagonal[-1, :, 0].mean()
+        while not solver.terminate(state):
+            state = solver.step(state)
+        results[balance] = solver.postprocess(state)
+    assert ratios[False] > 1e3
+    assert ratios[True] == pytest.approx(share**-2, rel=0.1)
+    if metric == "bv2":
+        assert results[True].iterations < 0.8 * results[False].iterations
+        assert results[True].energy <= results[False].energy * (1 + 1e-6)
