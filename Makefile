@@ -116,7 +116,7 @@ bench-quality: $(STAMP)
 	$(PY) benchmarks/quality_bench.py --metrics bv2 h2 --config default='{}' \
 		--config unbalanced='{"balance_slide":false}' \
 		--config one_slide='{"slide_continuation":false}' \
-		--config paper='{"weights":[1,0,1],"self_avoid":false,"align_translation":false,"slide_continuation":false}' \
+		--config paper='{"weights":[1,0,1],"self_avoid":false,"align_translation":false,"slide_continuation":false,"balance_slide":false}' \
 		--markdown --out docs/quality.json --sheet docs/images/quality_suite.png
 
 # Several parts: words morphed into words (islands and holes) against their letters morphed

@@ -319,6 +319,51 @@ def _conditioning() -> dict:
     return {"rows": rows, "sliding": sliding}
 
 
+def _slide_balance() -> dict:
+    """The sliding end's balance against the interior (docs/method.md, "The slide balance"):
+    off, and the end's factor at shares of its measured value, on six suite pairs of
+    different kinds (two whose geodesic crosses: E → F, K → X), at 10 × 256, one warm solve
+    each after a warm-up of the same pair. The share is the solver's constant, set here for
+    the measurement."""
+    from solver_core import _solver, geodesic
+
+    sys.path.insert(0, str(Path(__file__).parent))
+    from suite import SUITE
+
+    print("\n## Slide balance (10 x 256, one warm solve each)\n")
+    print("| pair | metric | balance | iterations | energy | status | seconds |")
+    print("|---|---|---|---|---|---|---|")
+    shares = (None, 0.2, 1 / 3, 0.5, 1.0)
+    chosen = dict(_solver.BALANCE_SHARE)
+    rows = []
+    try:
+        for pair in ("L-T", "U-V", "V-W", "circle-star", "E-F", "K-X"):
+            source, target = (make() for make in SUITE[pair])
+            for metric in ("bv2", "h2"):
+                geodesic(source, target, metric=metric, max_iterations=50)
+                for share in shares:
+                    options = {"balance_slide": share is not None}
+                    if share is not None:
+                        _solver.BALANCE_SHARE[metric] = share
+                    started = time.perf_counter()
+                    result = geodesic(source, target, metric=metric, **options)
+                    seconds = time.perf_counter() - started
+                    label = "off" if share is None else f"{share:.2g}"
+                    if share == chosen[metric]:
+                        label += " (default)"
+                    row = {"pair": pair, "metric": metric, "share": share,
+                           "iterations": result.iterations, "energy": result.energy,
+                           "status": str(result.status), "seconds": seconds}  # fmt: skip
+                    rows.append(row)
+                    print(
+                        f"| {pair} | {metric} | {label} | {result.iterations} | "
+                        f"{result.energy:.6g} | {result.status} | {seconds:.1f} |"
+                    )
+    finally:
+        _solver.BALANCE_SHARE.update(chosen)
+    return {"rows": rows}
+
+
 def _quality(solved: dict) -> dict:
     """The figures docs/method.md quotes: symmetry, rotation invariance, BV² against H²."""
     from solver_core import geodesic
@@ -663,6 +708,7 @@ _REPORT_KEYS = {
     "conditioning": "conditioning",
     "quality": "quality",
     "decisions": "choices",
+    "balance": "slide_balance",
     "relaxed": "relaxed_problem",
     "gd": "gd_vs_lbfgs",
     "first-call": "first_call",
@@ -691,6 +737,7 @@ def run(repeats: int = 5, quick: bool = False, only: tuple[str, ...] | None = No
         "conditioning": _conditioning,
         "quality": lambda: _quality(solved),
         "decisions": _choices,
+        "balance": _slide_balance,
         "relaxed": lambda: _relaxed_problem(quick),
         "gd": lambda: _gradient_descent(repeats, quick),
         "first-call": _first_call,

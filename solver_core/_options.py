@@ -31,12 +31,14 @@ STIFFENINGS = ("auto", "on", "off")
 DEFAULT_WEIGHTS = {"bv2": (100.0, 0.0, 1.0), "h2": (10000.0, 0.0, 1.0)}
 # The paper's problem (§4.6): its weights for both metrics, no term against crossings, and the
 # travel between the curves' places measured by the metric (with exact ends, as every option
-# set here; ``exact_ends=False`` relaxes the end as the paper does).
+# set here; ``exact_ends=False`` relaxes the end as the paper does), one slide at the last ε
+# with the end's own change of variables.
 PAPER_PROBLEM = {
     "weights": (1.0, 0.0, 1.0),
     "self_avoid": False,
     "align_translation": False,
     "slide_continuation": False,
+    "balance_slide": False,
 }
 
 

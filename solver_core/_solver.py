@@ -639,7 +639,9 @@ class GeodesicSolver:
         mean = float(curvature(variables, interim, f64(probes)))
         if not (math.isfinite(mean) and mean > 0.0):
             return 1.0  # a path where the energy is not convex: the band's own scale
-        return BALANCE_SHARE[opts.metric] * math.sqrt(mean)
+        # Only ever stiffer: the band already makes the end's block about the identity, and
+        # an interior softer than that (the paper's weights read 1 to 4) is left as it is.
+        return max(1.0, BALANCE_SHARE[opts.metric] * math.sqrt(mean))
 
     def _start_branch(self, state: SolverState, stage: Stage, keep: bool = True) -> SolverState:
         """Keep the finished branch's solution (``keep``) and restart from the initial path."""
