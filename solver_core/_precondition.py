@@ -370,7 +370,8 @@ def slide_scale(
     ``P = B^{-1/2}``, scales every collective mode of a stretch at once. For H² the band
     is the Hessian itself; the BV² norm is squared, so its Hessian has a rank-one part
     the colouring reads only in part (method.md, "The slide's preconditioner"). Above
-    ``DENSE_SLIDE_POINTS`` points only the band's diagonal is kept: a vector.
+    ``DENSE_SLIDE_POINTS`` points only the band's diagonal is kept: a vector. The solver
+    multiplies it by the balance against the interior (:func:`._objective.slide_balance`).
     """
     pinned = np.asarray(data.corner_mask)
     positions = np.asarray(data.corner_positions)
