@@ -371,8 +371,8 @@ def slide_balance(metric: str, rule: str, closed: bool = True):
     model normalised at its translations, whose true curvature grows with the order-0
     weight. At the size-keeping weights the interior's block is thousands of times stiffer
     than the end's, and L-BFGS, whose one scalar scale follows the interior, creeps along
-    the end's positions. The solver scales the end's variables by the square root of this
-    mean (docs/method.md, "The slide's preconditioner").
+    the end's positions. The solver scales the end's variables by a share of the square root
+    of this mean (docs/method.md, "The slide balance").
     """
 
     def energy(variables, data):

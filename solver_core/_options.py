@@ -88,7 +88,8 @@ class SolverOptions:
             Hessian has the interior curves' mean curvature (measured when the slide
             starts). Without it the end's positions are thousands of times softer than the
             interior at the size-keeping weights, and L-BFGS creeps along them
-            (docs/method.md, "The slide's preconditioner"). ``False`` for comparison only.
+            (docs/method.md, "The slide balance"). ``False`` for comparison only, and in
+            the paper's problem.
         second_start: with ``exact_ends``, also solve from a second warm start, the paper's
             own (relaxed) problem solved to ``max_iterations``, and keep whichever of the
             two exact-ends paths has the lower energy (one that does not cross itself before
