@@ -546,6 +546,9 @@ class Preset:
         return self.settings().replace(**kept)
 
 
+# The paper's problem as far as the add-on has settings for it: its weights, no crossing term,
+# no travel alignment. How the solver gets there (the slide continuation and balance) is not
+# a setting of the add-on, so the preset keeps the solver's defaults for it.
 _PAPER_SETTINGS = {
     name: value
     for name, value in PAPER_PROBLEM.items()
