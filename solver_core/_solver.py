@@ -617,31 +617,31 @@ class GeodesicSolver:
             if self.options.precondition:
                 scale = slide_scale(path, data, state.target_polygon, self.options)
                 data = data._replace(end_matrix=f64(scale))
-                if self.options.balance_slide:
-                    balance = self._slide_balance(free, curves, data)
-                    data = data._replace(end_matrix=f64(balance * scale))
         # The objective changed: old curvature pairs would mislead L-BFGS.
-        return self._reset_variables(dataclasses.replace(state, data=data), free, curves)
+        balance = stage.end == "slide" and self.options.precondition and self.options.balance_slide
+        state = dataclasses.replace(state, data=data)
+        return self._reset_variables(state, free, curves, balance=balance)
 
-    def _slide_balance(self, free, curves, data: Problem) -> float:
-        """The factor on the end's change of variables that gives its block of the Hessian
-        (about the identity, :func:`._precondition.slide_scale`) the interior's mean
-        curvature (:func:`._objective.slide_balance`)."""
+    def _balanced(self, free: np.ndarray, data: Problem) -> Problem:
+        """``data`` with the end's change of variables (about the identity,
+        :func:`._precondition.slide_scale`) scaled so that its block of the Hessian has a
+        share of the interior's mean curvature (:func:`._objective.slide_balance`), in the
+        interior's change of variables ``data.scales``."""
         opts = self.options
-        # The interior's change of variables as _reset_variables will build it (ends exact).
-        interim = data._replace(scales=preconditioner(curves, opts, True))
-        variables = f64(precondition_inverse(free, interim, opts.closed))
+        variables = f64(precondition_inverse(free, data, opts.closed))
         probes = np.random.default_rng(BALANCE_SEED).choice(
             [-1.0, 1.0], size=(BALANCE_PROBES, *variables.shape)
         )
         probes[:, -1] = 0.0
         curvature = slide_balance(opts.metric, opts.rule, opts.closed)
-        mean = float(curvature(variables, interim, f64(probes)))
+        mean = float(curvature(variables, data, f64(probes)))
         if not (math.isfinite(mean) and mean > 0.0):
-            return 1.0  # a path where the energy is not convex: the band's own scale
+            return data  # a path where the energy is not convex: the band's own scale
         # Only ever stiffer: the band already makes the end's block about the identity, and
-        # an interior softer than that (the paper's weights read 1 to 4) is left as it is.
-        return max(1.0, BALANCE_SHARE[opts.metric] * math.sqrt(mean))
+        # an interior that reads softer (at the paper's weights the interior's model is about
+        # right) is left as it is.
+        factor = max(1.0, BALANCE_SHARE[opts.metric] * math.sqrt(mean))
+        return data._replace(end_matrix=f64(factor * np.asarray(data.end_matrix)))
 
     def _start_branch(self, state: SolverState, stage: Stage, keep: bool = True) -> SolverState:
         """Keep the finished branch's solution (``keep``) and restart from the initial path."""
@@ -717,9 +717,11 @@ class GeodesicSolver:
         return end_stiffening(path, weights, eps, fidelity_weight, terms, self.options)
 
     def _reset_variables(
-        self, state: SolverState, free: np.ndarray, curves: np.ndarray
+        self, state: SolverState, free: np.ndarray, curves: np.ndarray, balance: bool = False
     ) -> SolverState:
-        """New preconditioned variables for ``free`` (scaled for ``curves``), fresh L-BFGS."""
+        """New preconditioned variables for ``free`` (scaled for ``curves``), fresh L-BFGS;
+        ``balance``: a slide that starts, whose end is balanced against the interior
+        (:meth:`_balanced`; not when a slide's preconditioner is only rebuilt)."""
         stage = state.stages[state.stage_index]
         relaxed = stage.end == "relaxed"
         data = state.data
@@ -730,6 +732,8 @@ class GeodesicSolver:
                 stage, path, data.weights, data.eps, data.fidelity_weight, data.fidelity
             )
         data = data._replace(scales=preconditioner(curves, self.options, not relaxed, stiffening))
+        if balance:
+            data = self._balanced(free, data)
         variables = f64(precondition_inverse(free, data, self.options.closed))
         init = self._init_avoiding if stage.avoid else self._init
         return dataclasses.replace(
@@ -1079,7 +1083,7 @@ def _slides(opts: SolverOptions, name: str, branch: int, avoid: bool = False) ->
     )
 
 
-# The sliding end's balance (GeodesicSolver._slide_balance): its probes, their seed, and the
+# The sliding end's balance (GeodesicSolver._balanced): its probes, their seed, and the
 # part of the matching factor it takes. BV²'s interior spectrum is broad (its mean sits among
 # the stiff modes), so its end goes a quarter of the way up in curvature (half the factor);
 # H²'s is narrow: the mean itself (docs/benchmarks.md, "Slide balance").
