@@ -78,25 +78,33 @@ def _segment_distances(points, first, second, following):
     """Distances between edges ``first → following(first)`` and ``second → …`` of
     ``points`` (NumPy): 0 for edges that cross, else the nearest of an endpoint to the other
     edge."""
+    # x and y as their own arrays: sums over a last axis of length 2 cost NumPy several
+    # times the arithmetic (the same sums, in the same order, so the same bits).
+    x, y = points[:, 0], points[:, 1]
+    first_end, second_end = following(first), following(second)
+    ax, ay, bx, by = x[first], y[first], x[first_end], y[first_end]
+    cx, cy, dx, dy = x[second], y[second], x[second_end], y[second_end]
 
-    def to_segment(point, start, end):
-        edge = end - start
-        along = np.sum((point - start) * edge, -1) / np.maximum(np.sum(edge * edge, -1), 1e-300)
-        offset = point - start - np.clip(along, 0.0, 1.0)[:, None] * edge
-        return np.linalg.norm(offset, axis=-1)
-
-    def side(p, q, r):
-        return np.sign(
-            (q[:, 0] - p[:, 0]) * (r[:, 1] - p[:, 1]) - (q[:, 1] - p[:, 1]) * (r[:, 0] - p[:, 0])
+    def to_segment_sq(px, py, sx, sy, ex, ey):
+        edge_x, edge_y = ex - sx, ey - sy
+        along = ((px - sx) * edge_x + (py - sy) * edge_y) / np.maximum(
+            edge_x * edge_x + edge_y * edge_y, 1e-300
         )
+        along = np.clip(along, 0.0, 1.0)
+        offset_x, offset_y = px - sx - along * edge_x, py - sy - along * edge_y
+        return offset_x * offset_x + offset_y * offset_y
 
-    a, b = points[first], points[following(first)]
-    c, d = points[second], points[following(second)]
-    crossing = (side(a, b, c) * side(a, b, d) < 0) & (side(c, d, a) * side(c, d, b) < 0)
-    nearest = np.minimum.reduce(
-        [to_segment(a, c, d), to_segment(b, c, d), to_segment(c, a, b), to_segment(d, a, b)]
+    def side(px, py, qx, qy, rx, ry):
+        return np.sign((qx - px) * (ry - py) - (qy - py) * (rx - px))
+
+    crossing = (side(ax, ay, bx, by, cx, cy) * side(ax, ay, bx, by, dx, dy) < 0) & (
+        side(cx, cy, dx, dy, ax, ay) * side(cx, cy, dx, dy, bx, by) < 0
     )
-    return np.where(crossing, 0.0, nearest)
+    nearest_sq = np.minimum(
+        np.minimum(to_segment_sq(ax, ay, cx, cy, dx, dy), to_segment_sq(bx, by, cx, cy, dx, dy)),
+        np.minimum(to_segment_sq(cx, cy, ax, ay, bx, by), to_segment_sq(dx, dy, ax, ay, bx, by)),
+    )
+    return np.where(crossing, 0.0, np.sqrt(nearest_sq))
 
 
 def _following(i, n: int):
@@ -104,14 +112,20 @@ def _following(i, n: int):
     return i - i % n + (i % n + 1) % n
 
 
-def _padded(values, size: int) -> jax.Array:
+def _padded(values, size: int) -> np.ndarray:
     """Indices padded with 0 to a fixed ``size``, so a new count does not compile again."""
-    return jnp.asarray(np.pad(values, (0, size - len(values))), jnp.int32)
+    return np.pad(np.asarray(values, np.int32), (0, size - len(values)))
 
 
-def _mask(used: int, size: int) -> jax.Array:
+def _mask(used: int, size: int) -> np.ndarray:
     """1 for the ``used`` real entries of a padded array, 0 for the padding."""
-    return jnp.asarray(np.arange(size) < used, jnp.float64)
+    return (np.arange(size) < used).astype(np.float64)
+
+
+def _on_device(contact: Contact) -> Contact:
+    """``contact`` built in NumPy, sent to the device in one transfer (a conversion per
+    array costs a few hundred microseconds each, at every rebuild)."""
+    return jax.device_put(contact)
 
 
 def build_contact(
@@ -139,6 +153,22 @@ def build_contact(
     ``closed=False``: open curves. No edge runs from a curve's last point to its first, and
     indices along a curve do not wrap, so its two ends are far apart, not neighbours.
     """
+    return _on_device(
+        _host_contact(curves, margin, trust, exclude, capacity, barrier_capacity, weight, closed)
+    )
+
+
+def _host_contact(
+    curves: np.ndarray,
+    margin: float,
+    trust: float,
+    exclude: int,
+    capacity: int,
+    barrier_capacity: int,
+    weight,
+    closed: bool = True,
+) -> Contact:
+    """:func:`build_contact`'s data as NumPy arrays, on the host."""
     count, n, _ = curves.shape
     points = curves.reshape(-1, 2)
     index = np.arange(len(points))
@@ -154,6 +184,7 @@ def build_contact(
 
     lengths = np.linalg.norm(points[following(index)] - points, axis=1)
     longest = float(lengths[real_edge].max())
+    middles = 0.5 * (points + points[following(index)])
     # Each curve shifted far from the others: one tree finds the pairs of all of them, and
     # no pair joins two curves.
     spread = 10.0 * (np.ptp(points, axis=0).max() + margin + 4 * trust + longest) + 1.0
@@ -165,6 +196,16 @@ def build_contact(
         first, second = pairs[:, 0], pairs[:, 1]
         keep = apart(first, second, 1) & real_edge[first] & real_edge[second]
         first, second = first[keep], second[keep]
+        # Two edges are at least as far apart as their middles less their half-lengths:
+        # pairs beyond reach by that bound (most of the tree's, whose radius is for the
+        # longest edge) are dropped before the exact distances, with room for rounding.
+        apart_x = middles[first, 0] - middles[second, 0]
+        apart_y = middles[first, 1] - middles[second, 1]
+        bound = np.sqrt(apart_x * apart_x + apart_y * apart_y) - 0.5 * (
+            lengths[first] + lengths[second]
+        )
+        near = bound <= reach * (1.0 + 1e-9)
+        first, second = first[near], second[near]
         close = _segment_distances(points, first, second, following) <= reach
         first, second = first[close], second[close]
         if len(first) <= capacity or trust < 1e-3 * margin:
@@ -189,10 +230,10 @@ def build_contact(
         other=_padded(other, barrier_capacity),
         other_end=_padded(following(other), barrier_capacity),
         near_valid=_mask(len(near), barrier_capacity),
-        reference=jnp.asarray(points),
-        trust_sq=jnp.asarray(trust * trust, jnp.float64),
-        margin_sq=jnp.asarray(margin * margin, jnp.float64),
-        weight=jnp.asarray(weight, jnp.float64),
+        reference=points,
+        trust_sq=np.float64(trust * trust),
+        margin_sq=np.float64(margin * margin),
+        weight=np.float64(weight),
     )
 
 
@@ -211,11 +252,23 @@ def _swept_pairs(path: np.ndarray, reach: float, pieces: int, closed: bool = Tru
     blends = (1.0 - s) * path[:-1, None] + s * path[1:, None]  # [steps, pieces + 1, n, 2]
     ends = np.roll(blends, -1, axis=2)
     low, high = np.minimum(blends, ends), np.maximum(blends, ends)
-    low = np.minimum(low[:, :-1], low[:, 1:]) - 0.5 * reach
+    low = np.minimum(low[:, :-1], low[:, 1:]) - 0.5 * reach  # [steps, pieces, n, 2]
     high = np.maximum(high[:, :-1], high[:, 1:]) + 0.5 * reach
-    i, j = _curves.overlapping_edge_pairs(low.reshape(-1, 2), high.reshape(-1, 2), n, closed)
-    step = i // (pieces * n)
-    e, f = np.minimum(i % n, j % n), np.maximum(i % n, j % n)
+    # Swept once over the whole step (each edge's box over all pieces: rounding is
+    # monotone, so it is exactly the hull of its pieces' boxes), then each pair found is
+    # kept if its boxes meet on one piece: the same pairs as a sweep of every piece, for a
+    # fraction of the duplicates.
+    i, j = _curves.overlapping_edge_pairs(
+        low.min(axis=1).reshape(-1, 2), high.max(axis=1).reshape(-1, 2), n, closed
+    )
+    step, e, f = i // n, i % n, j % n
+    # Edge by edge, its pieces' boxes side by side: [steps · n, pieces · 2].
+    low = low.transpose(0, 2, 1, 3).reshape(-1, pieces * 2)
+    high = high.transpose(0, 2, 1, 3).reshape(-1, pieces * 2)
+    first, second = step * n + e, step * n + f
+    meet = (low[first] <= high[second]) & (low[second] <= high[first])
+    kept = (meet[:, 0::2] & meet[:, 1::2]).any(axis=1)
+    step, e, f = step[kept], np.minimum(e[kept], f[kept]), np.maximum(e[kept], f[kept])
     keys = np.unique((step * n + e) * n + f)
     return keys // n, (keys // (n * n)) * n + keys % n
 
@@ -255,18 +308,20 @@ def build_path_contact(
             break
         trust /= 2
     pool = capacity if pool_capacity is None else pool_capacity
-    contact = build_contact(
+    contact = _host_contact(
         contact_curves(path), margin, trust, exclude, pool, barrier_capacity, weight, closed
     )
     first, second = first[:capacity], second[:capacity]
 
-    return contact._replace(
-        first=_padded(first, capacity),
-        first_end=_padded(_following(first, n), capacity),
-        second=_padded(second, capacity),
-        second_end=_padded(_following(second, n), capacity),
-        pair_valid=_mask(len(first), capacity),
-        reference=jnp.asarray(path.reshape(-1, 2)),
+    return _on_device(
+        contact._replace(
+            first=_padded(first, capacity),
+            first_end=_padded(_following(first, n), capacity),
+            second=_padded(second, capacity),
+            second_end=_padded(_following(second, n), capacity),
+            pair_valid=_mask(len(first), capacity),
+            reference=path.reshape(-1, 2),
+        )
     )
 
 
