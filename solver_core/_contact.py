@@ -23,6 +23,8 @@ neighbours along them, infinite at contact.
 
 from __future__ import annotations
 
+import functools
+
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -336,6 +338,22 @@ def no_contact() -> Contact:
         margin_sq=jnp.ones(()),
         weight=jnp.zeros(()),
     )
+
+
+def without_contact(data):
+    """``data`` (a :class:`~._problem.Problem`) with :func:`no_contact`'s placeholder, for
+    programs that never read the contact data (the path of an iterate, the slide
+    balance): a self-avoiding stage's candidate lists have sizes of their own, and without
+    them its problem finds the program the first branch compiled instead of compiling a
+    second one."""
+    return data._replace(contact=_placeholder())
+
+
+@functools.cache
+def _placeholder() -> Contact:
+    # Made once, at the first solve (after 64-bit mode is on): a rebuild per call would
+    # cost more than the programs' call.
+    return no_contact()
 
 
 def displacement_sq(curves: jax.Array, contact: Contact) -> jax.Array:

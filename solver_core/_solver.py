@@ -204,7 +204,12 @@ class GeodesicSolver:
         self._init, self._run_chunk = runners(*config, False, closed, self._spaced)
         # The self-avoiding stages' loop (compiled only when a solve needs it).
         self._init_avoiding, self._run_avoiding = runners(*config, True, closed, self._spaced)
-        self._free_and_path = free_and_path_of(closed)
+        self._path_program = free_and_path_of(closed)
+
+    def _free_and_path(self, variables, data: Problem):
+        """The free curves and the path of an iterate (one compiled call, whichever
+        stage's contact data ``data`` holds)."""
+        return self._path_program(variables, _contact.without_contact(data))
 
     def init(self, source: object, target: object) -> SolverState:
         """Validate and normalise the inputs, build the initial path and the first stage."""
@@ -237,7 +242,8 @@ class GeodesicSolver:
         first_eps = f64(stages[0].eps)
         # The iteration loop compiles on a background thread from here, while the rest of
         # the set-up runs (its own small programs included).
-        size = self._send_ahead(start, target, target_polygon)
+        size, placeholder = self._send_ahead(start, target, target_polygon)
+        self._compile_helpers_ahead(placeholder)
         bucket = size[2]
         if closed:
             target, angle = match_ends(start, target, opts)
@@ -332,19 +338,20 @@ class GeodesicSolver:
         angles = 2.0 * np.pi * np.arange(opts.points) / opts.points
         # Any curves of the solve's sizes stand in for the ends: only the sizes matter.
         curve = np.stack([np.cos(angles), np.sin(angles)], axis=-1)
-        self._send_ahead(curve, 0.5 * curve, target_polygon)
+        self._compile_helpers_ahead(self._send_ahead(curve, 0.5 * curve, target_polygon)[1])
 
-    def _send_ahead(self, start, target, target_polygon) -> tuple:
+    def _send_ahead(self, start, target, target_polygon) -> tuple[tuple, Problem | None]:
         """Compile the iteration loop ahead (:meth:`_compile_ahead`) for resampled ends
         ``start`` and ``target`` and the target's polygon, with placeholders for the values
-        a solve computes later; the size that picks the program."""
+        a solve computes later; the size that picks the program, and the placeholder problem
+        (None where the loop was sent before)."""
         opts = self.options
         stages = plan_stages(opts)
         # The target polygon gets a vertex count from a few fixed sizes, so a new target
         # does not compile again (geometrically the same polygon).
         bucket = max(4 * opts.points, 1 << (len(target_polygon) - 1).bit_length())
         size = (opts.steps, opts.points, bucket)
-        self._compile_ahead(
+        placeholder = self._compile_ahead(
             self._init,
             self._run_chunk,
             size,
@@ -363,27 +370,37 @@ class GeodesicSolver:
                 opts,
             ),
         )
-        return size
+        return size, placeholder
 
-    def _compile_ahead(self, init, run, size: tuple, placeholder: Callable[[], Problem]) -> None:
+    def _compile_ahead(
+        self, init, run, size: tuple, placeholder: Callable[[], Problem]
+    ) -> Problem | None:
         """Compile ``run`` (a runner's chunk of iterations) on a background thread
         (:func:`._jit.compile_ahead`) for the shapes of the problem ``placeholder()`` makes,
         with placeholder variables, a fresh optimiser state and an iteration budget of 0;
         once per ``size`` (steps, points, target vertices) and runner in a process, as the
-        program then is compiled."""
+        program then is compiled. The placeholder problem, or None where nothing was sent."""
         if not self.options.compile_ahead:
-            return
+            return None
         with _AHEAD_LOCK:
             if (id(run), size) in _AHEAD_SIZES:
-                return
+                return None
             _AHEAD_SIZES.add((id(run), size))
         data = placeholder()
         opts = self.options
         variables = f64(np.zeros((opts.steps - 1, opts.points, 2)))
         compile_ahead(run, _chunk_arguments(variables, init(variables, data), data, 0, opts))
-        # Then what the first stage changes run: the path of an iterate and, for a sliding
-        # end, the band of its preconditioner.
-        compile_ahead(self._free_and_path, (variables, data))
+        return data
+
+    def _compile_helpers_ahead(self, data: Problem | None) -> None:
+        """Compile ahead, after the loop, what the first stages change run: the path of an
+        iterate and, for a sliding end, the band of its preconditioner and the balance (of
+        one program for either loop's problems: their contact data is no input of these)."""
+        if data is None:
+            return
+        opts = self.options
+        variables = f64(np.zeros((opts.steps - 1, opts.points, 2)))
+        compile_ahead(self._path_program, (variables, _contact.without_contact(data)))
         if opts.precondition and any(stage.end == "slide" for stage in plan_stages(opts)):
             path = f64(np.zeros((opts.steps, opts.points, 2)))
             curvature = position_curvature(opts.metric, opts.rule, opts.closed)
@@ -391,7 +408,7 @@ class GeodesicSolver:
             if opts.balance_slide:
                 probes = f64(np.zeros((BALANCE_PROBES, *variables.shape)))
                 balance = slide_balance(opts.metric, opts.rule, opts.closed)
-                compile_ahead(balance, (variables, data, probes))
+                compile_ahead(balance, (variables, _contact.without_contact(data), probes))
 
     def _compile_avoiding_ahead(
         self, path_of: Callable[[], np.ndarray], data: Problem, crossing_ends: str, size: tuple
@@ -634,7 +651,7 @@ class GeodesicSolver:
         )
         probes[:, -1] = 0.0
         curvature = slide_balance(opts.metric, opts.rule, opts.closed)
-        mean = float(curvature(variables, data, f64(probes)))
+        mean = float(curvature(variables, _contact.without_contact(data), f64(probes)))
         if not (math.isfinite(mean) and mean > 0.0):
             return data  # a path where the energy is not convex: the band's own scale
         # Only ever stiffer: the band already makes the end's block about the identity, and
