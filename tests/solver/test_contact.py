@@ -106,6 +106,85 @@ def test_candidate_test_agrees_with_every_pair_within_the_trust_radius():
     assert 0 < crossed < 60  # the moves do cross sometimes, and not always
 
 
+def _edge_distance(p, q, r, t) -> float:
+    """Distance between segments pq and rt, one pair at a time: 0 where they cross, else
+    the nearest of an endpoint to the other segment."""
+
+    def to_segment(x, a, b):
+        along = np.clip(np.dot(x - a, b - a) / np.dot(b - a, b - a), 0.0, 1.0)
+        return float(np.linalg.norm(x - a - along * (b - a)))
+
+    def side(a, b, c):
+        return np.sign((b[0] - a[0]) * (c[1] - a[1]) - (b[1] - a[1]) * (c[0] - a[0]))
+
+    if side(p, q, r) * side(p, q, t) < 0 and side(r, t, p) * side(r, t, q) < 0:
+        return 0.0
+    return min(to_segment(p, r, t), to_segment(q, r, t), to_segment(r, p, q), to_segment(t, p, q))
+
+
+def test_candidates_are_every_pair_within_reach_and_no_other():
+    # The host drops most of its k-d tree's pairs by a bound before the exact distances: the
+    # pairs kept must still be exactly the non-neighbouring pairs within d̂ + 2ρ of each other,
+    # as a test of every pair one by one finds them, on curves with edges of very unequal
+    # lengths (where the tree's radius, set by the longest edge, is far too wide).
+    rng = np.random.default_rng(13)
+    margin, trust = 0.05, 0.05
+    reach = margin + 2 * trust
+    for _ in range(6):
+        count = 40
+        angles = np.sort(rng.uniform(0, 2 * np.pi, count))
+        radii = rng.uniform(0.4, 1.0, count)
+        curve = np.stack([radii * np.cos(angles), radii * np.sin(angles)], -1)
+        contact = _contact_at(curve[None], margin, trust, capacity=10_000)
+        assert float(contact.trust_sq) == pytest.approx(trust**2)  # nothing was halved
+        used = int(contact.pair_valid.sum())
+        found = {
+            tuple(sorted(pair))
+            for pair in zip(
+                np.asarray(contact.first)[:used].tolist(),
+                np.asarray(contact.second)[:used].tolist(),
+                strict=True,
+            )
+        }
+        expected = set()
+        for i, j in itertools.combinations(range(count), 2):
+            if (j - i) % count in (1, count - 1):
+                continue  # neighbours share a point
+            p, q = curve[i], curve[(i + 1) % count]
+            r, t = curve[j], curve[(j + 1) % count]
+            if _edge_distance(p, q, r, t) <= reach:
+                expected.add((i, j))
+        assert found == expected
+        assert 0 < len(expected) < count * (count - 3) // 2  # some pairs, not all
+
+
+def test_swept_candidates_are_the_pairs_whose_boxes_meet_on_some_piece():
+    # The host sweeps each step's whole boxes once and keeps the pairs whose boxes meet on
+    # one of the pieces of [0, 1]: the set must be that of testing every pair of edges on
+    # every piece, one by one.
+    reach, pieces = 0.1, 8
+    s = np.linspace(0.0, 1.0, pieces + 1)[:, None, None]
+    for path in _random_paths(seed=17, count=8, n=16):
+        n = path.shape[1]
+        first, second = _contact._swept_pairs(path, reach, pieces)
+        found = set(zip(first.tolist(), second.tolist(), strict=True))
+        expected = set()
+        for k, (key, following) in enumerate(itertools.pairwise(path)):
+            blends = (1.0 - s) * key + s * following  # [pieces + 1, n, 2]
+            ends = np.roll(blends, -1, axis=1)
+            low, high = np.minimum(blends, ends), np.maximum(blends, ends)
+            low = np.minimum(low[:-1], low[1:]) - 0.5 * reach  # [pieces, n, 2]
+            high = np.maximum(high[:-1], high[1:]) + 0.5 * reach
+            for e, f in itertools.combinations(range(n), 2):
+                if f - e in (1, n - 1):
+                    continue
+                meet = (low[:, e] <= high[:, f]) & (low[:, f] <= high[:, e])
+                if np.any(np.all(meet, axis=-1)):
+                    expected.add((k * n + e, k * n + f))
+        assert found == expected
+        assert 0 < len(expected)
+
+
 def test_candidates_are_halved_until_they_fit():
     hairpin = _hairpin(0.04, points_per_side=60)
     roomy = _contact_at(hairpin[None], margin=0.01, trust=0.2, capacity=100_000)
