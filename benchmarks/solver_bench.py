@@ -34,6 +34,9 @@ _CHILD = textwrap.dedent(
     config = json.loads(sys.argv[1])
     if config.get("cache"):
         enable_compilation_cache(config["cache"])
+    if config.get("ahead_workers"):
+        from solver_core import _jit
+        _jit.AHEAD_WORKERS = config["ahead_workers"]
     source, target = (make() for make in _shapes.PAIRS[config["pair"]])
     t = time.perf_counter()
     result = geodesic(source, target, **config["options"])
@@ -63,10 +66,23 @@ _CHILD = textwrap.dedent(
 
 
 def _child(
-    pair: str, options: dict, cache: str | None = None, later=(), env: dict | None = None
+    pair: str,
+    options: dict,
+    cache: str | None = None,
+    later=(),
+    env: dict | None = None,
+    ahead_workers: int | None = None,
 ) -> dict:
     root = Path(__file__).resolve().parents[1]  # the checkout, where solver_core is
-    config = json.dumps({"pair": pair, "options": options, "cache": cache, "later": list(later)})
+    config = json.dumps(
+        {
+            "pair": pair,
+            "options": options,
+            "cache": cache,
+            "later": list(later),
+            "ahead_workers": ahead_workers,
+        }
+    )
     output = subprocess.run(
         [sys.executable, "-c", _CHILD, config],
         cwd=root,
@@ -801,15 +817,18 @@ def _gradient_descent(repeats: int, quick: bool) -> dict:
 def _first_call(repeats: int = 3) -> dict:
     """A first solve in a fresh process against the warm solve that follows it there: with
     the iteration loops compiled ahead (the default) and without (``compile_ahead=False``,
-    the baseline, run alternately with it), for a smooth pair and for one that runs the
-    self-avoiding stages too; with the persistent compilation cache warm; and a first solve
-    of another size in a process that has compiled one. Medians of ``repeats`` processes."""
+    the baseline, run alternately with it) and ahead on one worker instead of two, for a
+    smooth pair and for one that runs the self-avoiding stages too; with the persistent
+    compilation cache warm; and a first solve of another size in a process that has
+    compiled one. Medians of ``repeats`` processes."""
     print(f"\n## First call in a fresh process, 10 x 256 (median of {repeats} processes)\n")
     other = {"steps": 12, "points": 200}
     rows: dict[str, list] = {}
 
-    def measure(label, pair, options, cache=None, later=None):
-        row = _child(pair, options, cache=cache, later=later or [options])
+    def measure(label, pair, options, cache=None, later=None, ahead_workers=None):
+        row = _child(
+            pair, options, cache=cache, later=later or [options], ahead_workers=ahead_workers
+        )
         if later:  # a first solve of another size, after one of the default size
             row = {**row, "solve": row["later"][0], "later": row["later"][1:]}
         rows.setdefault(label, []).append(row)
@@ -820,6 +839,8 @@ def _first_call(repeats: int = 3) -> dict:
             for pair in ("circle-ellipse", "articulated"):
                 options = {"metric": "bv2", "compile_ahead": ahead}
                 measure(f"{pair} | {name} | none", pair, options)
+                if ahead:  # the programs sent ahead queued on one worker instead of two
+                    measure(f"{pair} | ahead, one worker | none", pair, options, ahead_workers=1)
             options = {"metric": "bv2", "compile_ahead": ahead}
             bigger = {**options, **other}
             measure(f"circle-ellipse, then 12 x 200 | {name} | none", "circle-ellipse",

@@ -255,10 +255,13 @@ def host_jit(function):
     return PersistentJit(function, compiler_options={"xla_cpu_use_fusion_emitters": False})
 
 
-# One worker: programs compiled ahead queue behind each other on one core, and the solve
-# keeps the other. Its thread is not a daemon, so a process that ends while it compiles
-# waits for it instead of tearing XLA down under it.
-_AHEAD = concurrent.futures.ThreadPoolExecutor(max_workers=1, thread_name_prefix="curve-morph-jit")
+# Two workers: the plain loop and, when the initial path crosses, the self-avoiding one
+# compile side by side, where one worker would queue the larger behind the smaller and the
+# programs after it (docs/benchmarks.md, "First call", rows "one worker"). Read when the first
+# program is sent (a benchmark may set it before). The threads are not daemons, so a process
+# that ends while they compile waits for them instead of tearing XLA down under them.
+AHEAD_WORKERS = 2
+_AHEAD: concurrent.futures.ThreadPoolExecutor | None = None
 # The programs on their way, by signature; a finished one leaves at the next look.
 _ahead: dict[tuple, concurrent.futures.Future] = {}
 _ahead_lock = threading.Lock()
@@ -287,12 +290,29 @@ def compile_ahead(function, args) -> None:
     with _ahead_lock:
         if key in _ahead:
             return
-        _ahead[key] = _AHEAD.submit(_call_and_drop, function, args)
+        _ahead[key] = _executor().submit(_call_and_drop, function, args)
+
+
+def _executor() -> concurrent.futures.ThreadPoolExecutor:
+    """The workers, started with the first program sent (under ``_ahead_lock``)."""
+    global _AHEAD
+    if _AHEAD is None:
+        _AHEAD = concurrent.futures.ThreadPoolExecutor(
+            max_workers=AHEAD_WORKERS, thread_name_prefix="curve-morph-jit"
+        )
+    return _AHEAD
 
 
 def _call_and_drop(function, args) -> None:
     _on_worker.active = True
     jax.block_until_ready(function(*args))
+
+
+def drain_ahead() -> None:
+    """Wait until every program sent ahead so far is compiled (or has failed)."""
+    with _ahead_lock:
+        pending = list(_ahead.values())
+    concurrent.futures.wait(pending)
 
 
 def await_ahead(function, args) -> None:

@@ -189,7 +189,7 @@ _TARGET_ONLY_CHILD = _RECORD_LOOP_COMPILATIONS + textwrap.dedent(
     small = {"steps": 5, "points": 48, "max_iterations": 40, "relax_iterations": 10}
     source, target = _shapes.circle(40), _shapes.square()
     GeodesicSolver(SolverOptions.create(**small)).compile_ahead(target)
-    _jit._AHEAD.submit(lambda: None).result()  # the worker's queue has run
+    _jit.drain_ahead()  # every program sent ahead is compiled
     before = list(threads)
     geodesic(source, target, **small)
     print(json.dumps({"before": before, "during": threads[len(before):]}))
