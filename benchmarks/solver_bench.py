@@ -180,6 +180,77 @@ def _evaluation_cost(repeats: int) -> dict:
     return rows
 
 
+def _avoidance_cost(repeats: int) -> dict:
+    """Milliseconds of one jitted value-and-gradient of the self-avoiding objective at
+    10 × 256, by part, beside the same objective without self-avoidance, and of one rebuild
+    of its candidates on the host: at the articulated arm's path (BV²) once its last slide
+    has run 50 iterations (its geodesic crosses with the ends fixed, so it slides in the
+    self-avoiding branch)."""
+    import functools
+
+    import jax
+
+    from solver_core import GeodesicSolver, SolverOptions, _contact, _solver
+    from solver_core._objective import objective
+
+    print("\n## Cost of the self-avoiding objective at 10 x 256 (ms, median)\n")
+    source, target = (make() for make in _shapes.PAIRS["articulated"])
+    options = SolverOptions.create(metric="bv2")
+    solver = GeodesicSolver(options)
+    state = solver.init(source, target)
+    while not solver.terminate(state):
+        stage = state.stages[state.stage_index]
+        last_slide = stage.avoid and stage.end == "slide" and float(stage.eps) == options.eps
+        if last_slide and state.stage_iterations >= 50:
+            break
+        state = solver.step(state)
+    else:
+        raise RuntimeError("the arm's solve ended before a self-avoiding slide at the last ε")
+    variables, data = state.variables, state.data
+    parts = {"metric": "bv2", "rule": options.rule, "kind": options.fidelity}
+    parts["spaced"] = solver._spaced
+
+    def value_and_gradient(avoid):
+        return jax.jit(jax.value_and_grad(functools.partial(objective, avoid=avoid, **parts)))
+
+    path = solver._free_and_path(variables, data)[1]
+    curves = _contact.contact_curves(path)
+    guard = jax.jit(lambda path, contact: (_contact.blends_cross(path, contact),))
+    host_path = np.asarray(path)
+
+    def rebuild():
+        started = time.perf_counter()
+        _solver._contact_problem(host_path, data, options.closed)
+        return time.perf_counter() - started
+
+    rebuild()
+    rows = {
+        "plain": _timed_ms(value_and_gradient(False), variables, data, repeats=repeats),
+        "avoiding": _timed_ms(value_and_gradient(True), variables, data, repeats=repeats),
+        "barrier": _timed_ms(
+            jax.jit(jax.value_and_grad(_contact.barrier)), curves, data.contact, repeats=repeats
+        ),
+        "guard": _timed_ms(guard, path, data.contact, repeats=repeats),
+        "rebuild": 1e3 * statistics.median(rebuild() for _ in range(max(repeats, 20))),
+    }
+    contact = data.contact
+    rows["guard_room"], rows["guard_used"] = len(contact.pair_valid), int(contact.pair_valid.sum())
+    rows["barrier_room"] = len(contact.near_valid)
+    rows["barrier_used"] = int(contact.near_valid.sum())
+    print("| part | ms |")
+    print("|---|---|")
+    print(f"| objective without self-avoidance (value and gradient) | {rows['plain']:.3f} |")
+    print(f"| self-avoiding objective (value and gradient) | {rows['avoiding']:.3f} |")
+    print(f"| of which the barrier (value and gradient) | {rows['barrier']:.3f} |")
+    print(f"| of which the crossing test between keys | {rows['guard']:.3f} |")
+    print(f"| the candidates rebuilt on the host | {rows['rebuild']:.3f} |")
+    print(
+        f"\ncandidates: crossing test {rows['guard_used']} of room {rows['guard_room']},"
+        f" barrier {rows['barrier_used']} of {rows['barrier_room']}"
+    )
+    return rows
+
+
 def _preconditioner_effect() -> dict:
     """H² circle-ellipse at 10 × 256 with and without the preconditioner."""
     from solver_core import geodesic
@@ -718,6 +789,7 @@ def _inner_product_cost(repeats: int) -> list[dict]:
 _REPORT_KEYS = {
     "warm": "warm",
     "evaluation": "evaluation_ms",
+    "avoidance": "avoidance_ms",
     "optimiser": "optimiser_ms",
     "stages": "stages",
     "preconditioner": "preconditioner",
@@ -747,6 +819,7 @@ def run(repeats: int = 5, quick: bool = False, only: tuple[str, ...] | None = No
         report["warm"], solved = _warm_solves(repeats)
     sections = {
         "evaluation": lambda: _evaluation_cost(repeats),
+        "avoidance": lambda: _avoidance_cost(repeats),
         "optimiser": lambda: _optimiser_overhead(repeats),
         "stages": lambda: _stage_times(min(repeats, 3)),
         "preconditioner": _preconditioner_effect,
