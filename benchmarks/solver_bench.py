@@ -218,21 +218,35 @@ def _avoidance_cost(repeats: int) -> dict:
     guard = jax.jit(lambda path, contact: (_contact.blends_cross(path, contact),))
     host_path = np.asarray(path)
 
+    def ten_calls(function, *args):
+        function(*args)  # compile
+
+        def call():
+            for _ in range(10):
+                jax.block_until_ready(function(*args))
+
+        return call
+
+    # In turns of ten calls each (back to back, as the solver's loop calls them), so that
+    # this machine's drifts in speed hit them alike.
+    programs = {
+        "plain": ten_calls(value_and_gradient(False), variables, data),
+        "avoiding": ten_calls(value_and_gradient(True), variables, data),
+        "barrier": ten_calls(jax.jit(jax.value_and_grad(_contact.barrier)), curves, data.contact),
+        "barrier_autodiff": ten_calls(
+            jax.jit(jax.value_and_grad(_contact._barrier_sum)), curves, data.contact
+        ),
+        "guard": ten_calls(guard, path, data.contact),
+    }
+    medians = _interleaved_medians(list(programs.values()), rounds=max(repeats, 20) * 2)
+    rows = {name: 1e2 * median for name, median in zip(programs, medians, strict=True)}
+
     def rebuild():
         started = time.perf_counter()
         _solver._contact_problem(host_path, data, options.closed)
         return time.perf_counter() - started
 
-    rebuild()
-    rows = {
-        "plain": _timed_ms(value_and_gradient(False), variables, data, repeats=repeats),
-        "avoiding": _timed_ms(value_and_gradient(True), variables, data, repeats=repeats),
-        "barrier": _timed_ms(
-            jax.jit(jax.value_and_grad(_contact.barrier)), curves, data.contact, repeats=repeats
-        ),
-        "guard": _timed_ms(guard, path, data.contact, repeats=repeats),
-        "rebuild": 1e3 * statistics.median(rebuild() for _ in range(max(repeats, 20))),
-    }
+    rows["rebuild"] = 1e3 * statistics.median(rebuild() for _ in range(max(repeats, 20)))
     contact = data.contact
     rows["guard_room"], rows["guard_used"] = len(contact.pair_valid), int(contact.pair_valid.sum())
     rows["barrier_room"] = len(contact.near_valid)
@@ -242,6 +256,7 @@ def _avoidance_cost(repeats: int) -> dict:
     print(f"| objective without self-avoidance (value and gradient) | {rows['plain']:.3f} |")
     print(f"| self-avoiding objective (value and gradient) | {rows['avoiding']:.3f} |")
     print(f"| of which the barrier (value and gradient) | {rows['barrier']:.3f} |")
+    print(f"| the barrier's gradient by autodiff instead | {rows['barrier_autodiff']:.3f} |")
     print(f"| of which the crossing test between keys | {rows['guard']:.3f} |")
     print(f"| the candidates rebuilt on the host | {rows['rebuild']:.3f} |")
     print(

@@ -393,6 +393,60 @@ def candidates_cross(curves: jax.Array, contact: Contact) -> jax.Array:
     return jnp.any(hit)
 
 
+def _orientations(x, y, n: int, first, first_end, second, second_end, size):
+    """The four orientation tests of the crossing test's pairs ``first → first_end`` and
+    ``second → second_end`` (indices at a step's first key; the next key's point is ``n``
+    on), each a quadratic ``c0 + c1 s + c2 s²`` in the blend's ``s`` with its rounding
+    ``tiny``: sides of ``c`` and ``d`` from edge ``a b``, then of ``a`` and ``b`` from
+    ``c d``. ``x`` and ``y`` are the path's coordinates as their own arrays (gathers of
+    scalars, and no axis of length 2 to sum over: a third faster than rows)."""
+
+    def moving(index):
+        px, py = x[index], y[index]
+        return (px, py), (x[index + n] - px, y[index + n] - py)
+
+    def minus(p, q):
+        return p[0] - q[0], p[1] - q[1]
+
+    def cross(u, w):
+        return u[0] * w[1] - u[1] * w[0]
+
+    def length(u):
+        return jnp.sqrt(u[0] * u[0] + u[1] * u[1])
+
+    a, da = moving(first)
+    b, db = moving(first_end)
+    c, dc = moving(second)
+    d, dd = moving(second_end)
+    tests = []
+    for p, dp, q, dq, others in (
+        (a, da, b, db, ((c, dc), (d, dd))),
+        (c, dc, d, dd, ((a, da), (b, db))),
+    ):
+        # cross(q − p, r − p) with every point moving linearly: a quadratic in s. Rounding
+        # in its coefficients is about the machine epsilon times the coordinates' size
+        # times the edge's length and how much that changes over the step.
+        u0, u1 = minus(q, p), minus(dq, dp)
+        tiny = _ROUNDING * size * (length(u0) + length(u1))
+        for r, dr in others:
+            w0, w1 = minus(r, p), minus(dr, dp)
+            tests.append((cross(u0, w0), cross(u0, w1) + cross(u1, w0), cross(u1, w1), tiny))
+    return tests
+
+
+def _stays_on_one_side(c0, c1, c2, tiny):
+    """Whether ``c0 + c1 s + c2 s²`` stays above ``tiny``, and whether it stays below
+    ``−tiny``, for every ``s`` in ``[0, 1]``: its ends, and its vertex ``−c1 / (2 c2)`` where
+    that lies inside (``c1`` and ``c2`` of opposite signs, ``|c1| < 2 |c2|``) and is the least
+    value (``c2 > 0``: ``c0 − c1² / (4 c2) > tiny``, multiplied out) or the greatest. No
+    division: this is the guard's work on every candidate, the roots only on the few left."""
+    at_1 = c0 + c1 + c2
+    inside = (c1 * c2 < 0) & (jnp.abs(c1) < 2.0 * jnp.abs(c2))
+    dips = inside & (c2 > 0) & (4.0 * c2 * (c0 - tiny) <= c1 * c1)
+    peaks = inside & (c2 < 0) & (4.0 * c2 * (c0 + tiny) <= c1 * c1)
+    return (c0 > tiny) & (at_1 > tiny) & ~dips, (c0 < -tiny) & (at_1 < -tiny) & ~peaks
+
+
 def blends_cross(path: jax.Array, contact: Contact) -> jax.Array:
     """Whether any candidate edge pair of :func:`build_path_contact` crosses in its step's
     blend ``(1 − s) Γ_k + s Γ_{k+1}`` for some ``s`` in ``[0, 1]`` (``path``: ``[N, n, 2]``).
@@ -407,55 +461,26 @@ def blends_cross(path: jax.Array, contact: Contact) -> jax.Array:
     interval of ``s`` is found, while no point moved beyond the trust radius.
 
     Most pairs are settled at once (both ends of one edge stay on one side of the other's
-    line for the whole step: the quadratics' ranges over ``[0, 1]`` say so), and the roots
-    are sought only for the others, gathered into :data:`_OPEN_SHARE` of the candidates
-    (all of them, the rare time more are open): the same answer for a tenth of the work.
+    line for the whole step: :func:`_stays_on_one_side`), and the roots are sought only for
+    the others, gathered into :data:`_OPEN_SHARE` of the candidates (all of them, the rare
+    time more are open): the same answer for a tenth of the work.
     """
     n = path.shape[1]
     # Only ever compared: no derivative is needed (nor could one be, of a yes or no).
     points = jax.lax.stop_gradient(path).reshape(-1, 2)
     size = 1.0 + jnp.abs(points).max()
+    x, y = points[:, 0], points[:, 1]
+    pairs = (contact.first, contact.first_end, contact.second, contact.second_end)
 
-    def moving(index):
-        start = points[index]
-        return start, points[index + n] - start
-
-    a, da = moving(contact.first)
-    b, db = moving(contact.first_end)
-    c, dc = moving(contact.second)
-    d, dd = moving(contact.second_end)
-
-    def cross(u, w):
-        return u[:, 0] * w[:, 1] - u[:, 1] * w[:, 0]
-
-    def orientation(p, dp, q, dq, r, dr):
-        # cross(q − p, r − p) with every point moving linearly: a quadratic in s. Rounding
-        # in its coefficients is about the machine epsilon times the coordinates' size
-        # times the edge's length and how much that changes over the step.
-        u0, u1, w0, w1 = q - p, dq - dp, r - p, dr - dp
-        tiny = _ROUNDING * size * (jnp.linalg.norm(u0, axis=-1) + jnp.linalg.norm(u1, axis=-1))
-        return cross(u0, w0), cross(u0, w1) + cross(u1, w0), cross(u1, w1), tiny
-
-    tests = [
-        orientation(a, da, b, db, c, dc),
-        orientation(a, da, b, db, d, dd),
-        orientation(c, dc, d, dd, a, da),
-        orientation(c, dc, d, dd, b, db),
-    ]
-    c0, c1, c2, tiny = (jnp.stack(column, 1) for column in zip(*tests, strict=True))  # [K, 4]
-
-    # The least and greatest value of each test over s in [0, 1].
-    vertex = -c1 / jnp.where(c2 != 0, 2.0 * c2, 1.0)
-    inside = (c2 != 0) & (vertex > 0) & (vertex < 1)
-    at_vertex = jnp.where(inside, c0 + vertex * (c1 + vertex * c2), c0)
-    at_1 = c0 + c1 + c2
-    positive = jnp.minimum(jnp.minimum(c0, at_1), at_vertex) > tiny
-    negative = jnp.maximum(jnp.maximum(c0, at_1), at_vertex) < -tiny
-    one_side = (positive[:, 0::2] & positive[:, 1::2]) | (negative[:, 0::2] & negative[:, 1::2])
-    open_pairs = ~jnp.any(one_side, axis=1) & (contact.pair_valid > 0)
+    sides = [_stays_on_one_side(*test) for test in _orientations(x, y, n, *pairs, size)]
+    settled = jnp.zeros(contact.first.shape, bool)
+    for (above_r, below_r), (above_s, below_s) in ((sides[0], sides[1]), (sides[2], sides[3])):
+        settled = settled | (above_r & above_s) | (below_r & below_s)
+    open_pairs = ~settled & (contact.pair_valid > 0)
 
     def crossing(index, used):
-        q0, q1, q2, small = c0[index], c1[index], c2[index], tiny[index]
+        tests = _orientations(x, y, n, *(pair[index] for pair in pairs), size)
+        q0, q1, q2, small = (jnp.stack(column, 1) for column in zip(*tests, strict=True))
         discriminant = q1 * q1 - 4.0 * q2 * q0
         root = jnp.sqrt(jnp.maximum(discriminant, 0.0))
         # The pair of roots without cancellation; a linear test has one root, a constant
@@ -490,22 +515,74 @@ def blends_cross(path: jax.Array, contact: Contact) -> jax.Array:
     )
 
 
-def barrier(curves: jax.Array, contact: Contact) -> jax.Array:
-    """``Σ φ(d²/d̂²)`` over the barrier's candidates of ``contact``: each endpoint of either
-    edge of a pair with the other edge (``curves``: ``[C, n, 2]``)."""
-    points = curves.reshape(-1, 2)
+def _barrier_rows(points, contact: Contact):
+    """The barrier's vertex–edge rows, ``[4, K]``: each endpoint of either edge of a
+    candidate pair (``a``, ``b``, then ``c``, ``d``) with the other edge; per row whether it
+    acts, its ``r = d²/d̂²`` (1 where it does not act), where along the edge the nearest
+    point lies, and the offset from there to the vertex (``[4, K, 2]``)."""
     a, b = points[contact.near], points[contact.near_end]
     c, d = points[contact.other], points[contact.other_end]
-    vertex = jnp.concatenate([a, b, c, d])
-    start = jnp.concatenate([c, c, a, a])
-    edge = jnp.concatenate([d - c, d - c, b - a, b - a])
-    barred = jnp.tile(contact.near_valid, 4) > 0
+    vertex = jnp.stack([a, b, c, d])
+    start = jnp.stack([c, c, a, a])
+    edge = jnp.stack([d - c, d - c, b - a, b - a])
+    barred = (contact.near_valid > 0)[None, :]
     # Padding candidates have a zero edge: length 1 there keeps the gradient finite.
     length_sq = jnp.where(barred, jnp.sum(edge * edge, -1), 1.0)
-    along = jnp.sum((vertex - start) * edge, -1) / jnp.maximum(length_sq, 1e-30)
-    offset = vertex - start - jnp.clip(along, 0.0, 1.0)[:, None] * edge
+    along = jnp.clip(jnp.sum((vertex - start) * edge, -1) / jnp.maximum(length_sq, 1e-30), 0, 1)
+    offset = vertex - start - along[..., None] * edge
     r = jnp.sum(offset * offset, -1) / contact.margin_sq
     active = barred & (r < 1.0)
-    # Evaluated at 1 (where φ is 0) off the active set, so no division by a tiny r there.
-    safe = jnp.where(active, jnp.maximum(r, 1e-300), 1.0)
-    return jnp.sum(jnp.where(active, (1.0 - safe) ** 3 / safe, 0.0))
+    # 1 (where φ is 0) off the active set, so no division by a tiny r there.
+    return active, jnp.where(active, jnp.maximum(r, 1e-300), 1.0), along, offset
+
+
+def _barrier_sum(curves: jax.Array, contact: Contact) -> jax.Array:
+    """:func:`barrier`'s value, by the formula (differentiable by plain autodiff)."""
+    active, r, _, _ = _barrier_rows(curves.reshape(-1, 2), contact)
+    return jnp.sum(jnp.where(active, (1.0 - r) ** 3 / r, 0.0))
+
+
+@jax.custom_vjp
+def barrier(curves: jax.Array, contact: Contact) -> jax.Array:
+    """``Σ φ(d²/d̂²)`` over the barrier's candidates of ``contact``: each endpoint of either
+    edge of a pair with the other edge (``curves``: ``[C, n, 2]``).
+
+    Differentiable in ``curves`` by reverse mode (the contact data are a stage's constants:
+    their cotangent is zero). The gradient is written out and gathered into the points by
+    one scatter, in the same pass as the value: autodiff's own made the value and gradient
+    take three times as long (``python -m solver_core bench --only avoidance``)."""
+    return _barrier_sum(curves, contact)
+
+
+def _barrier_forward(curves: jax.Array, contact: Contact):
+    points = curves.reshape(-1, 2)
+    active, r, along, offset = _barrier_rows(points, contact)
+    value = jnp.sum(jnp.where(active, (1.0 - r) ** 3 / r, 0.0))
+    # φ'(r) = −(1 − r)² (1 + 2 r) / r². The distance's derivative is that of the offset
+    # with the nearest point held (it is the nearest: the derivative along the edge is 0,
+    # or it sits at an end): 2 o / d̂² in the vertex, −(1 − t) times that in the edge's
+    # start and −t times it in its end.
+    slope = jnp.where(active, -((1.0 - r) ** 2) * (1.0 + 2.0 * r) / (r * r), 0.0)
+    at_vertex = (2.0 / contact.margin_sq) * slope[..., None] * offset
+    starts = -(1.0 - along)[..., None] * at_vertex
+    ends = -along[..., None] * at_vertex
+    v_a, v_b, v_c, v_d = at_vertex
+    # Rows 0, 1 are a, b against edge c d; rows 2, 3 are c, d against edge a b.
+    by_point = jnp.concatenate(
+        [
+            v_a + starts[2] + starts[3],
+            v_b + ends[2] + ends[3],
+            v_c + starts[0] + starts[1],
+            v_d + ends[0] + ends[1],
+        ]
+    )
+    index = jnp.concatenate([contact.near, contact.near_end, contact.other, contact.other_end])
+    gradient = jnp.zeros_like(points).at[index].add(by_point)
+    return value, gradient.reshape(curves.shape)
+
+
+def _barrier_backward(gradient, cotangent):
+    return cotangent * gradient, None
+
+
+barrier.defvjp(_barrier_forward, _barrier_backward)

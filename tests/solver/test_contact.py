@@ -239,6 +239,53 @@ def test_barrier_gradient_matches_finite_differences():
     )
 
 
+def test_barrier_gradient_is_autodiffs_of_its_formula():
+    # The hand-written gradient against plain autodiff of the same sum, on curves where
+    # many rows act, some with the nearest point inside the edge and some at its ends
+    # (the hairpin's caps), several curves at once: equal up to rounding of the sums
+    # (1e-12 of the largest entry; a wrong sign, row or point is of order 1).
+    rng = np.random.default_rng(4)
+    hairpins = np.stack([_hairpin(gap, points_per_side=30) for gap in (0.011, 0.015, 0.018)])
+    curves = hairpins + rng.normal(scale=2e-3, size=hairpins.shape)
+    contact = _contact.build_contact(curves, 0.02, 0.005, 4, 4096, 1024, weight=1.0)
+    value, gradient = jax.value_and_grad(_contact.barrier)(jnp.asarray(curves), contact)
+    reference_value, reference = jax.value_and_grad(_contact._barrier_sum)(
+        jnp.asarray(curves), contact
+    )
+    assert float(value) == float(reference_value) > 0
+    scale = float(jnp.max(jnp.abs(reference)))
+    assert scale > 0 and int(jnp.sum(jnp.any(reference != 0, -1))) > 60
+    np.testing.assert_allclose(gradient, reference, rtol=0, atol=1e-12 * scale)
+    # Under jit, scaled by a cotangent, as the solver takes it.
+    scaled = jax.jit(jax.grad(lambda c: 3.0 * _contact.barrier(c, contact)))(jnp.asarray(curves))
+    np.testing.assert_allclose(scaled, 3.0 * reference, rtol=0, atol=3e-12 * scale)
+
+
+def test_one_side_over_the_step_is_what_dense_sampling_of_the_quadratic_says():
+    # The guard settles a pair when a quadratic in s stays above tiny (or below −tiny) on
+    # [0, 1]; checked without division against 20001 samples of random quadratics, many
+    # with their vertex inside and near the threshold. A sampled minimum above tiny by
+    # more than the sampling's error (≤ |c2| / 4 · 1e-8 + rounding) must be "above"; one
+    # below tiny must not be.
+    rng = np.random.default_rng(12)
+    count = 20_000
+    c2 = rng.normal(size=count) * rng.choice([0.0, 1.0], count, p=[0.1, 0.9])
+    vertex = rng.uniform(-0.5, 1.5, count)
+    c1 = -2.0 * c2 * vertex
+    c0 = c2 * vertex**2 + rng.normal(scale=0.3, size=count)
+    tiny = np.full(count, 1e-3)
+    above, below = (
+        np.asarray(side) for side in _contact._stays_on_one_side(c0, c1, c2, jnp.asarray(tiny))
+    )
+    s = np.linspace(0.0, 1.0, 20_001)[:, None]
+    values = c0 + s * (c1 + s * c2)
+    low, high = values.min(0), values.max(0)
+    slack = np.abs(c2) * 1e-8 + 1e-12
+    assert np.all(above[low > tiny + slack]) and not np.any(above[low <= tiny])
+    assert np.all(below[high < -tiny - slack]) and not np.any(below[high >= -tiny])
+    assert 1000 < above.sum() < count - 1000 and 1000 < below.sum() < count - 1000
+
+
 def test_contact_curves_are_the_free_curves_and_the_mid_blends():
     path = np.arange(4 * 5 * 2, dtype=float).reshape(4, 5, 2)
     curves = _contact.contact_curves(path)
