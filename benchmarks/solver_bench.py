@@ -702,33 +702,40 @@ def _stage_times(repeats: int) -> dict:
 
 
 def _optimiser_overhead(repeats: int) -> dict:
-    """Milliseconds per iteration of Optax's L-BFGS itself, at the solver's size.
+    """Milliseconds per iteration of L-BFGS itself, at the solver's size.
 
     The objective is a diagonal quadratic of 9 × 256 × 2 variables (the free curves of a
     10 × 256 solve), whose value and gradient cost microseconds: what is left is the
-    optimiser (the two loops over its memory, the zoom line search). Against the shape the
-    solver keeps its variables in and the flat vector it hands the optimiser.
+    optimiser (its direction from the memory, the zoom line search). Optax's L-BFGS (its
+    two-loop recursion) over the shape the solver keeps its variables in and over the flat
+    vector it hands the optimiser, at two memories, and the solver's own (the compact form,
+    ``solver_core._lbfgs``) on the flat vector.
     """
     import jax
     import jax.numpy as jnp
     import optax
 
     from solver_core._jit import enable_x64
+    from solver_core._lbfgs import lbfgs
 
     enable_x64()
-    print(
-        "\n## Optimiser overhead: Optax's L-BFGS on a trivial objective of 9 x 256 x 2 variables\n"
-    )
-    print("| L-BFGS memory | variables | ms per iteration |")
-    print("|---|---|---|")
+    print("\n## Optimiser overhead: L-BFGS on a trivial objective of 9 x 256 x 2 variables\n")
+    print("| L-BFGS | memory | variables | ms per iteration |")
+    print("|---|---|---|---|")
     size, iterations = 9 * 256 * 2, 50
 
     def quadratic(variables, data):
         return 0.5 * jnp.sum(data * variables * variables)
 
-    cases, loops = ((30, (9, 256, 2)), (30, (size,)), (10, (size,))), []
-    for memory, shape in cases:
-        optimiser = optax.lbfgs(memory_size=memory)
+    cases = (
+        ("Optax, two loops", 30, (9, 256, 2)),
+        ("Optax, two loops", 30, (size,)),
+        ("Optax, two loops", 10, (size,)),
+        ("compact form (the solver's)", 30, (size,)),
+    )
+    loops = []
+    for name, memory, shape in cases:
+        optimiser = lbfgs(memory) if name.startswith("compact") else optax.lbfgs(memory_size=memory)
         value_and_grad = optax.value_and_grad_from_state(quadratic)
         curvature = jnp.linspace(1.0, 100.0, size).reshape(shape)
 
@@ -748,11 +755,13 @@ def _optimiser_overhead(repeats: int) -> dict:
         loops.append(lambda loop=loop, carry=carry: jax.block_until_ready(loop(carry)))
     rows = []
     medians = _interleaved_medians(loops, max(repeats, 5))
-    for (memory, shape), seconds in zip(cases, medians, strict=True):
+    for (name, memory, shape), seconds in zip(cases, medians, strict=True):
         milliseconds = 1e3 * seconds / iterations
         label = "flat" if len(shape) == 1 else " x ".join(map(str, shape))
-        rows.append({"memory": memory, "variables": label, "ms_per_iteration": milliseconds})
-        print(f"| {memory} | {label} | {milliseconds:.3f} |")
+        rows.append(
+            {"lbfgs": name, "memory": memory, "variables": label, "ms_per_iteration": milliseconds}
+        )
+        print(f"| {name} | {memory} | {label} | {milliseconds:.3f} |")
     return {"rows": rows, "inner_products": _inner_product_cost(repeats)}
 
 

@@ -30,6 +30,7 @@ from ._contact import (
 )
 from ._energies import fidelity_jax, kernel_inner, path_energy_jax, step_speeds
 from ._jit import PersistentJit, host_jit
+from ._lbfgs import lbfgs
 from ._precondition import precondition
 from ._problem import Fidelity, Problem
 
@@ -205,10 +206,10 @@ def runners(
     """Jitted ``init`` and ``run_chunk`` for one configuration (cached: no retrace);
     ``avoid``, ``closed`` and ``spaced`` as :func:`objective` takes them.
 
-    The optimiser sees the variables as one flat vector: Optax's L-BFGS takes inner
-    products of its memory with the gradient, and over a ``[N-1, n, 2]`` array XLA's CPU
-    code for them costs 14–33% more per iteration than over the same numbers flat (three
-    runs of docs/benchmarks.md's "Optimiser overhead"). The objective reshapes them back.
+    The optimiser sees the variables as one flat vector (the compact L-BFGS takes only
+    that; Optax's own cost 14–33% more per iteration over a ``[N-1, n, 2]`` array than over
+    the same numbers flat: docs/benchmarks.md, "Optimiser overhead"). The objective
+    reshapes them back.
     """
     stage_objective = functools.partial(
         objective, metric=metric, rule=rule, kind=kind, avoid=avoid, closed=closed, spaced=spaced
@@ -222,9 +223,9 @@ def runners(
         backtracking = optax.scale_by_backtracking_linesearch(
             max_backtracking_steps=30, decrease_factor=0.5, store_grad=True
         )
-        optimiser = optax.lbfgs(
-            memory_size=memory, **({"linesearch": backtracking} if avoid else {})
-        )
+        # Optax's L-BFGS, its direction taken by the compact form (._lbfgs: the same
+        # direction, in about 40% of the time at 10 x 256).
+        optimiser = lbfgs(memory, linesearch=backtracking if avoid else None)
 
         def init(variables, data):
             # Strong dtypes, as the state returned by a chunk has: else the first chunk of a

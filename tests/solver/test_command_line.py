@@ -48,7 +48,12 @@ def test_bench_runs_only_the_sections_asked_for(tmp_path):
     report = json.loads(out.read_text())
     assert set(report) == {"repeats", "optimiser_ms"}
     overhead = report["optimiser_ms"]
-    assert [row["memory"] for row in overhead["rows"]] == [30, 30, 10]
+    assert [(row["lbfgs"][:7], row["memory"]) for row in overhead["rows"]] == [
+        ("Optax, ", 30),
+        ("Optax, ", 30),
+        ("Optax, ", 10),
+        ("compact", 30),
+    ]
     assert [row["step"] for row in overhead["inner_products"]] == [
         "update only",
         "update with a fused multiply-and-sum",
