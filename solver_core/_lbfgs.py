@@ -7,8 +7,9 @@ update over all the variables. On XLA's CPU each step is a handful of small prog
 the solver's memory (30) and size (9 × 256 × 2 variables) the loops are most of the
 optimiser's time (docs/benchmarks.md, "Optimiser overhead"). The same matrix has a compact
 form (Byrd, Nocedal and Schnabel, *Representations of quasi-Newton matrices and their use
-in limited memory methods*, Math. Programming 63, 1994, eq. 2.6), which needs four
-products of the ``m × d`` memory with a vector and two ``m × m`` triangular solves:
+in limited memory methods*, Math. Programming 63, 1994), which needs four products of the
+``m × d`` memory with a vector (three more keep its small matrices up to date) and two
+``m × m`` triangular solves:
 
 .. math::
 
