@@ -549,8 +549,9 @@ def barrier(curves: jax.Array, contact: Contact) -> jax.Array:
 
     Differentiable in ``curves`` by reverse mode (the contact data are a stage's constants:
     their cotangent is zero). The gradient is written out and gathered into the points by
-    one scatter, in the same pass as the value: autodiff's own made the value and gradient
-    take three times as long (``python -m solver_core bench --only avoidance``)."""
+    one scatter, in the same pass as the value: autodiff's own of the same sum makes the
+    value and gradient take about 1.5 times as long (``python -m solver_core bench --only
+    avoidance``)."""
     return _barrier_sum(curves, contact)
 
 

@@ -224,7 +224,8 @@ def runners(
             max_backtracking_steps=30, decrease_factor=0.5, store_grad=True
         )
         # Optax's L-BFGS, its direction taken by the compact form (._lbfgs: the same
-        # direction, in about 40% of the time at 10 x 256).
+        # direction; the optimiser's time per iteration about halved at 10 x 256,
+        # docs/benchmarks.md, "Optimiser overhead").
         optimiser = lbfgs(memory, linesearch=backtracking if avoid else None)
 
         def init(variables, data):
