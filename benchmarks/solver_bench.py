@@ -207,8 +207,12 @@ def _avoidance_cost(repeats: int) -> dict:
     else:
         raise RuntimeError("the arm's solve ended before a self-avoiding slide at the last ε")
     variables, data = state.variables, state.data
-    parts = {"metric": "bv2", "rule": options.rule, "kind": options.fidelity}
-    parts["spaced"] = solver._spaced
+    parts = {
+        "metric": "bv2",
+        "rule": options.rule,
+        "kind": options.fidelity,
+        "spaced": solver._spaced,
+    }
 
     def value_and_gradient(avoid):
         return jax.jit(jax.value_and_grad(functools.partial(objective, avoid=avoid, **parts)))

@@ -399,7 +399,7 @@ def _orientations(x, y, n: int, first, first_end, second, second_end, size):
     on), each a quadratic ``c0 + c1 s + c2 s²`` in the blend's ``s`` with its rounding
     ``tiny``: sides of ``c`` and ``d`` from edge ``a b``, then of ``a`` and ``b`` from
     ``c d``. ``x`` and ``y`` are the path's coordinates as their own arrays (gathers of
-    scalars, and no axis of length 2 to sum over: a third faster than rows)."""
+    scalars, and no axis of length 2 to sum over)."""
 
     def moving(index):
         px, py = x[index], y[index]
@@ -536,10 +536,15 @@ def _barrier_rows(points, contact: Contact):
     return active, jnp.where(active, jnp.maximum(r, 1e-300), 1.0), along, offset
 
 
+def _phi_sum(active, r):
+    """``Σ φ(r)`` over the rows that act, ``φ(r) = (1 − r)³ / r``."""
+    return jnp.sum(jnp.where(active, (1.0 - r) ** 3 / r, 0.0))
+
+
 def _barrier_sum(curves: jax.Array, contact: Contact) -> jax.Array:
     """:func:`barrier`'s value, by the formula (differentiable by plain autodiff)."""
     active, r, _, _ = _barrier_rows(curves.reshape(-1, 2), contact)
-    return jnp.sum(jnp.where(active, (1.0 - r) ** 3 / r, 0.0))
+    return _phi_sum(active, r)
 
 
 @jax.custom_vjp
@@ -558,7 +563,7 @@ def barrier(curves: jax.Array, contact: Contact) -> jax.Array:
 def _barrier_forward(curves: jax.Array, contact: Contact):
     points = curves.reshape(-1, 2)
     active, r, along, offset = _barrier_rows(points, contact)
-    value = jnp.sum(jnp.where(active, (1.0 - r) ** 3 / r, 0.0))
+    value = _phi_sum(active, r)
     # φ'(r) = −(1 − r)² (1 + 2 r) / r². The distance's derivative is that of the offset
     # with the nearest point held (it is the nearest: the derivative along the edge is 0,
     # or it sits at an end): 2 o / d̂² in the vertex, −(1 − t) times that in the edge's

@@ -80,8 +80,8 @@ def scale_by_compact_lbfgs(memory_size: int) -> optax.GradientTransformation:
             # A fused multiply-and-sum: XLA's CPU dot costs a few microseconds more.
             return jnp.sum(u * w)
 
-        # Products with the memory as it was, the slot the new pair takes then set apart:
-        # a product with the memory just written costs XLA's CPU code several times more.
+        # Products with the memory as it was, the slot the new pair takes then set apart, so
+        # that no product reads the buffer this step writes (XLA's CPU code is slower there).
         def with_new(old, new):
             return old.at[newest].set(new)
 
@@ -158,10 +158,10 @@ def _memory_coefficients(
 
 def _solve_upper(upper, right, transposed: bool = False):
     """``x`` with ``U x = b`` (or ``Uᵀ x = b``) for an upper-triangular ``U``, by
-    substitution in XLA's own loop (about 1 µs at m = 30). Not LAPACK's solve: that is a
-    call out of the program to each machine's own LAPACK, and a program that makes it,
-    saved to the compilation cache and loaded in a fresh process, crashed it (the test of
-    a warm cache in tests/solver/test_compilation_cache.py)."""
+    substitution in XLA's own loop. Not LAPACK's solve: that is a call out of the program to
+    each machine's own LAPACK, outside what the compilation cache saves and what every
+    machine computes alike (a program that made it, saved to the cache and loaded in a
+    fresh process, crashed the test of a warm cache in tests/solver/test_compilation_cache.py)."""
     size = right.shape[0]
 
     def substitute(k, solution):
