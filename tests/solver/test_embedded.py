@@ -373,13 +373,13 @@ def check_embedding(start, target, steps):
 twists = st.one_of(st.just(0), st.integers(8, 56))
 
 
-@settings(max_examples=25, deadline=None)
+@settings(max_examples=25, deadline=None, derandomize=True)
 @given(start=star_shaped(), target=star_shaped(), twist=twists)
 def test_random_star_shaped_pairs_get_embedded_paths(start, target, twist):
     check_embedding(*prepared(start, target, twist), 8)
 
 
-@settings(max_examples=25, deadline=None)
+@settings(max_examples=25, deadline=None, derandomize=True)
 @given(
     start=st.one_of(warped(), stroke()),
     target=st.one_of(warped(), stroke(), star_shaped()),
