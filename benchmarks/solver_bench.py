@@ -180,6 +180,101 @@ def _evaluation_cost(repeats: int) -> dict:
     return rows
 
 
+def _ten_calls(function, *args):
+    """A call of ``function(*args)`` ten times back to back (as the solver's loop calls a
+    program), for :func:`_interleaved_medians`; ``function`` is compiled first."""
+    import jax
+
+    function(*args)
+
+    def call():
+        for _ in range(10):
+            jax.block_until_ready(function(*args))
+
+    return call
+
+
+def _arm_at_last_slide():
+    """Options, solver and state of the articulated arm's BV² solve at 10 × 256 once its last
+    self-avoiding slide (at the final ε) has run 50 iterations: a stage of the branch that
+    most default solves of the quality suite end in."""
+    from solver_core import GeodesicSolver, SolverOptions
+
+    source, target = (make() for make in _shapes.PAIRS["articulated"])
+    options = SolverOptions.create(metric="bv2")
+    solver = GeodesicSolver(options)
+    state = solver.init(source, target)
+    while not solver.terminate(state):
+        stage = state.stages[state.stage_index]
+        last_slide = stage.avoid and stage.end == "slide" and float(stage.eps) == options.eps
+        if last_slide and state.stage_iterations >= 50:
+            return options, solver, state
+        state = solver.step(state)
+    raise RuntimeError("the arm's solve ended before a self-avoiding slide at the last ε")
+
+
+# The problem's fields that a batched solve of several parts in one stage would share: the
+# stage's weights, ε and end mode. Batched (one per part) they turn the objective's
+# `lax.cond` on the fidelity weight into a select that evaluates both branches.
+_STAGE_FIELDS = ("weights", "eps", "fidelity_weight", "end_free", "end_slide")
+BATCH_SIZES = (1, 2, 5)
+
+
+def _batched_cost(repeats: int) -> dict:
+    """Milliseconds per part of one jitted value-and-gradient at 10 × 256, one part alone
+    against ``jax.vmap`` over ``B`` parts of one size in one program (the letters of a word
+    solved together): the arm's path at its last self-avoiding slide, copied ``B`` times,
+    the stage's fields shared; without and with self-avoidance."""
+    import functools
+
+    import jax
+    import jax.numpy as jnp
+
+    from solver_core._objective import objective
+
+    print("\n## Several parts in one program: value and gradient at 10 x 256 (ms per part)\n")
+    options, solver, state = _arm_at_last_slide()
+    settings = {
+        "metric": "bv2",
+        "rule": options.rule,
+        "kind": options.fidelity,
+        "spaced": solver._spaced,
+    }
+    variables, data = state.variables, state.data
+    programs, labels = [], []
+    for avoid in (False, True):
+        gradient = jax.value_and_grad(functools.partial(objective, avoid=avoid, **settings))
+        alone = jax.jit(gradient)
+        programs.append(_ten_calls(alone, variables, data))
+        labels.append((avoid, 0))
+        axes = jax.tree.map(lambda _: 0, data)._replace(**dict.fromkeys(_STAGE_FIELDS))
+        together = jax.jit(jax.vmap(gradient, in_axes=(0, axes)))
+        for size in BATCH_SIZES:
+            stacked = jax.tree.map(lambda leaf, size=size: jnp.stack([leaf] * size), data)
+            batch = (
+                jnp.stack([variables] * size),
+                stacked._replace(**{name: getattr(data, name) for name in _STAGE_FIELDS}),
+            )
+            programs.append(_ten_calls(together, *batch))
+            labels.append((avoid, size))
+    medians = _interleaved_medians(programs, rounds=max(repeats, 20) * 2)
+    rows = [
+        {"avoid": avoid, "parts": size, "ms_per_part": 1e2 * median / max(size, 1)}
+        for (avoid, size), median in zip(labels, medians, strict=True)
+    ]
+    print(
+        "| objective | one part alone | "
+        + " | ".join(f"{b} in one program" for b in BATCH_SIZES)
+        + " |"
+    )
+    print("|---|---|" + "---|" * len(BATCH_SIZES))
+    for avoid in (False, True):
+        own = [row["ms_per_part"] for row in rows if row["avoid"] == avoid]
+        name = "self-avoiding" if avoid else "without self-avoidance"
+        print(f"| {name} | " + " | ".join(f"{ms:.3f}" for ms in own) + " |")
+    return rows
+
+
 def _avoidance_cost(repeats: int) -> dict:
     """Milliseconds of one jitted value-and-gradient of the self-avoiding objective at
     10 × 256, by part, beside the same objective without self-avoidance, and of one rebuild
@@ -190,22 +285,11 @@ def _avoidance_cost(repeats: int) -> dict:
 
     import jax
 
-    from solver_core import GeodesicSolver, SolverOptions, _contact, _solver
+    from solver_core import _contact, _solver
     from solver_core._objective import objective
 
     print("\n## Cost of the self-avoiding objective at 10 x 256 (ms, median)\n")
-    source, target = (make() for make in _shapes.PAIRS["articulated"])
-    options = SolverOptions.create(metric="bv2")
-    solver = GeodesicSolver(options)
-    state = solver.init(source, target)
-    while not solver.terminate(state):
-        stage = state.stages[state.stage_index]
-        last_slide = stage.avoid and stage.end == "slide" and float(stage.eps) == options.eps
-        if last_slide and state.stage_iterations >= 50:
-            break
-        state = solver.step(state)
-    else:
-        raise RuntimeError("the arm's solve ended before a self-avoiding slide at the last ε")
+    options, solver, state = _arm_at_last_slide()
     variables, data = state.variables, state.data
     parts = {
         "metric": "bv2",
@@ -222,25 +306,16 @@ def _avoidance_cost(repeats: int) -> dict:
     guard = jax.jit(lambda path, contact: (_contact.blends_cross(path, contact),))
     host_path = np.asarray(path)
 
-    def ten_calls(function, *args):
-        function(*args)  # compile
-
-        def call():
-            for _ in range(10):
-                jax.block_until_ready(function(*args))
-
-        return call
-
     # In turns of ten calls each (back to back, as the solver's loop calls them), so that
     # this machine's drifts in speed hit them alike.
     programs = {
-        "plain": ten_calls(value_and_gradient(False), variables, data),
-        "avoiding": ten_calls(value_and_gradient(True), variables, data),
-        "barrier": ten_calls(jax.jit(jax.value_and_grad(_contact.barrier)), curves, data.contact),
-        "barrier_autodiff": ten_calls(
+        "plain": _ten_calls(value_and_gradient(False), variables, data),
+        "avoiding": _ten_calls(value_and_gradient(True), variables, data),
+        "barrier": _ten_calls(jax.jit(jax.value_and_grad(_contact.barrier)), curves, data.contact),
+        "barrier_autodiff": _ten_calls(
             jax.jit(jax.value_and_grad(_contact._barrier_sum)), curves, data.contact
         ),
-        "guard": ten_calls(guard, path, data.contact),
+        "guard": _ten_calls(guard, path, data.contact),
     }
     medians = _interleaved_medians(list(programs.values()), rounds=max(repeats, 20) * 2)
     rows = {name: 1e2 * median for name, median in zip(programs, medians, strict=True)}
@@ -818,6 +893,7 @@ _REPORT_KEYS = {
     "warm": "warm",
     "evaluation": "evaluation_ms",
     "avoidance": "avoidance_ms",
+    "batched": "batched_ms",
     "optimiser": "optimiser_ms",
     "stages": "stages",
     "preconditioner": "preconditioner",
@@ -848,6 +924,7 @@ def run(repeats: int = 5, quick: bool = False, only: tuple[str, ...] | None = No
     sections = {
         "evaluation": lambda: _evaluation_cost(repeats),
         "avoidance": lambda: _avoidance_cost(repeats),
+        "batched": lambda: _batched_cost(repeats),
         "optimiser": lambda: _optimiser_overhead(repeats),
         "stages": lambda: _stage_times(min(repeats, 3)),
         "preconditioner": _preconditioner_effect,
