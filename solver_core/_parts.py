@@ -16,12 +16,13 @@ Everything here but :func:`morph_parts`' solves is NumPy (and SciPy's assignment
 imported when a pairing is made): the module imports no JAX, so ``import solver_core`` stays
 cheap for a host application that only reads the result type.
 
-Not yet done: parts are solved one after another (a batched solve of the parts of equal size
-is the next lever for speed), and parts may cross *each other* on the way; such crossings
-are counted (:attr:`MorphResult.crossings`), not prevented. That includes a hole paired
-with a hole: it is solved alone, and may cross its island in between. A hole that grows or
-shrinks is kept inside its island (:func:`hole_path`), though not away from the island's
-other holes.
+The parts solve side by side on threads, each its own program (one program for the parts of
+one size, ``vmap`` over them, costs more per part in the self-avoiding stages than a part
+alone: docs/method.md, "Several parts"). Not yet done: parts may cross *each other* on the
+way; such crossings are counted (:attr:`MorphResult.crossings`), not prevented. That
+includes a hole paired with a hole: it is solved alone, and may cross its island in between.
+A hole that grows or shrinks is kept inside its island (:func:`hole_path`), though not away
+from the island's other holes.
 """
 
 from __future__ import annotations
