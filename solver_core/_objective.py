@@ -191,6 +191,14 @@ WINDOW = 10
 AVOID_WINDOW = 100
 
 
+def empty_window(avoid: bool = False) -> tuple[np.ndarray, np.int32]:
+    """A stage's convergence window before its first iteration, as ``run_chunk`` takes it:
+    the ring of the last :data:`WINDOW` (self-avoiding: :data:`AVOID_WINDOW`) objective
+    values, none yet, and how many iterations it has seen."""
+    length = AVOID_WINDOW if avoid else WINDOW
+    return np.full(length, np.inf), np.int32(0)
+
+
 @functools.cache
 def runners(
     metric: str,
@@ -275,24 +283,26 @@ def runners(
             return stage_objective(flat.reshape(shape), data)
 
         history = jnp.full((chunk,), jnp.nan, variables.dtype)
-        reference, counted = window
+        recent, counted = window
 
         def keep_going(carry):
             k, _, _, _, _, _, (stop, _) = carry
             return (k < budget) & ~stop
 
         def body(carry):
-            k, variables, state, _, history, (reference, counted), _ = carry
+            k, variables, state, _, history, (recent, counted), _ = carry
             variables, state, value = iterate(on_flat, variables, state, data)
-            counted = counted + 1
-            # Converged once the last `window` iterations together lowered the objective by
-            # less than `tolerance` each on average: one short step (a cautious line search,
-            # a fresh L-BFGS memory) does not stop a stage, a long slow creep does.
+            # Converged once the last `window_length` iterations together lowered the
+            # objective by less than `tolerance` each on average: one short step (a cautious
+            # line search, a fresh L-BFGS memory) does not stop a stage, a long slow creep
+            # does. Asked after every iteration, of the window that ends there: `recent` is a
+            # ring of the last values, and this one's slot holds the value a window back.
+            slot = counted % window_length
             full = counted >= window_length
-            decrease = (reference - value) / jnp.maximum(jnp.abs(value), 1e-300)
+            decrease = (recent[slot] - value) / jnp.maximum(jnp.abs(value), 1e-300)
             converged = full & (decrease < window_length * tolerance)
-            reference = jnp.where(full, value, reference)
-            counted = jnp.where(full, 0, counted)
+            recent = recent.at[slot].set(value)
+            counted = counted + 1
             stop = converged | ~jnp.isfinite(value)
             if avoid:
                 # Half way to the trust radius: back to the host for new candidates.
@@ -300,14 +310,16 @@ def runners(
                 path = assemble_path(free, data, closed)
                 moved = displacement_sq(path, data.contact)
                 stop = stop | (moved > 0.25 * data.contact.trust_sq)
-            window = (reference, counted)
+            window = (recent, counted)
             ends = (stop, converged)
             return k + 1, variables, state, value, history.at[k].set(value), window, ends
 
-        value = jnp.asarray(reference, variables.dtype)
+        # The last value seen (infinite before the first): returned as is by a chunk that
+        # runs no iteration.
+        value = recent[(counted + window_length - 1) % window_length].astype(variables.dtype)
         flat = variables.reshape(-1)
         ends = (jnp.asarray(False), jnp.asarray(False))
-        carry = (0, flat, state, value, history, (reference, counted), ends)
+        carry = (0, flat, state, value, history, (recent, counted), ends)
         k, flat, state, value, history, window, ends = jax.lax.while_loop(keep_going, body, carry)
         met = ends[1] & jnp.isfinite(value)
         return flat.reshape(shape), state, value, history, k, window, met

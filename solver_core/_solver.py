@@ -39,6 +39,7 @@ from ._errors import InputError
 from ._jit import compile_ahead, enable_compilation_cache, enable_x64, f64
 from ._objective import (
     distance,
+    empty_window,
     evaluator,
     forget_value,
     free_and_path_of,
@@ -143,8 +144,9 @@ class SolverState:
     initial_data: Problem
     stage_index: int = 0
     stage_iterations: int = 0
-    # The objective where the current convergence window began, and iterations since.
-    window: tuple[float, int] = (math.inf, 0)
+    # The current stage's convergence window (the last objective values, and iterations
+    # seen: _objective.empty_window); None before the stage's first chunk.
+    window: tuple | None = None
     iterations: int = 0
     last_value: float = math.inf  # the last objective value reached, for progress reports
     history: tuple[np.ndarray, ...] = ()  # the objective after each iteration, per chunk
@@ -389,7 +391,10 @@ class GeodesicSolver:
         data = placeholder()
         opts = self.options
         variables = f64(np.zeros((opts.steps - 1, opts.points, 2)))
-        compile_ahead(run, _chunk_arguments(variables, init(variables, data), data, 0, opts))
+        arguments = _chunk_arguments(
+            variables, init(variables, data), data, 0, opts, avoid=run is self._run_avoiding
+        )
+        compile_ahead(run, arguments)
         return data
 
     def _compile_helpers_ahead(self, data: Problem | None) -> None:
@@ -472,8 +477,9 @@ class GeodesicSolver:
                 )
             run = self._run_avoiding
         arguments = _chunk_arguments(
-            state.variables, state.optimiser_state, state.data, budget, opts, state.window
-        )
+            state.variables, state.optimiser_state, state.data, budget, opts, state.window,
+            stage.avoid,
+        )  # fmt: skip
         variables, optimiser_state, value, history, done, window, met = run(*arguments)
         done = int(done)
         value = float(value)
@@ -513,7 +519,7 @@ class GeodesicSolver:
             variables=variables,
             optimiser_state=optimiser_state,
             last_value=value if done else state.last_value,
-            window=(float(window[0]), int(window[1])),
+            window=window,
         )
         met = bool(met)
         if met or state.stage_iterations >= limit:
@@ -548,7 +554,7 @@ class GeodesicSolver:
             state,
             stage_index=state.stage_index + 1,
             stage_iterations=0,
-            window=(math.inf, 0),
+            window=None,
             shared_iterations=shared,
         )
         if state.stage_index >= len(state.stages):
@@ -758,7 +764,7 @@ class GeodesicSolver:
             data=data,
             variables=variables,
             optimiser_state=init(variables, data),
-            window=(math.inf, 0),
+            window=None,
         )
 
     def _rescale_if_needed(self, state: SolverState) -> SolverState:
@@ -962,15 +968,19 @@ def _first_problem(
     )
 
 
-def _chunk_arguments(variables, optimiser_state, data, budget, opts, window=(math.inf, 0)):
-    """A runner's arguments for a chunk of at most ``budget`` iterations."""
+def _chunk_arguments(
+    variables, optimiser_state, data, budget, opts, window=None, avoid: bool = False
+):
+    """A runner's arguments for a chunk of at most ``budget`` iterations; ``window`` as the
+    last chunk returned it (None for a stage's first), of the self-avoiding runner where
+    ``avoid``."""
     return (
         variables,
         optimiser_state,
         data,
+        empty_window(avoid) if window is None else window,
         # Scalars as NumPy values: jit takes them on its fast path, where a device array
         # made for each chunk (`f64`) costs a few hundred microseconds apiece.
-        (np.float64(window[0]), np.int32(window[1])),
         np.int32(budget),
         np.float64(opts.tolerance),
     )
