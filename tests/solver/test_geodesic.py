@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from solver_core import PAPER_PROBLEM, GeodesicSolver, SolverOptions, _curves, _shapes, geodesic
+from solver_core._objective import AVOID_WINDOW, WINDOW
 from tests.solver.oracles import distance_to_polygon
 
 PAPER_PAIRS = ["circle-ellipse", "square-circle", "star-blob", "articulated"]
@@ -626,3 +627,49 @@ def test_bv2_relaxed_solve_turns_the_arm_about_the_elbow_and_keeps_the_bar_still
     # ...while the arm's tip travels a quarter circle of radius ~3.
     tip = np.argmax(result.path[0][:, 0])
     assert np.linalg.norm(result.path[-1][tip] - result.path[0][tip]) > 3.0
+
+
+def _quiet_windows(values: np.ndarray, window: int, tolerance: float) -> np.ndarray:
+    """Iterations (0-based, in a stage's own count) at which the last ``window`` iterations
+    together lowered the objective by less than ``window * tolerance`` of its value: the
+    convergence test the solver's loop asks after every iteration."""
+    later, earlier = values[window:], values[:-window]
+    decrease = (earlier - later) / np.maximum(np.abs(later), 1e-300)
+    return np.flatnonzero(decrease < window * tolerance) + window
+
+
+@pytest.mark.parametrize("metric", ["bv2", "h2"])
+def test_a_stage_ends_at_its_first_quiet_window_across_chunks(metric):
+    # The window is a ring carried from chunk to chunk (7 iterations each here, so that every
+    # window spans chunks); it starts afresh with each stage and each rebuilt preconditioner.
+    # From the values a stage reached, the test's own reading says where it should have
+    # stopped: at the first quiet window, and a stage that ran to its limit had none.
+    options = SolverOptions.create(metric=metric, steps=5, points=48, chunk=7)
+    solver = GeodesicSolver(options)
+    source, target = _shapes.circle(64), _shapes.ellipse(64, 1.4, 0.6, centre=(0.3, 0.1))
+    state = solver.init(source, target)
+    segments, values, in_stage = [], [], 0
+    while not solver.terminate(state):
+        index, seen = state.stage_index, len(state.history)
+        stage, limit = state.stages[index], solver._stage_limit(state)
+        state = solver.step(state)
+        chunk = np.concatenate(state.history[seen:] or [np.zeros(0)])
+        values.extend(chunk)
+        in_stage += len(chunk)
+        ended = state.stage_index != index
+        if ended or state.window is None:  # the window starts afresh
+            window = AVOID_WINDOW if stage.avoid else WINDOW
+            segments.append((np.array(values), window, ended, in_stage == limit))
+            values, in_stage = [], 0 if ended else in_stage
+    converged = 0
+    for segment, window, ended, at_limit in segments:
+        quiet = _quiet_windows(segment, window, options.tolerance)
+        if len(quiet):
+            # The stage stopped there, not at the end of a later window as a test asked
+            # only every `window` iterations would have.
+            assert ended and quiet[0] == len(segment) - 1, (quiet[:3], len(segment))
+            converged += 1
+        elif ended:
+            assert at_limit  # no quiet window: it ran to its limit
+    assert converged >= 2
+    assert solver.postprocess(state).converged
