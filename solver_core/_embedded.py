@@ -29,10 +29,12 @@ The composite path is sampled at ``steps`` curves evenly by its BV² length
 made denser around that gap (and sparser elsewhere), for a few rounds, and then the next
 middle part is tried.
 
-A blend fails when it crosses itself or its area drops below half the smaller end's for some
-``s`` in ``[0, 1]``. Both are decided for every ``s`` at once, not at sampled ones: each
-orientation test of two edges, and the area, is a quadratic in ``s``, and a pair of edges
-crosses for some ``s`` exactly when its tests have crossing signs between two of their roots
+A blend fails when it crosses itself, its area drops below half the smaller end's, or an
+edge shrinks to (nearly) nothing and turns round (its points then coincide, where no
+orientation test tells touching from crossing) for some ``s`` in ``[0, 1]``. All three are
+decided for every ``s`` at once, not at sampled ones: each orientation test of two edges, the
+area and each edge's squared length is a quadratic in ``s``, and a pair of edges crosses for
+some ``s`` exactly when its tests have crossing signs between two of their roots
 (:func:`crossing_pairs`).
 
 Promises: :func:`embedded_path` returns ``shape=[steps, n, 2]`` with the first curve
@@ -103,6 +105,10 @@ _TRIPLES = np.array(list(itertools.combinations(range(_NEAREST_LINES), 3)))
 # A blend whose area drops below this share of the smaller end's fails: the barrier needs
 # simple curves, the optimiser curves of about the ends' size (not a dot on the way).
 _MIN_AREA_SHARE = 0.5
+# A blend fails where an edge shrinks below this share of the ends' mean edge: only an edge
+# that turns round through (nearly) zero length, far below any edge a blend of two
+# resampled curves otherwise has.
+_MIN_EDGE_SHARE = 1e-6
 # Orientation values below this many units of rounding count as zero (collinear edges, as on
 # a straight stroke, give values of pure rounding noise).
 _ROUNDING = 1e-13
@@ -120,7 +126,8 @@ class Embedding:
     Attributes:
         path: ``shape=[steps, n, 2]``, first and last curves exactly the ends.
         failed_gaps: consecutive pairs of curves whose linear blend crosses itself or has less
-            than half the smaller end's area for some ``s`` in ``[0, 1]``; 0 is the promise,
+            than half the smaller end's area, or collapses an edge, for some ``s`` in
+            ``[0, 1]``; 0 is the promise,
             more only when ``steps`` is too small for the pair.
         flow_steps: how many flow steps each end took to become star-shaped; ``(0, 0)``
             also when the linear blend of the ends is the path (nothing flowed).
@@ -515,11 +522,32 @@ def _range_on_unit_interval(c0, c1, c2) -> tuple[np.ndarray, np.ndarray]:
 
 
 def _failing_blends(first: np.ndarray, second: np.ndarray, floor: float) -> np.ndarray:
-    """Whether the blend from ``first[k]`` to ``second[k]`` crosses itself or has less area
-    than ``floor`` (passing near a dot, or turning inside out, crosses nothing) for some ``s``
-    in ``[0, 1]``; ``shape=[m]``. One floor serves a whole path, so that it cannot shrink
-    little by little either."""
-    return _crossing_blends(first, second) | _shrinking_blends(first, second, floor)
+    """Whether the blend from ``first[k]`` to ``second[k]`` crosses itself, has less area
+    than ``floor`` (passing near a dot, or turning inside out, crosses nothing) or collapses
+    an edge (:func:`_collapsing_blends`) for some ``s`` in ``[0, 1]``; ``shape=[m]``. One
+    floor serves a whole path, so that it cannot shrink little by little either."""
+    return (
+        _crossing_blends(first, second)
+        | _shrinking_blends(first, second, floor)
+        | _collapsing_blends(first, second)
+    )
+
+
+def _collapsing_blends(first: np.ndarray, second: np.ndarray) -> np.ndarray:
+    """Whether some edge of ``(1 − s) first[k] + s second[k]`` shrinks below
+    :data:`_MIN_EDGE_SHARE` of the ends' mean edge for some ``s`` in ``[0, 1]``: an edge
+    whose two ends point opposite ways (as on two parallel sides of a stroke that a poor
+    match lines up) passes through zero length and turns round. Its points then coincide for
+    an instant, where no orientation test can tell touching from crossing, and the optimiser
+    would start from points on top of each other. ``|e(s)|²`` is a quadratic in ``s``."""
+    start, end = _edges(first), _edges(second)
+    change = end - start
+    c0 = np.sum(start * start, axis=-1)
+    c1 = 2.0 * np.sum(start * change, axis=-1)
+    c2 = np.sum(change * change, axis=-1)
+    least, _ = _range_on_unit_interval(c0, c1, c2)
+    mean = 0.5 * (np.sqrt(c0).mean(axis=-1) + np.sqrt(np.sum(end * end, -1)).mean(axis=-1))
+    return np.any(~(least >= (_MIN_EDGE_SHARE * mean[:, None]) ** 2), axis=-1)
 
 
 def _shrinking_blends(first: np.ndarray, second: np.ndarray, floor: float) -> np.ndarray:

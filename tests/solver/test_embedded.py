@@ -561,3 +561,54 @@ def test_random_simple_stroke_pairs_get_paths_that_cross_at_no_s():
         assert np.array_equal(embedding.path[-1], target)
         kinds.add("linear" if embedding.flow_fraction == 0.0 else "straightened")
     assert kinds == {"linear", "straightened"}  # both kinds of pair were drawn
+
+
+# ---------------------------------------------------------------------------------------
+# Edges that turn round
+
+
+@pytest.mark.parametrize("twist", [12, 16, 48])
+def test_a_match_that_turns_edges_round_gets_a_path_whose_points_never_meet(twist):
+    # A bent stroke against itself moved on by `twist` points (the random pairs' property
+    # test found its like): stretches of its two straight sides line up, opposite ways and
+    # equally spaced, so the linear blend shrinks those edges to nothing and turns them round,
+    # all at one s, where their points coincide and an orientation test reads rounding. That
+    # blend fails, and the path goes round it.
+    stroke = outline(np.array([(0.0, 0.0), (1.5, 0.0), (2.5, 1.0)]), 0.2)
+    curve = _curves.orient_counter_clockwise(stroke)
+    offset, scale = _curves.normalising_similarity(curve, curve)
+    curve = _curves.resample_closed((curve - offset) * scale, POINTS, 35.0)
+    start, target = curve, np.roll(matched(curve, curve), -twist, axis=0)
+    assert _embedded._collapsing_blends(start[None], target[None])[0]
+    embedding = _embedded.embed(start, target, 10)
+    assert embedding.failed_gaps == 0 and embedding.flow_fraction != 0.0
+    path = embedding.path
+    assert path[0].tobytes() == start.tobytes() and path[-1].tobytes() == target.tobytes()
+    assert crossing_blends(path) == 0
+    assert not np.any(_embedded._collapsing_blends(path[:-1], path[1:]))
+
+
+def test_an_edge_is_found_to_collapse_exactly_when_dense_sampling_sees_it_shrink():
+    # Random pairs of curves, and the same with one edge of the second made to point the
+    # first's opposite way (at 0.6 of its length: the edge vanishes at s = 1 / 1.6); the
+    # quadratic's least value against the edge lengths at 4001 values of s.
+    rng = np.random.default_rng(7)
+    first = rng.normal(size=(40, 24, 2))
+    second = first + rng.normal(scale=0.3, size=first.shape)
+    edges = np.roll(first, -1, axis=1) - first
+    planted = second.copy()
+    planted[:20, 6] = planted[:20, 5] - 0.6 * edges[:20, 5]
+    s = np.linspace(0.0, 1.0, 4001)[:, None, None, None]
+    for pair_second, expected in ((second, None), (planted, np.arange(40) < 20)):
+        blends = (1 - s) * first + s * pair_second
+        lengths = np.linalg.norm(np.roll(blends, -1, axis=2) - blends, axis=-1)
+        shortest = lengths.min(axis=(0, 2))
+        found = _embedded._collapsing_blends(first, pair_second)
+        if expected is None:
+            # Random edges do not come near collapsing: none is flagged, as sampling says.
+            assert shortest.min() > 1e-4 and not found.any()
+        else:
+            np.testing.assert_array_equal(found, expected)
+            # Sampled within a step of s = 0.625, the planted edge is at rounding's length
+            # times the step; the others stay as long as in the random pairs.
+            assert np.all(shortest[expected] < 1e-3) and np.all(shortest[~expected] > 1e-4)
