@@ -127,8 +127,7 @@ class Embedding:
         path: ``shape=[steps, n, 2]``, first and last curves exactly the ends.
         failed_gaps: consecutive pairs of curves whose linear blend crosses itself or has less
             than half the smaller end's area, or collapses an edge, for some ``s`` in
-            ``[0, 1]``; 0 is the promise,
-            more only when ``steps`` is too small for the pair.
+            ``[0, 1]``; 0 is the promise, more only when ``steps`` is too small for the pair.
         flow_steps: how many flow steps each end took to become star-shaped; ``(0, 0)``
             also when the linear blend of the ends is the path (nothing flowed).
         flow_fraction: how far along both flows the path leaves them for a linear blend
