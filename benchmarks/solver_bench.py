@@ -196,8 +196,9 @@ def _ten_calls(function, *args):
 
 def _arm_at_last_slide():
     """Options, solver and state of the articulated arm's BV² solve at 10 × 256 once its last
-    self-avoiding slide (at the final ε) has run 50 iterations: a stage of the branch that
-    most default solves of the quality suite end in."""
+    self-avoiding slide (at the final ε) has run 50 iterations (a stage of the branch that
+    most default solves of the quality suite end in), and the keyword settings of
+    ``_objective.objective`` for that solve."""
     from solver_core import GeodesicSolver, SolverOptions
 
     source, target = (make() for make in _shapes.PAIRS["articulated"])
@@ -208,7 +209,13 @@ def _arm_at_last_slide():
         stage = state.stages[state.stage_index]
         last_slide = stage.avoid and stage.end == "slide" and float(stage.eps) == options.eps
         if last_slide and state.stage_iterations >= 50:
-            return options, solver, state
+            settings = {
+                "metric": "bv2",
+                "rule": options.rule,
+                "kind": options.fidelity,
+                "spaced": solver._spaced,
+            }
+            return solver, state, settings
         state = solver.step(state)
     raise RuntimeError("the arm's solve ended before a self-avoiding slide at the last ε")
 
@@ -233,13 +240,7 @@ def _batched_cost(repeats: int) -> dict:
     from solver_core._objective import objective
 
     print("\n## Several parts in one program: value and gradient at 10 x 256 (ms per part)\n")
-    options, solver, state = _arm_at_last_slide()
-    settings = {
-        "metric": "bv2",
-        "rule": options.rule,
-        "kind": options.fidelity,
-        "spaced": solver._spaced,
-    }
+    _, state, settings = _arm_at_last_slide()
     variables, data = state.variables, state.data
     programs, labels = [], []
     for avoid in (False, True):
@@ -289,14 +290,9 @@ def _avoidance_cost(repeats: int) -> dict:
     from solver_core._objective import objective
 
     print("\n## Cost of the self-avoiding objective at 10 x 256 (ms, median)\n")
-    options, solver, state = _arm_at_last_slide()
+    solver, state, parts = _arm_at_last_slide()
+    options = solver.options
     variables, data = state.variables, state.data
-    parts = {
-        "metric": "bv2",
-        "rule": options.rule,
-        "kind": options.fidelity,
-        "spaced": solver._spaced,
-    }
 
     def value_and_gradient(avoid):
         return jax.jit(jax.value_and_grad(functools.partial(objective, avoid=avoid, **parts)))

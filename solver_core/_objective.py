@@ -314,9 +314,7 @@ def runners(
             ends = (stop, converged)
             return k + 1, variables, state, value, history.at[k].set(value), window, ends
 
-        # The last value seen (infinite before the first): returned as is by a chunk that
-        # runs no iteration.
-        value = recent[(counted + window_length - 1) % window_length].astype(variables.dtype)
+        value = jnp.full((), jnp.inf, variables.dtype)  # before the chunk's first iteration
         flat = variables.reshape(-1)
         ends = (jnp.asarray(False), jnp.asarray(False))
         carry = (0, flat, state, value, history, (recent, counted), ends)

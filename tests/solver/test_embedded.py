@@ -340,10 +340,18 @@ def stroke(draw):
     return outline(line, draw(st.floats(0.15, 0.5)))
 
 
-def prepared(start, target, twist: int = 0, points: int = 64):
-    """The pair as the solver hands it over: simple, counter-clockwise, jointly normalised,
+def normalised_pair(start, target, twist: int = 0, points: int = 64):
+    """Two counter-clockwise polygons as the solver hands them over: jointly normalised,
     resampled, and the target's first point matched to the start's, then moved on by
     ``twist`` points (a worse match, which the linear blend seldom survives)."""
+    offset, scale = _curves.normalising_similarity(start, target)
+    curves = [_curves.resample_closed((c - offset) * scale, points, 35.0) for c in (start, target)]
+    return curves[0], np.roll(matched(curves[0], curves[1]), -twist, axis=0)
+
+
+def prepared(start, target, twist: int = 0, points: int = 64):
+    """:func:`normalised_pair` of two drawn polygons, the draws that are not simple
+    rejected (Hypothesis's ``assume``)."""
     curves = []
     for polygon in (start, target):
         polygon = np.asarray(polygon, dtype=float)
@@ -351,9 +359,7 @@ def prepared(start, target, twist: int = 0, points: int = 64):
         polygon = _curves.orient_counter_clockwise(polygon)
         assume(_curves.segment_crossings(polygon) == 0)
         curves.append(polygon)
-    offset, scale = _curves.normalising_similarity(*curves)
-    curves = [_curves.resample_closed((c - offset) * scale, points, 35.0) for c in curves]
-    start, target = curves[0], np.roll(matched(curves[0], curves[1]), -twist, axis=0)
+    start, target = normalised_pair(*curves, twist, points)
     assume(_curves.segment_crossings(start) == 0 and _curves.segment_crossings(target) == 0)
     assume(_curves.signed_area(start) > 0 and _curves.signed_area(target) > 0)
     return start, target
@@ -576,9 +582,7 @@ def test_a_match_that_turns_edges_round_gets_a_path_whose_points_never_meet(twis
     # blend fails, and the path goes round it.
     stroke = outline(np.array([(0.0, 0.0), (1.5, 0.0), (2.5, 1.0)]), 0.2)
     curve = _curves.orient_counter_clockwise(stroke)
-    offset, scale = _curves.normalising_similarity(curve, curve)
-    curve = _curves.resample_closed((curve - offset) * scale, POINTS, 35.0)
-    start, target = curve, np.roll(matched(curve, curve), -twist, axis=0)
+    start, target = normalised_pair(curve, curve, twist)
     assert _embedded._collapsing_blends(start[None], target[None])[0]
     embedding = _embedded.embed(start, target, 10)
     assert embedding.failed_gaps == 0 and embedding.flow_fraction != 0.0
