@@ -18,11 +18,13 @@ cheap for a host application that only reads the result type.
 
 The parts solve side by side on threads, each its own program (one program for the parts of
 one size, ``vmap`` over them, costs more per part in the self-avoiding stages than a part
-alone: docs/method.md, "Several parts"). Not yet done: parts may cross *each other* on the
-way; such crossings are counted (:attr:`MorphResult.crossings`), not prevented. That
-includes a hole paired with a hole: it is solved alone, and may cross its island in between.
-A hole that grows or shrinks is kept inside its island (:func:`hole_path`), though not away
-from the island's other holes.
+alone: docs/method.md, "Several parts"). Each part's geodesic is its own, so after the solves
+the parts are kept clear of each other between the keys by a dodge, not by the energy: a
+paired hole is made smaller where it pokes out of its island (:func:`held_inside`), a solved
+island is made smaller or steps aside where it crosses another part (:func:`kept_clear`), and
+a part that grows or shrinks waits smaller or steps aside (:func:`hole_path`,
+:func:`kept_apart`). Crossings a dodge could not undo are counted
+(:attr:`MorphResult.crossings`, ``blend_crossings``).
 """
 
 from __future__ import annotations
@@ -79,6 +81,10 @@ ROUTE_SAMPLES = 12
 ROUTE_ROOM = 0.05
 ROUTE_MOVE = 1.0
 ROUTE_REACH = 2.0
+# A solved island that sweeps over another part between the keys comes down this many rungs
+# of HOLE_LADDER at most (0.9^7 ≈ 0.48: about half its size, where a hole may go down to a
+# point) before its centre takes a new route.
+CLEAR_ROUNDS = 7
 
 # A vertex closer than this (relative to the curve's size) to another curve's outline is on
 # it: it cannot tell inside from outside.
@@ -938,15 +944,16 @@ def morph_parts(
        fits).
 
     6. **Kept apart**: a paired hole whose solved path pokes out of its island's (or into
-       a sibling's) between the keys is made smaller there (:func:`held_inside`); an
-       island that grows or shrinks (with its holes) where another part sweeps over its
-       place, at any ``s`` between the keys, is made smaller there, and moved out of the
-       way where that is not enough (:func:`kept_apart`).
+       a sibling's) between the keys is made smaller there (:func:`held_inside`); a solved
+       island (with its solved holes) whose path crosses another closed part's, at any
+       ``s``, is made smaller there or steps aside (:func:`kept_clear`: the smallest first,
+       each end exact); an island that grows or shrinks (with its holes) where another
+       part sweeps over its place is made smaller there, and moved out of the way where
+       that is not enough (:func:`kept_apart`).
 
-    Two solved islands may still cross each other on the way: such crossings are reported in
-    :attr:`MorphResult.crossings` and ``blend_crossings``, not avoided (each part's own
-    self-avoidance works as in ``geodesic``). A single curve each side gives exactly
-    ``geodesic``'s path.
+    Crossings between parts that no dodge undid are reported in :attr:`MorphResult.crossings`
+    and ``blend_crossings`` (each part's own self-avoidance works as in ``geodesic``). A
+    single curve each side gives exactly ``geodesic``'s path.
 
     Args:
         source_curves: closed planar curves, ``shape=[m_i, 2]`` each (last point not
@@ -1109,6 +1116,34 @@ def morph_parts(
                 and sibling.how == "geodesic"
             ]  # fmt: skip
             paths[index] = held_inside(paths[index], paths[pair.island], siblings)
+    # Solved islands, each with its solved holes, clear of the other solved closed parts at
+    # every s: the smallest first, and first only where that clears it, so a part changes
+    # only where the other part of a crossing cannot step aside instead (parts that grow or
+    # shrink keep clear of these below).
+    groups = {
+        index: [index] + [
+            h for h, hole in enumerate(pairs)
+            if h != index and hole.kind == "hole" and hole.island == index
+            and hole.how == "geodesic"
+        ]
+        for index, pair in enumerate(pairs)
+        if pair.kind == "island" and pair.how == "geodesic" and pair.closed
+    }  # fmt: skip
+    solid = [paths[i] for i, pair in enumerate(pairs) if pair.how == "geodesic" and pair.closed]
+    apart = (
+        len(solid) < 2
+        or not _embedded.crossings_between(solid, [True] * len(solid), _embedded.TOUCHING).any()
+    )
+    for only_clear in () if apart else (True, False):
+        for index in sorted(groups, key=lambda i: _curves.curve_length(paths[i][0])):
+            group = groups[index]
+            others = [
+                paths[o] for o, other in enumerate(pairs)
+                if o not in group and other.how == "geodesic" and other.closed
+            ]  # fmt: skip
+            kept = kept_clear([paths[m] for m in group], others, only_clear)
+            for member, path in zip(group, kept, strict=True):
+                paths[member] = path
     # Islands first: a hole that grows or shrinks may follow its island's path.
     anchors: dict[int, np.ndarray] = {}
     for index in sorted(range(len(pairs)), key=lambda i: pairs[i].kind != "island"):
@@ -1459,6 +1494,91 @@ def kept_apart(
     return group if failing.sum() < first_count else list(members)
 
 
+def kept_clear(
+    members: Sequence[np.ndarray], others: Sequence[np.ndarray], only_clear: bool = False
+) -> list[np.ndarray]:
+    """The solved paths of a closed island and of its solved holes, ``members`` (the island
+    first), kept clear of the ``others`` closed parts' paths at every ``s`` of every step
+    where they were not.
+
+    Each part is solved on its own, so a letter's geodesic can sweep over its neighbour's
+    place between the keys. Where a blend of the group crosses another part, the group is
+    made smaller at that step's keys, about each key's :func:`interior_point` of the island
+    (one similarity per key for the island and its holes), a rung of ``HOLE_LADDER`` at a
+    time for up to ``CLEAR_ROUNDS`` rungs; if some blend still crosses, the centres of its
+    keys take a new route (:func:`_tracked_centres`, outside every other part, within
+    ``ROUTE_REACH`` of the island's size from its own place), both ends staying where they
+    are. The two ends are never changed. Of these, the group with the fewest crossing edge
+    pairs, its own and its members' with each other counted too, is returned (``members``
+    as they are where none crosses, or none has fewer; with ``only_clear``, unless one
+    crosses nothing).
+    """
+    members = list(members)
+    closed = [True] * len(members)
+
+    def crossing(group: Sequence[np.ndarray]) -> np.ndarray:
+        return _crossings_with(group, closed, others)
+
+    def count(group: Sequence[np.ndarray], between: np.ndarray) -> int:
+        own = sum(
+            int(_embedded.crossing_pairs(path[:-1], path[1:], _embedded.TOUCHING).sum())
+            for path in group
+        )
+        inner = _embedded.crossings_between(list(group), closed, _embedded.TOUCHING).sum()
+        return int(between.sum()) + own + int(inner)
+
+    if not len(others):
+        return members
+    failing = crossing(members)
+    if not failing.any():
+        return members
+    steps = len(members[0])
+    island = members[0]
+    anchors = np.array([interior_point(curve) for curve in island])
+    radii = np.linalg.norm(island - anchors[:, None], axis=-1).max(axis=1)
+
+    def made(scales: np.ndarray, centres: np.ndarray) -> list[np.ndarray]:
+        group = []
+        for path in members:
+            moved = centres[:, None] + scales[:, None, None] * (path - anchors[:, None])
+            moved[0], moved[-1] = path[0], path[-1]
+            group.append(moved)
+        return group
+
+    best, fewest = members, count(members, failing)
+    scales = np.ones(steps)
+    rungs = [scales.copy()]
+    for _ in range(CLEAR_ROUNDS):
+        _rung_down(scales, np.flatnonzero(failing), fixed=(0, steps - 1))
+        rungs.append(scales.copy())
+        group = made(scales, anchors)
+        failing = crossing(group)
+        total = count(group, failing)
+        if total < fewest:
+            best, fewest = group, total
+        if not total:
+            return best
+
+    def outlines(k: int) -> list[Outline]:
+        return [(other[k], True, False) for other in others]
+
+    def box(k: int) -> tuple[np.ndarray, np.ndarray]:
+        return anchors[k] - ROUTE_REACH * radii[k], anchors[k] + ROUTE_REACH * radii[k]
+
+    # A new route at the largest rung that finds one: a part that passes right through
+    # another's place had better step aside at its own size than shrink to let it by.
+    for trial in rungs:
+        routed = _tracked_centres(anchors, trial * radii, list(range(steps)), outlines, box,
+                                  pinned=True)  # fmt: skip
+        group = made(trial, routed)
+        total = count(group, crossing(group))
+        if total < fewest:
+            best, fewest = group, total
+        if not total:
+            break
+    return best if fewest == 0 or not only_clear else members
+
+
 def _crossings_with(
     paths: Sequence[np.ndarray],
     closed: Sequence[bool],
@@ -1544,8 +1664,10 @@ def _tracked_centres(
     keys: Sequence[int],
     outlines: Callable[[int], list[Outline]],
     box: Callable[[int], tuple[np.ndarray, np.ndarray]],
+    pinned: bool = False,
 ) -> np.ndarray:
-    """``centres`` with those of ``keys[1:]`` replaced by the route through candidate
+    """``centres`` with those of ``keys[1:]`` (``pinned``: of ``keys[1:-1]``, the last key's
+    centre staying too) replaced by the route through candidate
     points that keeps the part's disc (centre, radius) most clear of ``outlines`` (on their
     right sides) at every blend between consecutive keys, ``shape=[N, 2]``.
 
@@ -1561,6 +1683,8 @@ def _tracked_centres(
     """
 
     def candidates(k: int) -> np.ndarray:
+        if pinned and k == keys[-1]:
+            return centres[k][None]
         grid = _grid(*box(k), HOLE_GRID)
         grid = grid[_signed_room(grid, outlines(k), enough) > radii[k]]
         stride = max(1, -(-len(grid) // ROUTE_CANDIDATES))
@@ -1631,6 +1755,12 @@ def _summary(
     solved_count: int,
 ) -> MorphResult:
     solved = [(i, part) for i, part in enumerate(parts) if part is not None]
+    # A solved part's own figures where its path is the one it was solved to (so one part
+    # gives exactly geodesic's); measured afresh where it was made smaller or moved since.
+    own = [
+        part if part is not None and path is part.path else None
+        for path, part in zip(paths, parts, strict=True)
+    ]
     worst = max((part.status for _, part in solved), key=_SEVERITY.__getitem__,
                 default=Status.CONVERGED)  # fmt: skip
     cancelled = cancelled_in is not None
@@ -1669,10 +1799,9 @@ def _summary(
         cancelled=cancelled,
         message=message,
         seconds=time.perf_counter() - started,
-        # A solved part's own figures, so one part gives exactly geodesic's.
         crossings=morph_crossings(
             paths,
-            [None if part is None else part.crossings for part in parts],
+            [None if part is None else part.crossings for part in own],
             [pair.closed for pair in pairs],
         ),
         holes_outside=holes_outside(paths, pairs),
@@ -1680,7 +1809,7 @@ def _summary(
             min(_curves.min_edge_ratio(curve, pair.closed) for curve in path)
             if part is None
             else part.min_edge_ratio
-            for path, part, pair in zip(paths, parts, pairs, strict=True)
+            for path, part, pair in zip(paths, own, pairs, strict=True)
         ),
         options=options,
         blend_crossings=sum(
@@ -1688,7 +1817,7 @@ def _summary(
                 _embedded.crossing_pairs(path[:-1], path[1:], closed=pair.closed)
                 if part is None
                 else np.asarray(part.blend_crossings)
-                for path, part, pair in zip(paths, parts, pairs, strict=True)
+                for path, part, pair in zip(paths, own, pairs, strict=True)
             ),
             _embedded.crossings_between(
                 list(paths), [pair.closed for pair in pairs], _embedded.TOUCHING

@@ -956,3 +956,59 @@ def test_a_part_growing_inside_another_stays_too_small_to_show_until_it_is_clear
         return _embedded.crossings_between([path, cover], [True, True], _embedded.TOUCHING)
 
     assert crossing(kept).sum() <= crossing(in_place).sum()
+
+
+def test_a_solved_part_swelling_into_a_neighbour_between_keys_is_made_smaller_there():
+    # Solved apart, a letter's geodesic may swell over its neighbour's place mid-way (here to
+    # 2.4 where the neighbour's outline is 2 away): it is made smaller at the keys of the
+    # steps whose blends cross, about the same centres, its ends untouched.
+    steps = 5
+    radii = [1.0, 1.5, 2.4, 1.5, 1.0]
+    swelling = np.stack([_shapes.circle(64, r, (0.0, 0.0)) for r in radii])
+    neighbour = np.stack([_shapes.circle(48, 1.0, (3.0, 0.0))] * steps)
+
+    (kept,) = _parts.kept_clear([swelling], [neighbour])
+
+    between = _embedded.crossings_between([kept, neighbour], [True, True], _embedded.TOUCHING)
+    assert between.tolist() == [0] * (steps - 1)  # every s of every step
+    np.testing.assert_array_equal(kept[0], swelling[0])  # the ends, exactly
+    np.testing.assert_array_equal(kept[-1], swelling[-1])
+    sizes = np.ptp(kept, axis=1).max(axis=1) / np.ptp(swelling, axis=1).max(axis=1)
+    assert sizes[2] < 2.0 / 2.4  # clear of the neighbour at the middle key
+    assert np.all(sizes <= 1.0 + 1e-12) and sizes.min() > 0.7  # a few rungs, no more
+    # Made smaller in place, not moved: each key keeps its centre (rounding of the centroid).
+    np.testing.assert_allclose(kept.mean(axis=1), swelling.mean(axis=1), atol=1e-12)
+    # A part clear of the others is returned as it is.
+    far = neighbour + np.array([3.0, 0.0])
+    assert _parts.kept_clear([swelling], [far])[0] is swelling
+
+
+def test_a_part_another_passes_through_steps_aside_at_its_own_size():
+    # A square travels from left to right straight through a circle that stays where it is:
+    # solved apart, the square's path passes through the circle between the keys. Made
+    # smaller in place the circle could not let it by (the square's path runs through its
+    # centre), so it steps aside at its own size and comes back; the square, which could
+    # not clear itself within its reach, is left as solved, and both ends stay exact.
+    from solver_core import morph_parts
+
+    circle = _shapes.circle(48, 1.0, (0.0, 0.0))
+    source = [circle, _shapes.square(0.6, (-3.0, 0.0))]
+    target = [circle.copy(), _shapes.square(0.6, (3.0, 0.0))]
+
+    morph = morph_parts(source, target, pairing=[(0, 0), (1, 1)], points=32,
+                        **FAST | {"steps": 6})  # fmt: skip
+
+    solved = [part.path for part in morph.parts]
+    alone = _embedded.crossings_between(solved, [True, True], _embedded.TOUCHING)
+    assert alone.sum() > 0  # what the parts' own solves give: a collision
+    assert morph.blend_crossings.tolist() == [0] * 5  # every s of every step
+    assert morph.crossings.tolist() == [0] * 6
+    assert morph.paths[1] is solved[1]
+    for path, own in zip(morph.paths, solved, strict=True):
+        np.testing.assert_array_equal(path[0], own[0])
+        np.testing.assert_array_equal(path[-1], own[-1])
+    # Its own size at every key (moved, not scaled): the solved shape translated.
+    offsets = morph.paths[0] - morph.paths[0].mean(axis=1, keepdims=True)
+    np.testing.assert_allclose(offsets, solved[0] - solved[0].mean(axis=1, keepdims=True),
+                               atol=1e-12)  # fmt: skip
+    assert np.abs(morph.paths[0].mean(axis=1) - solved[0].mean(axis=1)).max() > 1.0

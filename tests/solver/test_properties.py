@@ -96,3 +96,47 @@ def test_a_part_kept_apart_never_crosses_more_and_keeps_its_end(start, end, plac
     assert np.all(growth >= -1e-12 * sizes.max())  # rounding of the centres' coordinates
     event("crossed in place" if crossing(in_place) else "clear in place")
     event("crosses after" if crossing(kept) else "clear after")
+
+
+@settings(max_examples=60, deadline=None, derandomize=True)
+@given(
+    start=st.tuples(st.floats(-4.0, 4.0), st.floats(-4.0, 4.0)),
+    end=st.tuples(st.floats(-4.0, 4.0), st.floats(-4.0, 4.0)),
+    place=st.tuples(st.floats(-2.0, 2.0), st.floats(-2.0, 2.0)),
+    size=st.floats(0.2, 1.5),
+)
+def test_a_solved_part_kept_clear_never_crosses_more_and_keeps_both_ends(start, end, place, size):
+    # A circle travelling in a straight line past a part whose own path stays where it is (a
+    # solved letter that does not move): whatever the two, the part kept clear crosses the
+    # traveller in no more edge pairs than as solved, both its ends are exact, and every key
+    # is its solved shape, never larger, moved and scaled as a whole.
+    from solver_core import _embedded, _parts, _shapes
+
+    steps = 6
+    traveller = np.stack(
+        [_shapes.circle(48, 1.0, tuple((1 - t) * np.array(start) + t * np.array(end)))
+         for t in np.linspace(0.0, 1.0, steps)]
+    )  # fmt: skip
+    solved = np.stack([_shapes.circle(24, size, place)] * steps)
+    # Disjoint ends, neither inside the other, as two islands of a morph's inputs are.
+    for key in (0, -1):
+        assume(not len(_parts.crossing_edge_pairs([solved[key], traveller[key]])[0]))
+        assume(not _parts.points_inside(solved[key][:1], traveller[key])[0])
+        assume(not _parts.points_inside(traveller[key][:1], solved[key])[0])
+
+    (kept,) = _parts.kept_clear([solved], [traveller])
+
+    def crossing(path):
+        return _embedded.crossings_between([path, traveller], [True, True]).sum()
+
+    assert crossing(kept) <= crossing(solved)
+    np.testing.assert_array_equal(kept[0], solved[0])
+    np.testing.assert_array_equal(kept[-1], solved[-1])
+    offsets = kept - kept.mean(axis=1, keepdims=True)
+    scales = np.ptp(offsets, axis=1).max(axis=1) / np.ptp(solved[0], axis=0).max()
+    assert np.all(scales <= 1.0 + 1e-12)
+    # A similar copy: the offsets are the solved ones times the key's scale.
+    own = solved - solved.mean(axis=1, keepdims=True)
+    np.testing.assert_allclose(offsets, scales[:, None, None] * own, atol=1e-9 * size)
+    event("crossed as solved" if crossing(solved) else "clear as solved")
+    event("crosses after" if crossing(kept) else "clear after")
