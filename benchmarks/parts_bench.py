@@ -1,8 +1,8 @@
 # SPDX-License-Identifier: GPL-3.0-or-later
 """Morphs of several parts: a word into a word, against its letters morphed one by one.
 
-    .venv/bin/python benchmarks/parts_bench.py [--words CURVE:MORPH BOA:PEG B:% Hi:iH] [--steps 10]
-        [--points 256] [--markdown] [--out FILE.json] [--sheet FILE.png]
+    .venv/bin/python benchmarks/parts_bench.py [--words CURVE:MORPH BOA:PEG B:% Hi:iH VA:AV]
+        [--steps 10] [--points 256] [--markdown] [--out FILE.json] [--sheet FILE.png]
 
 Each word is every closed contour of its DejaVu Sans outline (``suite.text_contours``:
 islands and holes, one scale for the whole word), morphed by ``solver_core.morph_parts``
@@ -28,7 +28,9 @@ ones (the solves themselves).
 Quality, per step of the word's morph: edge pairs where a part crosses itself, edge pairs
 where two parts cross each other (and of those, a hole and its own island), and holes
 outside their islands (first vertex outside,
-as ``MorphResult.holes_outside`` counts them).
+as ``MorphResult.holes_outside`` counts them); beside them, the edge pairs of two parts that
+cross between the keys in the parts' own geodesics (before any part was made smaller or
+moved to keep clear of another) and which solved parts were so changed.
 
 Writes the JSON (every number, the date, commit and machine), prints a summary (with
 ``--markdown`` a table) and draws a contact sheet: per word pair, every step of every part
@@ -57,7 +59,7 @@ from solver_core import _curves, _embedded, _parts, pair_parts  # noqa: E402
 
 # Two five- and three-letter words, and two pairs whose parts would pass through each other
 # (the slash of a % growing where a B's bowl sweeps; the dot of an i crossing an H).
-WORDS = ("CURVE:MORPH", "BOA:PEG", "B:%", "Hi:iH")
+WORDS = ("CURVE:MORPH", "BOA:PEG", "B:%", "Hi:iH", "VA:AV")
 
 
 def _arguments(argv: list[str] | None) -> argparse.Namespace:
@@ -158,6 +160,18 @@ def _run_child(config: dict) -> dict:
     record = {"cold": passes[0], "warm": passes[1], "peak_mib": _peak_mib(), "jobs": len(jobs)}
     if config["what"] == "word":
         record["result"] = result.to_dict(include_path=True)
+        # What the parts' own geodesics would show between the keys, before any part was
+        # made smaller or stepped aside (the morph's paths are what it bakes).
+        solved = [part.path for part in result.parts if part is not None]
+        record["solved_alone_between_keys"] = _embedded.crossings_between(
+            solved, [pair.closed for pair in result.pairs if pair.how == "geodesic"]
+        ).tolist()
+        # The solved parts made smaller or moved so (islands kept clear, holes held inside).
+        record["reshaped"] = [
+            index
+            for index, (part, path) in enumerate(zip(result.parts, result.paths, strict=True))
+            if part is not None and path is not part.path
+        ]
     return record
 
 
@@ -245,6 +259,8 @@ def measure(words: str, args: argparse.Namespace) -> tuple[dict, list[np.ndarray
         "message": result["message"],
         "iterations": result["iterations"],
         "quality": step_quality(paths, result["pairs"]),
+        "solved_alone_between_keys": word["solved_alone_between_keys"],
+        "reshaped": word["reshaped"],
     }
     return record, paths
 
@@ -276,8 +292,9 @@ def markdown(records: list[dict]) -> str:
         "",
         "| words | crossings within parts, per step | between parts | between parts, "
         "between the keys (per gap, any s) | of them a hole and its island | holes outside "
-        "| status |",
-        "|" + "---|" * 7,
+        "| parts' own geodesics: between parts, between the keys | parts made smaller or "
+        "moved | status |",
+        "|" + "---|" * 9,
     ]
     for r in records:
         q = r["quality"]
@@ -285,7 +302,8 @@ def markdown(records: list[dict]) -> str:
             f"| {r['words'].replace(':', ' → ')} | {_per_step(q['within'])} | "
             f"{_per_step(q['between'])} | {_per_step(q['between_keys'])} | "
             f"{_per_step(q['hole_island'])} | {_per_step(q['holes_outside'])} | "
-            f"{r['status']} |"
+            f"{_per_step(r['solved_alone_between_keys'])} | "
+            f"{', '.join(map(str, r['reshaped'])) or 'none'} | {r['status']} |"
         )
     return "\n".join(lines)
 
