@@ -1,7 +1,7 @@
 # SPDX-License-Identifier: GPL-3.0-or-later
 """Morphs of several parts: a word into a word, against its letters morphed one by one.
 
-    .venv/bin/python benchmarks/parts_bench.py [--words CURVE:MORPH BOA:PEG B:% Hi:iH VA:AV]
+    .venv/bin/python benchmarks/parts_bench.py [--words CURVE:MORPH BOA:PEG B:% Hi:iH To:oT]
         [--steps 10] [--points 256] [--markdown] [--out FILE.json] [--sheet FILE.png]
 
 Each word is every closed contour of its DejaVu Sans outline (``suite.text_contours``:
@@ -59,7 +59,7 @@ from solver_core import _curves, _embedded, _parts, pair_parts  # noqa: E402
 
 # Two five- and three-letter words, and two pairs whose parts would pass through each other
 # (the slash of a % growing where a B's bowl sweeps; the dot of an i crossing an H).
-WORDS = ("CURVE:MORPH", "BOA:PEG", "B:%", "Hi:iH", "VA:AV")
+WORDS = ("CURVE:MORPH", "BOA:PEG", "B:%", "Hi:iH", "To:oT")
 
 
 def _arguments(argv: list[str] | None) -> argparse.Namespace:
