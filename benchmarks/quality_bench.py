@@ -368,13 +368,19 @@ def _draw_path(axes, path: np.ndarray, limits: tuple[np.ndarray, np.ndarray]) ->
     axes.set_axis_off()
 
 
+# A solved cell whose path spans more than this times its ends' box (in width or height)
+# gets its own scale: beside a morph that swells fivefold the others would be too small to
+# read, and its thick ends still show how far it swells.
+OWN_SCALE_SWELL = 1.5
+
+
 def _row_limits(paths: list[np.ndarray], aspect: float) -> tuple[np.ndarray, np.ndarray]:
     """Limits holding all the given paths, widened to the cells' width / height.
 
-    The solved cells of a row share these limits in boxes of the same size, so one scale,
-    equal in x and y: the ends look alike across them and a morph that swells shows it. The
-    linear blend gets its own (it stays about the ends' size), or beside a morph that swells
-    tenfold its folds would be too small to see.
+    The solved cells of a row that keep about their ends' size share these limits in boxes
+    of the same size, so one scale, equal in x and y: the ends look alike across them and a
+    morph that swells a little shows it. The linear blend gets its own, as does a solved
+    cell that swells past ``OWN_SCALE_SWELL`` (its title says so).
     """
     if not paths:  # every solve of the row failed: any limits do
         return np.zeros(2), np.ones(2)
@@ -385,14 +391,22 @@ def _row_limits(paths: list[np.ndarray], aspect: float) -> tuple[np.ndarray, np.
     return centre - size / 2, centre + size / 2
 
 
-def _cell_title(figures: dict, inbetweens: int) -> str:
+def _swells(path: np.ndarray) -> bool:
+    """Whether a path spans more than ``OWN_SCALE_SWELL`` times its two ends' box."""
+    ends = path[[0, -1]].reshape(-1, 2)
+    every = path.reshape(-1, 2)
+    span = np.ptp(every, axis=0)
+    return bool(np.any(span > OWN_SCALE_SWELL * np.maximum(np.ptp(ends, axis=0), 1e-12)))
+
+
+def _cell_title(figures: dict, inbetweens: int, own_scale: bool = False) -> str:
     status = figures.get("status", "converged")
     first = (
-        f"{figures['crossing_inbetweens']}/{inbetweens} cross, "
-        f"{figures['subframe_crossings']} sub-frames"
+        f"{figures['crossing_inbetweens']}/{inbetweens} cross · {figures['subframe_crossings']} sub"
     )
-    second = f"area {figures['area_ratio']:.2f}×, diameter {figures['diameter_ratio']:.2f}×"
-    return f"{first}\n{second}" + ("" if status == "converged" else f"\n{status}")
+    second = f"area {figures['area_ratio']:.2f} · diam. {figures['diameter_ratio']:.2f}"
+    notes = [note for note in (status != "converged" and status, own_scale and "own scale") if note]
+    return f"{first}\n{second}" + (f"\n{', '.join(notes)}" if notes else "")
 
 
 def contact_sheet(records: list[dict], paths: dict, args, path: Path) -> None:
@@ -404,7 +418,7 @@ def contact_sheet(records: list[dict], paths: dict, args, path: Path) -> None:
 
     columns = [(name, metric) for name, _ in args.config for metric in args.metrics]
     single = len(args.config) == 1
-    headers = ["linear blend (own scale)"] + [
+    headers = ["linear blend\n(own scale)"] + [
         metric if single else f"{name} · {metric}" for name, metric in columns
     ]
     # Inches: 16 wide at 100 dpi is 1600 px; a band for the pair names on the left, a title
@@ -425,7 +439,8 @@ def contact_sheet(records: list[dict], paths: dict, args, path: Path) -> None:
             (paths[(pair, *key)]["solved"], by_key[(pair, *key)]["solved"]) for key in columns
         ]
         aspect = cell / (row_height - title)
-        solved_limits = _row_limits([p for p, _ in cells[1:] if p is not None], aspect)
+        kept = [p for p, _ in cells[1:] if p is not None and not _swells(p)]
+        solved_limits = _row_limits(kept, aspect)
         top = height - header - row * row_height
         for column, (curves, figures) in enumerate(cells):
             box = [
@@ -439,11 +454,12 @@ def contact_sheet(records: list[dict], paths: dict, args, path: Path) -> None:
                 axes.set_axis_off()
                 axes.set_title(f"error: {figures.get('message', '')[:50]}", fontsize=9)
                 continue
-            limits = _row_limits([curves], aspect) if column == 0 else solved_limits
+            own_scale = column > 0 and _swells(curves)
+            limits = _row_limits([curves], aspect) if column == 0 or own_scale else solved_limits
             _draw_path(axes, curves, limits)
             axes.set_title(
-                _cell_title(figures, inbetweens),
-                fontsize=10,
+                _cell_title(figures, inbetweens, own_scale),
+                fontsize=8,
                 color="firebrick" if _crosses(figures) else "black",
             )
         figure.text(
@@ -463,7 +479,7 @@ def contact_sheet(records: list[dict], paths: dict, args, path: Path) -> None:
             text,
             ha="center",
             va="baseline",
-            fontsize=15,
+            fontsize=12,
             weight="bold",
         )
     figure.text(
