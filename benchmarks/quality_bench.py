@@ -423,7 +423,7 @@ def contact_sheet(records: list[dict], paths: dict, args, path: Path) -> None:
     ]
     # Inches: 16 wide at 100 dpi is 1600 px; a band for the pair names on the left, a title
     # band above each cell, and a header band on top.
-    width, label, title, header = 16.0, 0.4, 0.62, 0.8
+    width, label, title, header = 16.0, 0.4, 0.62, 1.0
     cell = (width - label) / len(headers)
     row_height = title + 0.92 * cell
     height = header + row_height * len(args.pairs)
@@ -475,7 +475,7 @@ def contact_sheet(records: list[dict], paths: dict, args, path: Path) -> None:
     for column, text in enumerate(headers):
         figure.text(
             (label + (column + 0.5) * cell) / width,
-            1.0 - 0.62 / height,
+            1.0 - 0.85 / height,
             text,
             ha="center",
             va="baseline",
