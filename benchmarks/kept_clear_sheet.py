@@ -38,10 +38,6 @@ def _arguments(argv: list[str] | None) -> argparse.Namespace:
     return parser.parse_args(argv)
 
 
-def _between(paths: list[np.ndarray], closed: list[bool]) -> int:
-    return int(_embedded.crossings_between(paths, closed, _embedded.TOUCHING).sum())
-
-
 def main(argv: list[str] | None = None) -> int:
     args = _arguments(argv)
     import matplotlib
@@ -86,7 +82,7 @@ def main(argv: list[str] | None = None) -> int:
             ax.set_ylim(low[1], high[1])
             ax.set_aspect("equal")
             ax.set_axis_off()
-        crossing = _between(paths, closed)
+        crossing = int(_embedded.crossings_between(paths, closed, _embedded.TOUCHING).sum())
         row[0].set_title(
             f"{title}: {crossing} crossing edge pairs between parts, between the keys",
             loc="left",

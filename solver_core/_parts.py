@@ -1400,28 +1400,19 @@ def held_inside(
     Each part is solved on its own, so a hole's geodesic can poke out of its island's
     between two keys. Where a blend does, the hole is made smaller at that step's keys
     about each key's :func:`interior_point`, a rung of ``HOLE_LADDER`` at a time for up to
-    ``HOLE_BLEND_ROUNDS`` rungs; its two ends are never changed. The path with the fewest
-    crossing edge pairs is returned (``path`` itself where none crosses).
+    ``HOLE_BLEND_ROUNDS`` rungs; its two ends are never changed (:func:`_made_smaller`, the
+    ladder :func:`kept_clear` climbs down too). The path with the fewest crossing edge pairs,
+    its own counted too, is returned (``path`` itself where none crosses).
     """
 
-    def crossing(hole: np.ndarray) -> np.ndarray:
-        return _crossings_with([hole], [True], [island_path, *siblings])
+    def crossing(group: Sequence[np.ndarray]) -> np.ndarray:
+        return _crossings_with(group, [True], [island_path, *siblings])
 
-    failing = crossing(path)
+    failing = crossing([path])
     if not failing.any():
         return path
-    steps = len(path)
     centres = np.array([interior_point(curve) for curve in path])
-    scales = np.ones(steps)
-    best, fewest = path, failing.sum()
-    for _ in range(HOLE_BLEND_ROUNDS):
-        _rung_down(scales, np.flatnonzero(failing), fixed=(0, steps - 1))
-        held = centres[:, None] + scales[:, None, None] * (path - centres[:, None])
-        failing = crossing(held)
-        if failing.sum() < fewest:
-            best, fewest = held, failing.sum()
-        if not failing.any():
-            break
+    (best,), _, _ = _made_smaller([path], centres, failing, crossing, HOLE_BLEND_ROUNDS)
     return best
 
 
@@ -1505,27 +1496,18 @@ def kept_clear(
     place between the keys. Where a blend of the group crosses another part, the group is
     made smaller at that step's keys, about each key's :func:`interior_point` of the island
     (one similarity per key for the island and its holes), a rung of ``HOLE_LADDER`` at a
-    time for up to ``CLEAR_ROUNDS`` rungs; if some blend still crosses, the centres of its
-    keys take a new route (:func:`_tracked_centres`, outside every other part, within
-    ``ROUTE_REACH`` of the island's size from its own place), both ends staying where they
-    are. The two ends are never changed. Of these, the group with the fewest crossing edge
+    time for up to ``CLEAR_ROUNDS`` rungs (:func:`_made_smaller`); if some blend still
+    crosses, the centres of its keys take a new route (:func:`_tracked_centres`, outside
+    every other part, within ``ROUTE_REACH`` of the island's size from its own place). The
+    two ends are never changed. Of these, the group with the fewest crossing edge
     pairs, its own and its members' with each other counted too, is returned (``members``
     as they are where none crosses, or none has fewer; with ``only_clear``, unless one
     crosses nothing).
     """
     members = list(members)
-    closed = [True] * len(members)
 
     def crossing(group: Sequence[np.ndarray]) -> np.ndarray:
-        return _crossings_with(group, closed, others)
-
-    def count(group: Sequence[np.ndarray], between: np.ndarray) -> int:
-        own = sum(
-            int(_embedded.crossing_pairs(path[:-1], path[1:], _embedded.TOUCHING).sum())
-            for path in group
-        )
-        inner = _embedded.crossings_between(list(group), closed, _embedded.TOUCHING).sum()
-        return int(between.sum()) + own + int(inner)
+        return _crossings_with(group, [True] * len(group), others)
 
     if not len(others):
         return members
@@ -1533,31 +1515,11 @@ def kept_clear(
     if not failing.any():
         return members
     steps = len(members[0])
-    island = members[0]
-    anchors = np.array([interior_point(curve) for curve in island])
-    radii = np.linalg.norm(island - anchors[:, None], axis=-1).max(axis=1)
-
-    def made(scales: np.ndarray, centres: np.ndarray) -> list[np.ndarray]:
-        group = []
-        for path in members:
-            moved = centres[:, None] + scales[:, None, None] * (path - anchors[:, None])
-            moved[0], moved[-1] = path[0], path[-1]
-            group.append(moved)
-        return group
-
-    best, fewest = members, count(members, failing)
-    scales = np.ones(steps)
-    rungs = [scales.copy()]
-    for _ in range(CLEAR_ROUNDS):
-        _rung_down(scales, np.flatnonzero(failing), fixed=(0, steps - 1))
-        rungs.append(scales.copy())
-        group = made(scales, anchors)
-        failing = crossing(group)
-        total = count(group, failing)
-        if total < fewest:
-            best, fewest = group, total
-        if not total:
-            return best
+    anchors = np.array([interior_point(curve) for curve in members[0]])
+    radii = np.linalg.norm(members[0] - anchors[:, None], axis=-1).max(axis=1)
+    best, fewest, rungs = _made_smaller(members, anchors, failing, crossing, CLEAR_ROUNDS)
+    if not fewest:
+        return best
 
     def outlines(k: int) -> list[Outline]:
         return [(other[k], True, False) for other in others]
@@ -1570,13 +1532,63 @@ def kept_clear(
     for trial in rungs:
         routed = _tracked_centres(anchors, trial * radii, list(range(steps)), outlines, box,
                                   pinned=True)  # fmt: skip
-        group = made(trial, routed)
-        total = count(group, crossing(group))
+        group = _similar_keys(members, anchors, trial, routed)
+        total = _crossing_count(group, crossing(group))
         if total < fewest:
             best, fewest = group, total
         if not total:
             break
     return best if fewest == 0 or not only_clear else members
+
+
+def _similar_keys(
+    members: Sequence[np.ndarray], anchors: np.ndarray, scales: np.ndarray, centres: np.ndarray
+) -> list[np.ndarray]:
+    """Each member's key ``k`` scaled by ``scales[k]`` about ``anchors[k]`` and moved to
+    ``centres[k]`` (one similarity per key for all members: holes stay with their island),
+    the two ends exactly as they were."""
+    group = []
+    for path in members:
+        moved = centres[:, None] + scales[:, None, None] * (path - anchors[:, None])
+        moved[0], moved[-1] = path[0], path[-1]
+        group.append(moved)
+    return group
+
+
+def _crossing_count(group: Sequence[np.ndarray], between: np.ndarray) -> int:
+    """Crossing edge pairs of a group of closed paths at every ``s``: ``between`` (with the
+    other parts, per step), each member's own and the members' with each other."""
+    own = sum(
+        int(_embedded.crossing_pairs(path[:-1], path[1:], _embedded.TOUCHING).sum())
+        for path in group
+    )
+    inner = _embedded.crossings_between(list(group), [True] * len(group), _embedded.TOUCHING)
+    return int(between.sum()) + own + int(inner.sum())
+
+
+def _made_smaller(members, anchors, failing, crossing, rounds) -> tuple:
+    """The ladder of :func:`held_inside` and :func:`kept_clear`: the group ``members`` made
+    smaller about ``anchors`` at the keys of the steps ``crossing(group)`` finds failing
+    (``failing``: those of ``members``), a rung of ``HOLE_LADDER`` at a time for up to
+    ``rounds`` rungs, its ends never changed, until none crosses. Returns ``(best, fewest,
+    rungs)``: the group with the fewest crossing edge pairs (:func:`_crossing_count`;
+    ``members`` unless one has fewer), their count, and the scales of every rung tried
+    (all ones first)."""
+    steps = len(members[0])
+    best, fewest = members, _crossing_count(members, failing)
+    scales = np.ones(steps)
+    rungs = [scales.copy()]
+    for _ in range(rounds):
+        _rung_down(scales, np.flatnonzero(failing), fixed=(0, steps - 1))
+        rungs.append(scales.copy())
+        group = _similar_keys(members, anchors, scales, anchors)
+        failing = crossing(group)
+        total = _crossing_count(group, failing)
+        if total < fewest:
+            best, fewest = group, total
+        if not total:
+            break
+    return best, fewest, rungs
 
 
 def _crossings_with(

@@ -14,7 +14,7 @@ import numpy as np
 from hypothesis import HealthCheck, assume, event, given, settings
 from hypothesis import strategies as st
 
-from solver_core import _contact, _curves, _quality, geodesic
+from solver_core import _contact, _curves, _embedded, _parts, _quality, _shapes, geodesic
 from tests.solver.test_embedded import star_shaped, stroke, warped
 
 # Small enough for a test (one compilation of each loop, then about a second a solve); the
@@ -60,11 +60,29 @@ def test_no_frame_of_a_random_morph_crosses_itself_and_its_ends_are_exact(source
     assert _quality.path_quality(result.path)["inside_out"] == 0
 
 
+# A circle of radius 1 travelling in a straight line between two of these points, past a
+# part of its own placed at one of the smaller square's.
+_points = st.tuples(st.floats(-4.0, 4.0), st.floats(-4.0, 4.0))
+_places = st.tuples(st.floats(-2.0, 2.0), st.floats(-2.0, 2.0))
+
+
+def _traveller(start, end, steps: int) -> np.ndarray:
+    return np.stack(
+        [_shapes.circle(48, 1.0, tuple((1 - t) * np.array(start) + t * np.array(end)))
+         for t in np.linspace(0.0, 1.0, steps)]
+    )  # fmt: skip
+
+
+def _crossings(path: np.ndarray, traveller: np.ndarray) -> int:
+    """Edge pairs of the two paths that cross, at any ``s`` of any step."""
+    return int(_embedded.crossings_between([path, traveller], [True, True]).sum())
+
+
 @settings(max_examples=30, deadline=None, derandomize=True)
 @given(
-    start=st.tuples(st.floats(-4.0, 4.0), st.floats(-4.0, 4.0)),
-    end=st.tuples(st.floats(-4.0, 4.0), st.floats(-4.0, 4.0)),
-    place=st.tuples(st.floats(-2.0, 2.0), st.floats(-2.0, 2.0)),
+    start=_points,
+    end=_points,
+    place=_places,
     size=st.floats(0.2, 1.5),
     grow=st.booleans(),
 )
@@ -72,13 +90,8 @@ def test_a_part_kept_apart_never_crosses_more_and_keeps_its_end(start, end, plac
     # A circle travelling in a straight line past the place where another grows (or
     # shrinks): whatever the two, the part kept apart crosses the traveller in no more edge
     # pairs than grown in place, its end that exists is exact, and its size never pulses.
-    from solver_core import _embedded, _parts, _shapes
-
     steps = 6
-    traveller = np.stack(
-        [_shapes.circle(48, 1.0, tuple((1 - t) * np.array(start) + t * np.array(end)))
-         for t in np.linspace(0.0, 1.0, steps)]
-    )  # fmt: skip
+    traveller = _traveller(start, end, steps)
     part = _shapes.circle(24, size, place)
     anchor = _parts.interior_point(part)
     in_place = _parts.scaled_path(part, np.repeat(anchor[None], steps, axis=0), anchor, grow)
@@ -86,7 +99,7 @@ def test_a_part_kept_apart_never_crosses_more_and_keeps_its_end(start, end, plac
     (kept,) = _parts.kept_apart([in_place], [True], anchor, grow, [traveller], [True])
 
     def crossing(path):
-        return _embedded.crossings_between([path, traveller], [True, True]).sum()
+        return _crossings(path, traveller)
 
     assert crossing(kept) <= crossing(in_place)
     end_key = -1 if grow else 0
@@ -100,9 +113,9 @@ def test_a_part_kept_apart_never_crosses_more_and_keeps_its_end(start, end, plac
 
 @settings(max_examples=60, deadline=None, derandomize=True)
 @given(
-    start=st.tuples(st.floats(-4.0, 4.0), st.floats(-4.0, 4.0)),
-    end=st.tuples(st.floats(-4.0, 4.0), st.floats(-4.0, 4.0)),
-    place=st.tuples(st.floats(-2.0, 2.0), st.floats(-2.0, 2.0)),
+    start=_points,
+    end=_points,
+    place=_places,
     size=st.floats(0.2, 1.5),
 )
 def test_a_solved_part_kept_clear_never_crosses_more_and_keeps_both_ends(start, end, place, size):
@@ -110,13 +123,8 @@ def test_a_solved_part_kept_clear_never_crosses_more_and_keeps_both_ends(start, 
     # solved letter that does not move): whatever the two, the part kept clear crosses the
     # traveller in no more edge pairs than as solved, both its ends are exact, and every key
     # is its solved shape, never larger, moved and scaled as a whole.
-    from solver_core import _embedded, _parts, _shapes
-
     steps = 6
-    traveller = np.stack(
-        [_shapes.circle(48, 1.0, tuple((1 - t) * np.array(start) + t * np.array(end)))
-         for t in np.linspace(0.0, 1.0, steps)]
-    )  # fmt: skip
+    traveller = _traveller(start, end, steps)
     solved = np.stack([_shapes.circle(24, size, place)] * steps)
     # Disjoint ends, neither inside the other, as two islands of a morph's inputs are.
     for key in (0, -1):
@@ -127,7 +135,7 @@ def test_a_solved_part_kept_clear_never_crosses_more_and_keeps_both_ends(start, 
     (kept,) = _parts.kept_clear([solved], [traveller])
 
     def crossing(path):
-        return _embedded.crossings_between([path, traveller], [True, True]).sum()
+        return _crossings(path, traveller)
 
     assert crossing(kept) <= crossing(solved)
     np.testing.assert_array_equal(kept[0], solved[0])
